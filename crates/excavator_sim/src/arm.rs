@@ -1,0 +1,296 @@
+//! Owns the multibody arm: boom, stick and bucket as rapier rigid bodies joined by revolute multibody joints
+//! (reduced coordinates), with the reference masses, centres of mass, inertias, gravity and the joint limits as
+//! limits. This is the only file that touches rapier. The rest of the crate sees `Arm`: joint angles q, rates qd,
+//! joint torques in, `step(dt)`.
+//!
+//! rapier's 2-D plane is (x, y); the arm's plane is (x, z), so rapier's y is the arm's z and a positive rapier angle
+//! is a positive joint angle. The same interface also runs the closed-form model of `dynamics.rs` (backend
+//! `analytic`): rapier's full pipeline (islands, broad phase, solver set-up) costs several microseconds per step
+//! even for three bodies and no colliders, which is most of the budget of a 10 s run at 0.1 ms; the analytic
+//! backend integrates the same equations (semi-implicit Euler, joint stops as inelastic limits) in a fraction of
+//! that, and the tests check the two against each other.
+
+use rapier2d_f64::prelude::*;
+
+use crate::config::{ArmBackend, Config};
+use crate::dynamics::ArmModel;
+use crate::error::{Result, SimError};
+
+struct RapierArm {
+    world: PhysicsWorld,
+    base: RigidBodyHandle,
+    bodies: [RigidBodyHandle; 3],
+    /// Multibody joint handle of the bucket (any link's handle finds the multibody).
+    handle: MultibodyJointHandle,
+    /// Assembly (generalized-coordinate) index of each joint.
+    dof: [usize; 3],
+    link_ids: [usize; 3],
+}
+
+impl RapierArm {
+    fn new(model: &ArmModel, limits: &[[f64; 2]; 3], damping: &[f64; 3]) -> Result<Self> {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, -model.gravity);
+        // No contacts exist (no colliders), so one solver iteration is enough: it only resolves the joint limits.
+        world.integration_parameters.num_solver_iterations = 1;
+        let base = world.insert_body(RigidBodyBuilder::fixed());
+        let mut bodies = [base; 3];
+        let mut parent = base;
+        let mut anchor = 0.0;
+        let mut handle = None;
+        for i in 0..3 {
+            let c = model.coms[i];
+            let body = RigidBodyBuilder::dynamic()
+                .can_sleep(false)
+                .additional_mass_properties(MassProperties::new(
+                    Vector::new(c[0], c[1]),
+                    model.masses[i],
+                    model.inertias[i],
+                ));
+            let h = world.insert_body(body);
+            let joint = RevoluteJointBuilder::new()
+                .local_anchor1(Vector::new(anchor, 0.0))
+                .local_anchor2(Vector::new(0.0, 0.0))
+                .limits(limits[i]);
+            handle = Some(world.insert_multibody_joint(parent, h, joint).ok_or_else(|| {
+                SimError::Kinematics("rapier refused a multibody joint".to_string())
+            })?);
+            bodies[i] = h;
+            parent = h;
+            anchor = model.lengths[i];
+        }
+        let handle = handle.ok_or_else(|| SimError::Kinematics("no joints".into()))?;
+        let mut arm = RapierArm {
+            world,
+            base,
+            bodies,
+            handle,
+            dof: [0; 3],
+            link_ids: [0; 3],
+        };
+        {
+            let handle = arm.handle;
+            let (mb, _) = arm
+                .world
+                .multibody_joints
+                .get_mut(handle)
+                .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))?;
+            // The root starts as a free joint; forward kinematics collapses it onto the fixed base body.
+            mb.forward_kinematics(&arm.world.bodies, true);
+            if mb.ndofs() != 3 {
+                return Err(SimError::Kinematics(format!(
+                    "rapier multibody has {} degrees of freedom, expected 3",
+                    mb.ndofs()
+                )));
+            }
+            mb.damping_mut().copy_from_slice(damping);
+        }
+        for i in 0..3 {
+            let link = arm
+                .world
+                .multibody_joints
+                .rigid_body_link(arm.bodies[i])
+                .ok_or_else(|| SimError::Kinematics("missing multibody link".into()))?;
+            arm.link_ids[i] = link.id;
+        }
+        let mut dof = [0; 3];
+        {
+            let (mb, _) = arm.mb()?;
+            for i in 0..3 {
+                dof[i] = mb
+                    .link(arm.link_ids[i])
+                    .map(|l| l.assembly_id())
+                    .ok_or_else(|| SimError::Kinematics("missing multibody link".into()))?;
+            }
+        }
+        arm.dof = dof;
+        Ok(arm)
+    }
+
+    fn mb(&self) -> Result<(&Multibody, usize)> {
+        self.world
+            .multibody_joints
+            .get(self.handle)
+            .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))
+    }
+
+    fn mb_mut(&mut self) -> Result<(&mut Multibody, usize)> {
+        self.world
+            .multibody_joints
+            .get_mut(self.handle)
+            .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))
+    }
+
+    fn q(&self) -> [f64; 3] {
+        let mut q = [0.0; 3];
+        if let Ok((mb, _)) = self.mb() {
+            for i in 0..3 {
+                if let Some(l) = mb.link(self.link_ids[i]) {
+                    q[i] = l.joint().coords()[2];
+                }
+            }
+        }
+        q
+    }
+
+    fn qd(&self) -> [f64; 3] {
+        let mut v = [0.0; 3];
+        if let Ok((mb, _)) = self.mb() {
+            let g = mb.generalized_velocity();
+            for i in 0..3 {
+                v[i] = g[self.dof[i]];
+            }
+        }
+        v
+    }
+
+    fn set_state(&mut self, q: &[f64; 3], qd: &[f64; 3]) -> Result<()> {
+        let cur = self.q();
+        let dof = self.dof;
+        let mut disp = [0.0; 3];
+        let mut vel = [0.0; 3];
+        for i in 0..3 {
+            disp[dof[i]] = q[i] - cur[i];
+            vel[dof[i]] = qd[i];
+        }
+        let handle = self.handle;
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(handle)
+            .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))?;
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().copy_from_slice(&vel);
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+        Ok(())
+    }
+
+    fn step(&mut self, dt: f64, tau: &[f64; 3]) {
+        // A joint torque is a couple: +tau on the child, -tau on the parent; only that joint sees it.
+        let mut body_torque = [0.0; 3];
+        for i in 0..3 {
+            body_torque[i] += tau[i];
+            if i > 0 {
+                body_torque[i - 1] -= tau[i];
+            }
+        }
+        for i in 0..3 {
+            if let Some(rb) = self.world.bodies.get_mut(self.bodies[i]) {
+                rb.reset_torques(false);
+                rb.add_torque(body_torque[i], false);
+            }
+        }
+        let _ = self.base;
+        self.world.integration_parameters.dt = dt;
+        self.world.step();
+    }
+}
+
+/// Semi-implicit Euler on the closed-form model.
+struct AnalyticArm {
+    q: [f64; 3],
+    qd: [f64; 3],
+}
+
+enum Backend {
+    Rapier(Box<RapierArm>),
+    Analytic(AnalyticArm),
+}
+
+/// The arm: one interface over both backends.
+pub struct Arm {
+    backend: Backend,
+    model: ArmModel,
+    limits: [[f64; 2]; 3],
+    damping: [f64; 3],
+}
+
+impl Arm {
+    pub fn new(cfg: &Config) -> Result<Self> {
+        let model = ArmModel::from_config(cfg);
+        let limits = cfg.joint_limits();
+        let damping = cfg.simulation.joint_damping;
+        let backend = match cfg.simulation.backend {
+            ArmBackend::Rapier => Backend::Rapier(Box::new(RapierArm::new(&model, &limits, &damping)?)),
+            ArmBackend::Analytic => Backend::Analytic(AnalyticArm {
+                q: [0.0; 3],
+                qd: [0.0; 3],
+            }),
+        };
+        Ok(Arm {
+            backend,
+            model,
+            limits,
+            damping,
+        })
+    }
+
+    /// The rigid-body model (masses, COMs, inertias) both backends share.
+    pub fn model(&self) -> &ArmModel {
+        &self.model
+    }
+
+    /// Which backend runs.
+    pub fn backend(&self) -> ArmBackend {
+        match self.backend {
+            Backend::Rapier(_) => ArmBackend::Rapier,
+            Backend::Analytic(_) => ArmBackend::Analytic,
+        }
+    }
+
+    pub fn q(&self) -> [f64; 3] {
+        match &self.backend {
+            Backend::Rapier(r) => r.q(),
+            Backend::Analytic(a) => a.q,
+        }
+    }
+
+    pub fn qd(&self) -> [f64; 3] {
+        match &self.backend {
+            Backend::Rapier(r) => r.qd(),
+            Backend::Analytic(a) => a.qd,
+        }
+    }
+
+    /// Set joint angles and rates (rad, rad/s).
+    pub fn set_state(&mut self, q: &[f64; 3], qd: &[f64; 3]) -> Result<()> {
+        if !q.iter().chain(qd.iter()).all(|x| x.is_finite()) {
+            return Err(SimError::Shape(format!(
+                "non-finite arm state q = {q:?}, qd = {qd:?}"
+            )));
+        }
+        match &mut self.backend {
+            Backend::Rapier(r) => r.set_state(q, qd),
+            Backend::Analytic(a) => {
+                a.q = *q;
+                a.qd = *qd;
+                Ok(())
+            }
+        }
+    }
+
+    /// Advance by `dt` under joint torques `tau` (N m), gravity, joint damping and the joint stops.
+    pub fn step(&mut self, dt: f64, tau: &[f64; 3]) {
+        match &mut self.backend {
+            Backend::Rapier(r) => r.step(dt, tau),
+            Backend::Analytic(a) => {
+                let t = [0, 1, 2].map(|i| tau[i] - self.damping[i] * a.qd[i]);
+                let qdd = self.model.forward_dynamics(&a.q, &a.qd, &t);
+                for i in 0..3 {
+                    a.qd[i] += dt * qdd[i];
+                    a.q[i] += dt * a.qd[i];
+                    // A joint that reaches its stop stops (inelastic), it is not an error.
+                    let [lo, hi] = self.limits[i];
+                    if a.q[i] < lo {
+                        a.q[i] = lo;
+                        a.qd[i] = a.qd[i].max(0.0);
+                    } else if a.q[i] > hi {
+                        a.q[i] = hi;
+                        a.qd[i] = a.qd[i].min(0.0);
+                    }
+                }
+            }
+        }
+    }
+}

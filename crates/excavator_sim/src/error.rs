@@ -1,0 +1,44 @@
+//! Owns `SimError`, the one error type of the simulator: configuration, TOML parsing, kinematics, divergence and
+//! shape errors. Every fallible public function returns it, so nothing in the crate panics on bad input.
+
+use thiserror::Error;
+
+/// Everything that can go wrong while building or running the plant.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    /// A configuration value is missing, out of range or inconsistent. `key` is the dotted TOML key.
+    #[error("configuration error at `{key}`: {message}")]
+    Config { key: String, message: String },
+
+    /// The TOML text could not be parsed (syntax error, wrong type, unknown key).
+    #[error("TOML error: {0}")]
+    Toml(String),
+
+    /// A file could not be read.
+    #[error("I/O error reading `{path}`: {message}")]
+    Io { path: String, message: String },
+
+    /// A pose or cylinder length is unreachable or outside the limits.
+    #[error("kinematics error: {0}")]
+    Kinematics(String),
+
+    /// The simulation produced a non-finite or unphysical state.
+    #[error("simulation diverged at t = {t:.6} s: {state}")]
+    Diverged { t: f64, state: String },
+
+    /// Input arrays with inconsistent lengths or non-finite entries.
+    #[error("shape error: {0}")]
+    Shape(String),
+}
+
+impl SimError {
+    pub(crate) fn config(key: impl Into<String>, message: impl Into<String>) -> Self {
+        SimError::Config {
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Result alias used across the crate.
+pub type Result<T> = std::result::Result<T, SimError>;

@@ -1,0 +1,12 @@
+//! `excavator_sim`: the nonlinear planar backhoe of the Boreks 2201 (rapier multibody arm, hydraulic cylinders,
+//! soil cutting forces, sensor noise) and the closed-loop runner. This file only declares modules and re-exports.
+
+pub mod arm;
+pub mod config;
+pub mod dynamics;
+pub mod error;
+pub mod kinematics;
+pub mod linkage;
+
+pub use config::Config;
+pub use error::{Result, SimError};
