@@ -1,0 +1,86 @@
+//! The error type of `lqg_core`: every way an input can be malformed and every reason a
+//! Riccati equation can lack a stabilising solution.
+
+use thiserror::Error;
+
+/// Why a Riccati equation has no stabilising solution (or why none was found).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum NoSolution {
+    /// An unstable (or marginal) mode is not reachable from the input: the pair (A, B) is not
+    /// stabilisable (for a filter problem, the dual pair (A', C') — i.e. (C, A) is not detectable).
+    #[error(
+        "the pair ({a}, {b}) is not stabilisable: the mode at {re:+.6e}{im:+.6e}i is not reachable from {b}"
+    )]
+    NotStabilizable {
+        a: &'static str,
+        b: &'static str,
+        re: f64,
+        im: f64,
+    },
+    /// An unstable (or marginal) mode is invisible in the weight: (Q, A) is not detectable.
+    #[error(
+        "the pair ({q}, {a}) is not detectable: the mode at {re:+.6e}{im:+.6e}i does not appear in {q}"
+    )]
+    NotDetectable {
+        q: &'static str,
+        a: &'static str,
+        re: f64,
+        im: f64,
+    },
+    /// The Hamiltonian matrix has eigenvalues on (or numerically on) the imaginary axis.
+    #[error("the Hamiltonian matrix has an eigenvalue on the imaginary axis ({re:+.3e}{im:+.6e}i)")]
+    ImaginaryAxis { re: f64, im: f64 },
+    /// The symplectic pencil has eigenvalues on (or numerically on) the unit circle.
+    #[error("the symplectic pencil has an eigenvalue on the unit circle (|lambda| = {modulus:.12})")]
+    UnitCircle { modulus: f64 },
+    /// The iteration did not converge and no structural cause was found.
+    #[error("the {method} did not converge in {iterations} iterations")]
+    NotConverged {
+        method: &'static str,
+        iterations: usize,
+    },
+    /// A solution was computed but does not stabilise the closed loop.
+    #[error("the computed solution is not stabilising (closed-loop eigenvalue {re:+.6e}{im:+.6e}i)")]
+    NotStabilizing { re: f64, im: f64 },
+}
+
+/// Everything that can go wrong in `lqg_core`.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum LqgError {
+    #[error("{name} must have shape {expected}, got ({rows}, {cols})")]
+    Shape {
+        name: &'static str,
+        expected: String,
+        rows: usize,
+        cols: usize,
+    },
+    #[error("{name} has a non-finite entry ({value}) at ({row}, {col})")]
+    NonFinite {
+        name: &'static str,
+        row: usize,
+        col: usize,
+        value: f64,
+    },
+    #[error("{name} is not symmetric: {name}[{row}, {col}] - {name}[{col}, {row}] = {difference:e}")]
+    NotSymmetric {
+        name: &'static str,
+        row: usize,
+        col: usize,
+        difference: f64,
+    },
+    #[error("{name} is not positive definite")]
+    NotPositiveDefinite { name: &'static str },
+    #[error("{name} is not positive semidefinite (smallest eigenvalue {min_eigenvalue:e})")]
+    NotPositiveSemidefinite {
+        name: &'static str,
+        min_eigenvalue: f64,
+    },
+    #[error("{name} is singular to working precision")]
+    Singular { name: &'static str },
+    #[error("{name}: {message}")]
+    InvalidArgument { name: &'static str, message: String },
+    #[error("no stabilising solution: {0}")]
+    NoStabilizingSolution(#[from] NoSolution),
+}
+
+pub type Result<T> = std::result::Result<T, LqgError>;

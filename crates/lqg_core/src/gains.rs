@@ -1,0 +1,275 @@
+//! Optimal gains: `lqr`, `dlqr`, `lqe`, `dlqe` (filter and predictor form) and `lqi`, with the
+//! conventions of python-control and MATLAB (K, S, E = gain, Riccati solution, closed-loop
+//! eigenvalues). The estimator gains come from the dual Riccati equations.
+
+use nalgebra::{Complex, DMatrix};
+
+use crate::error::{LqgError, NoSolution, Result};
+use crate::riccati::{self, Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions};
+use crate::validate;
+
+/// A gain with the Riccati solution behind it.
+#[derive(Debug, Clone)]
+pub struct Gain {
+    /// The gain: K for a regulator (u = -K x), L or M for an estimator.
+    pub gain: DMatrix<f64>,
+    /// The stabilising Riccati solution (S of python-control's `lqr`, P of `lqe`).
+    pub solution: DMatrix<f64>,
+    /// Closed-loop eigenvalues: of A - B K for a regulator, of A - L C for an estimator.
+    pub eigenvalues: Vec<Complex<f64>>,
+    pub info: SolveInfo,
+}
+
+impl From<RiccatiSolution> for Gain {
+    fn from(s: RiccatiSolution) -> Self {
+        Gain {
+            gain: s.gain,
+            solution: s.x,
+            eigenvalues: s.closed_loop_eigenvalues,
+            info: s.info,
+        }
+    }
+}
+
+fn regulator_problem<'a>(
+    a: &'a DMatrix<f64>,
+    b: &'a DMatrix<f64>,
+    q: &'a DMatrix<f64>,
+    r: &'a DMatrix<f64>,
+    n: Option<&'a DMatrix<f64>>,
+) -> Result<Problem<'a>> {
+    let order = validate::square("A", a)?;
+    validate::with_rows("B", b, order)?;
+    validate::positive_semidefinite("Q", q, order)?;
+    Ok(Problem {
+        a,
+        b,
+        q,
+        r,
+        s: n,
+        e: None,
+    })
+}
+
+/// Continuous LQR: minimises integral of x'Qx + u'Ru + 2x'Nu for dx/dt = Ax + Bu; u = -Kx.
+pub fn lqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+) -> Result<Gain> {
+    let p = regulator_problem(a, b, q, r, n)?;
+    Ok(riccati::solve_care(&p, &Roles::REGULATOR, &SolveOptions::default())?.into())
+}
+
+/// Discrete LQR: minimises sum of x'Qx + u'Ru + 2x'Nu for x+ = Ax + Bu; u = -Kx.
+pub fn dlqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+) -> Result<Gain> {
+    let p = regulator_problem(a, b, q, r, n)?;
+    Ok(riccati::solve_dare(&p, &Roles::REGULATOR, &SolveOptions::default())?.into())
+}
+
+/// The dual (filter) problem's data: A', C', G W G', V, G N.
+struct Dual {
+    at: DMatrix<f64>,
+    ct: DMatrix<f64>,
+    gwg: DMatrix<f64>,
+    v: DMatrix<f64>,
+    gn: Option<DMatrix<f64>>,
+}
+
+const DUAL_ROLES: Roles = Roles {
+    a: "A'",
+    b: "C'",
+    q: "G W G'",
+    r: "V",
+    s: "G N",
+    e: "E",
+};
+
+fn dual_problem(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    w: &DMatrix<f64>,
+    v: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+) -> Result<Dual> {
+    let order = validate::square("A", a)?;
+    let disturbances = validate::with_rows("G", g, order)?;
+    if c.ncols() != order || c.nrows() == 0 {
+        return Err(LqgError::Shape {
+            name: "C",
+            expected: format!("(p, {order}) with p >= 1"),
+            rows: c.nrows(),
+            cols: c.ncols(),
+        });
+    }
+    validate::finite("C", c)?;
+    let outputs = c.nrows();
+    validate::positive_semidefinite("W", w, disturbances)?;
+    validate::positive_definite("V", v, outputs)?;
+    if let Some(n) = n {
+        validate::shape("N", n, disturbances, outputs)?;
+    }
+    let mut gwg = g * w * g.transpose();
+    crate::linalg::symmetrize(&mut gwg);
+    Ok(Dual {
+        at: a.transpose(),
+        ct: c.transpose(),
+        gwg,
+        v: v.clone(),
+        gn: n.map(|n| g * n),
+    })
+}
+
+impl Dual {
+    fn problem(&self) -> Problem<'_> {
+        Problem {
+            a: &self.at,
+            b: &self.ct,
+            q: &self.gwg,
+            r: &self.v,
+            s: self.gn.as_ref(),
+            e: None,
+        }
+    }
+}
+
+/// Restate the dual problem's structural failures in the estimator's own terms.
+fn estimator_error(e: LqgError) -> LqgError {
+    match e {
+        LqgError::NoStabilizingSolution(NoSolution::NotStabilizable { re, im, .. }) => {
+            NoSolution::NotDetectable { q: "C", a: "A", re, im }.into()
+        }
+        LqgError::NoStabilizingSolution(NoSolution::NotDetectable { re, im, .. }) => {
+            NoSolution::NotStabilizable {
+                a: "A",
+                b: "G W^1/2",
+                re,
+                im,
+            }
+            .into()
+        }
+        other => other,
+    }
+}
+
+/// Continuous Kalman(-Bucy) gain for dx/dt = Ax + Bu + Gw, y = Cx + v, E[ww'] = W, E[vv'] = V,
+/// E[wv'] = N: L = (P C' + G N) V^-1 with P the steady-state error covariance.
+pub fn lqe(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    w: &DMatrix<f64>,
+    v: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+) -> Result<Gain> {
+    let dual = dual_problem(a, g, c, w, v, n)?;
+    let s = riccati::solve_care(&dual.problem(), &DUAL_ROLES, &SolveOptions::default())
+        .map_err(estimator_error)?;
+    Ok(Gain {
+        gain: s.gain.transpose(),
+        solution: s.x,
+        eigenvalues: s.closed_loop_eigenvalues,
+        info: s.info,
+    })
+}
+
+/// The discrete Kalman filter's steady state for x+ = Ax + Bu + Gw, y = Cx + v.
+#[derive(Debug, Clone)]
+pub struct DiscreteEstimator {
+    /// Filter (current-estimate) gain M = P C' (C P C' + V)^-1: x[k|k] = x[k|k-1] + M (y - C x[k|k-1]).
+    pub filter_gain: DMatrix<f64>,
+    /// Predictor gain L = (A P C' + G N)(C P C' + V)^-1 (= A M without cross covariance):
+    /// x[k+1|k] = A x[k|k-1] + B u + L (y - C x[k|k-1]).
+    pub predictor_gain: DMatrix<f64>,
+    /// Steady-state prior (one-step prediction) error covariance P.
+    pub prior_covariance: DMatrix<f64>,
+    /// Steady-state posterior covariance (I - M C) P.
+    pub posterior_covariance: DMatrix<f64>,
+    /// Eigenvalues of A - L C (the predictor's error dynamics).
+    pub eigenvalues: Vec<Complex<f64>>,
+    pub info: SolveInfo,
+}
+
+pub fn dlqe(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    w: &DMatrix<f64>,
+    v: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+) -> Result<DiscreteEstimator> {
+    let dual = dual_problem(a, g, c, w, v, n)?;
+    let s = riccati::solve_dare(&dual.problem(), &DUAL_ROLES, &SolveOptions::default())
+        .map_err(estimator_error)?;
+    let p = s.x;
+    let mut innovation = c * &p * c.transpose() + v;
+    crate::linalg::symmetrize(&mut innovation);
+    let chol = innovation
+        .cholesky()
+        .ok_or(LqgError::NotPositiveDefinite { name: "C P C' + V" })?;
+    let filter_gain = chol.solve(&(c * &p)).transpose();
+    let order = a.nrows();
+    let mut posterior = (DMatrix::identity(order, order) - &filter_gain * c) * &p;
+    crate::linalg::symmetrize(&mut posterior);
+    Ok(DiscreteEstimator {
+        filter_gain,
+        predictor_gain: s.gain.transpose(),
+        prior_covariance: p,
+        posterior_covariance: posterior,
+        eigenvalues: s.closed_loop_eigenvalues,
+        info: s.info,
+    })
+}
+
+/// The state augmented with the integral of the tracking error of the outputs C x:
+/// dz/dt = r - C x (continuous) or z[k+1] = z[k] + dt (r - C x[k]) (discrete, `dt = Some`).
+/// Returns the gain on [x; z] (u = -K [x; z]) for the weight Q on the augmented state.
+pub fn lqi(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+    dt: Option<f64>,
+) -> Result<Gain> {
+    let order = validate::square("A", a)?;
+    let inputs = validate::with_rows("B", b, order)?;
+    if c.ncols() != order || c.nrows() == 0 {
+        return Err(LqgError::Shape {
+            name: "C",
+            expected: format!("(p, {order}) with p >= 1"),
+            rows: c.nrows(),
+            cols: c.ncols(),
+        });
+    }
+    validate::finite("C", c)?;
+    let outputs = c.nrows();
+    let total = order + outputs;
+    let mut aa = DMatrix::zeros(total, total);
+    aa.view_mut((0, 0), (order, order)).copy_from(a);
+    let mut ba = DMatrix::zeros(total, inputs);
+    ba.view_mut((0, 0), (order, inputs)).copy_from(b);
+    match dt {
+        None => {
+            aa.view_mut((order, 0), (outputs, order)).copy_from(&(-c));
+            lqr(&aa, &ba, q, r, n)
+        }
+        Some(dt) => {
+            validate::positive_scalar("dt", dt)?;
+            aa.view_mut((order, 0), (outputs, order)).copy_from(&(-c * dt));
+            aa.view_mut((order, order), (outputs, outputs))
+                .fill_with_identity();
+            dlqr(&aa, &ba, q, r, n)
+        }
+    }
+}

@@ -1,0 +1,50 @@
+//! `lqg_core`: stabilising solutions of the algebraic Riccati equations, LQR / LQI / Kalman
+//! gains, zero-order-hold discretisation, Kalman filters and LQG tracking controllers, on
+//! nalgebra. Pure Rust; the Python bindings live in a separate crate.
+//!
+//! Conventions follow SciPy (`solve_continuous_are`, `solve_discrete_are`) for the Riccati
+//! equations and python-control / MATLAB for the gains (`K, S, E`).
+
+pub mod discretize;
+pub mod error;
+pub mod gains;
+pub mod kalman;
+mod linalg;
+pub mod lqg;
+pub mod riccati;
+mod validate;
+
+pub use discretize::{c2d, c2d_noise};
+pub use error::{LqgError, NoSolution, Result};
+pub use gains::{dlqe, dlqr, lqe, lqi, lqr, DiscreteEstimator, Gain};
+pub use kalman::{FixedKalmanFilter, KalmanFilter, SteadyStateKalmanFilter};
+pub use lqg::{ContinuousLqg, DiscreteDesign, DiscreteLqg};
+pub use riccati::{Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions};
+
+use nalgebra::DMatrix;
+
+/// Solve the CARE `A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0` (SciPy's conventions).
+pub fn solve_care(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    e: Option<&DMatrix<f64>>,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
+    riccati::solve_care(&Problem { a, b, q, r, s, e }, &Roles::RICCATI, options)
+}
+
+/// Solve the DARE `A'XA - E'XE - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0` (SciPy's conventions).
+pub fn solve_dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    e: Option<&DMatrix<f64>>,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
+    riccati::solve_dare(&Problem { a, b, q, r, s, e }, &Roles::RICCATI, options)
+}

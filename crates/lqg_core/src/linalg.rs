@@ -1,0 +1,216 @@
+//! Dense kernels the Riccati solvers are built from: norms, the matrix sign function with
+//! determinant scaling, Lyapunov and Stein solvers, eigenvalues and the PBH rank test.
+//!
+//! nalgebra offers no ordered Schur form, so nothing here needs one: the sign function gives the
+//! stable invariant subspace of a Hamiltonian, and the Lyapunov / Stein equations of the Newton
+//! refinement are solved by the sign function and by Smith doubling respectively.
+
+use nalgebra::{Complex, DMatrix, Schur};
+
+/// Induced 1-norm (largest absolute column sum).
+pub fn norm1(m: &DMatrix<f64>) -> f64 {
+    m.column_iter()
+        .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+pub fn symmetrize(m: &mut DMatrix<f64>) {
+    let n = m.nrows();
+    for j in 0..n {
+        for i in (j + 1)..n {
+            let mean = 0.5 * (m[(i, j)] + m[(j, i)]);
+            m[(i, j)] = mean;
+            m[(j, i)] = mean;
+        }
+    }
+}
+
+pub fn smallest_symmetric_eigenvalue(m: &DMatrix<f64>) -> f64 {
+    let mut s = m.clone();
+    symmetrize(&mut s);
+    s.symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min)
+}
+
+/// Inverse and log |det| of a square matrix, or `None` when it is singular to working precision.
+pub fn inverse_and_log_det(m: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64)> {
+    let lu = m.clone().lu();
+    let u = lu.u();
+    let mut log_det = 0.0;
+    let mut largest = 0.0_f64;
+    for i in 0..u.nrows() {
+        largest = largest.max(u[(i, i)].abs());
+    }
+    for i in 0..u.nrows() {
+        let d = u[(i, i)].abs();
+        if d <= largest * f64::EPSILON * u.nrows() as f64 || !d.is_finite() {
+            return None;
+        }
+        log_det += d.ln();
+    }
+    let inverse = lu.try_inverse()?;
+    inverse.iter().all(|v| v.is_finite()).then_some((inverse, log_det))
+}
+
+/// Outcome of an iteration that can fail without a structural explanation.
+#[derive(Debug)]
+pub struct NotConverged {
+    pub iterations: usize,
+}
+
+pub const MAX_SIGN_ITERATIONS: usize = 100;
+
+/// sign(H) by Newton's iteration Z <- (c Z + (c Z)^-1) / 2 with determinant scaling
+/// c = |det Z|^(-1/n) (Byers 1987), which takes a badly scaled Hamiltonian to convergence in
+/// a dozen steps. Returns the sign and the iteration count.
+pub fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), NotConverged> {
+    let n = h.nrows() as f64;
+    let mut z = h.clone();
+    let mut scaling = true;
+    for iteration in 1..=MAX_SIGN_ITERATIONS {
+        let Some((inverse, log_det)) = inverse_and_log_det(&z) else {
+            return Err(NotConverged { iterations: iteration });
+        };
+        let c = if scaling { (-log_det / n).exp() } else { 1.0 };
+        let next = (&z * (0.5 * c)) + (inverse * (0.5 / c));
+        let change = norm1(&(&next - &z));
+        let size = norm1(&next);
+        z = next;
+        if change <= 1e-2 * size {
+            scaling = false;
+        }
+        if change <= 1e-13 * size {
+            return Ok((z, iteration));
+        }
+        if !size.is_finite() {
+            break;
+        }
+    }
+    Err(NotConverged {
+        iterations: MAX_SIGN_ITERATIONS,
+    })
+}
+
+/// X solving F' X + X F + C = 0 for a Hurwitz F, by the sign-function iteration of
+/// Roberts (1980) with determinant scaling: F <- (c F + (c F)^-1)/2,
+/// C <- (c C + F^-T C F^-1 / c)/2, and X = C_inf / 2.
+pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotConverged> {
+    let n = f.nrows() as f64;
+    let mut fk = f.clone();
+    let mut ck = c.clone();
+    let mut scaling = true;
+    for iteration in 1..=MAX_SIGN_ITERATIONS {
+        let Some((inverse, log_det)) = inverse_and_log_det(&fk) else {
+            return Err(NotConverged { iterations: iteration });
+        };
+        let s = if scaling { (-log_det / n).exp() } else { 1.0 };
+        let next_f = (&fk * (0.5 * s)) + (&inverse * (0.5 / s));
+        let mut next_c = (&ck * (0.5 * s)) + (inverse.transpose() * &ck * &inverse) * (0.5 / s);
+        symmetrize(&mut next_c);
+        let change = norm1(&(&next_f - &fk));
+        let size = norm1(&next_f);
+        fk = next_f;
+        ck = next_c;
+        if change <= 1e-2 * size {
+            scaling = false;
+        }
+        if change <= 1e-13 * size {
+            // F has converged to -I: the fixed point of the C recursion is reached too.
+            return Ok(ck * 0.5);
+        }
+    }
+    Err(NotConverged {
+        iterations: MAX_SIGN_ITERATIONS,
+    })
+}
+
+/// X solving F' X F - X + C = 0 for a Schur-stable F, by Smith's doubling:
+/// X = sum_k (F')^k C F^k, accumulated as C <- C + F'^(2^j) C F^(2^j).
+pub fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotConverged> {
+    let mut power = f.clone();
+    let mut x = c.clone();
+    for iteration in 1..=64 {
+        let increment = power.transpose() * &x * &power;
+        let size = norm1(&x);
+        x += &increment;
+        let change = norm1(&increment);
+        if !change.is_finite() {
+            break;
+        }
+        if change <= 1e-16 * size {
+            symmetrize(&mut x);
+            return Ok(x);
+        }
+        power = &power * &power;
+        let _ = iteration;
+    }
+    Err(NotConverged { iterations: 64 })
+}
+
+/// Eigenvalues of a square matrix (empty when the Schur iteration fails to converge).
+pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    match Schur::try_new(m.clone(), f64::EPSILON, 100_000) {
+        Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
+        None => Vec::new(),
+    }
+}
+
+/// Smallest singular value of [A - lambda I, B] relative to its largest (by_columns = true),
+/// or of [A - lambda I; B] (by_columns = false): the PBH test of reachability / observability.
+pub fn pbh_ratio(a: &DMatrix<f64>, b: &DMatrix<f64>, lambda: Complex<f64>, by_columns: bool) -> f64 {
+    let n = a.nrows();
+    let shifted = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| {
+        let v = Complex::new(a[(i, j)], 0.0);
+        if i == j { v - lambda } else { v }
+    });
+    let other = b.map(|v| Complex::new(v, 0.0));
+    let stacked = if by_columns {
+        let mut s = DMatrix::<Complex<f64>>::zeros(n, n + b.ncols());
+        s.view_mut((0, 0), (n, n)).copy_from(&shifted);
+        s.view_mut((0, n), (n, b.ncols())).copy_from(&other);
+        s
+    } else {
+        let mut s = DMatrix::<Complex<f64>>::zeros(n + b.nrows(), n);
+        s.view_mut((0, 0), (n, n)).copy_from(&shifted);
+        s.view_mut((n, 0), (b.nrows(), n)).copy_from(&other);
+        s
+    };
+    match stacked.try_svd(false, false, f64::EPSILON, 100_000) {
+        Some(svd) => {
+            let values = svd.singular_values;
+            let largest = values.iter().copied().fold(0.0, f64::max);
+            // min(rows, cols) = n singular values; the rank is full when the n-th is nonzero.
+            let smallest = values.iter().copied().fold(f64::INFINITY, f64::min);
+            if largest > 0.0 { smallest / largest } else { 0.0 }
+        }
+        None => f64::NAN,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lyapunov_matches_scalar_closed_form() {
+        let f = DMatrix::from_element(1, 1, -3.0);
+        let c = DMatrix::from_element(1, 1, 2.0);
+        let x = lyapunov(&f, &c).unwrap();
+        assert!((x[(0, 0)] - 1.0 / 3.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn stein_matches_scalar_closed_form() {
+        let f = DMatrix::from_element(1, 1, 0.5);
+        let c = DMatrix::from_element(1, 1, 3.0);
+        let x = stein(&f, &c).unwrap();
+        assert!((x[(0, 0)] - 4.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn sign_of_diagonal_matrix() {
+        let h = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1e4, 3.0, -0.5, 2e-3]));
+        let (s, _) = matrix_sign(&h).unwrap();
+        let expected = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1.0, 1.0, -1.0, 1.0]));
+        assert!((s - expected).norm() < 1e-13);
+    }
+}

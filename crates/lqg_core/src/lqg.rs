@@ -1,0 +1,260 @@
+//! The LQG tracking controller: a Kalman estimator plus an LQ regulator acting on the estimated
+//! deviation from a reference trajectory, with a model-based feedforward.
+//!
+//! Control law (both forms): `u = u_ff - K (x_hat - x_ref)`, where `u_ff` makes the reference an
+//! exact trajectory of the model — continuous: `u_ff = B^+ (dx_ref/dt - A x_ref)`, discrete:
+//! `u_ff = Bd^+ (x_ref[k+1] - Ad x_ref[k])` — so that with a perfect model and no noise the
+//! controller tracks exactly and the feedback acts only on the error.
+//!
+//! * `ContinuousLqg` is the paper's design (K from the CARE, L from the filter CARE). Its
+//!   estimator dx_hat/dt = A x_hat + B u + L (y - C x_hat) is advanced by the exact zero-order-hold
+//!   solution over the simulation step, so it is stable at any step; the closed loop through the
+//!   plant is not, unless the step resolves the regulator's fast poles.
+//! * `DiscreteLqg` runs at a sample period: K from the DARE on the ZOH model, the current-estimate
+//!   Kalman filter (gain M from `dlqe`), i.e. at each sample
+//!   `x[k|k] = x[k|k-1] + M (y[k] - C x[k|k-1])`, `u[k] = u_ff[k] - K (x[k|k] - x_ref[k])`,
+//!   `x[k+1|k] = Ad x[k|k] + Bd u[k]`.
+
+use nalgebra::{Complex, DMatrix, DVector};
+
+use crate::discretize::{c2d, c2d_noise};
+use crate::error::{LqgError, Result};
+use crate::gains::{dlqe, dlqr, lqe, lqr};
+use crate::kalman::vector as check_vector;
+use crate::validate;
+
+/// Least-squares left inverse of B (B^+ = pseudo-inverse).
+fn left_inverse(b: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    b.clone()
+        .pseudo_inverse(1e-12 * b.norm().max(f64::MIN_POSITIVE))
+        .map_err(|_| LqgError::Singular { name: "B" })
+}
+
+fn check_gain(name: &'static str, g: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
+    validate::shape(name, g, rows, cols)
+}
+
+/// The paper's continuous-time LQG controller.
+#[derive(Debug, Clone)]
+pub struct ContinuousLqg {
+    a: DMatrix<f64>,
+    b_pinv: DMatrix<f64>,
+    k: DMatrix<f64>,
+    l: DMatrix<f64>,
+    /// Exact step of the estimator: x_hat <- phi x_hat + gamma_u u + gamma_y y.
+    phi: DMatrix<f64>,
+    gamma_u: DMatrix<f64>,
+    gamma_y: DMatrix<f64>,
+    dt: f64,
+    x_hat: DVector<f64>,
+}
+
+impl ContinuousLqg {
+    /// From given gains K (m x n) and L (n x p); `dt` is the step at which `advance` is called.
+    pub fn new(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        k: &DMatrix<f64>,
+        l: &DMatrix<f64>,
+        dt: f64,
+    ) -> Result<Self> {
+        let n = validate::square("A", a)?;
+        let m = validate::with_rows("B", b, n)?;
+        let p = c.nrows();
+        validate::shape("C", c, p, n)?;
+        check_gain("K", k, m, n)?;
+        check_gain("L", l, n, p)?;
+        validate::positive_scalar("dt", dt)?;
+        let estimator = a - l * c;
+        let mut inputs = DMatrix::zeros(n, m + p);
+        inputs.view_mut((0, 0), (n, m)).copy_from(b);
+        inputs.view_mut((0, m), (n, p)).copy_from(l);
+        let (phi, gamma) = c2d(&estimator, &inputs, dt)?;
+        Ok(ContinuousLqg {
+            a: a.clone(),
+            b_pinv: left_inverse(b)?,
+            k: k.clone(),
+            l: l.clone(),
+            phi,
+            gamma_u: gamma.columns(0, m).into_owned(),
+            gamma_y: gamma.columns(m, p).into_owned(),
+            dt,
+            x_hat: DVector::zeros(n),
+        })
+    }
+
+    /// Design from weights: K = lqr(A, B, Q, R), L = lqe(A, I, C, W, V).
+    #[allow(clippy::too_many_arguments)]
+    pub fn design(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        w: &DMatrix<f64>,
+        v: &DMatrix<f64>,
+        dt: f64,
+    ) -> Result<Self> {
+        let k = lqr(a, b, q, r, None)?.gain;
+        let identity = DMatrix::identity(a.nrows(), a.nrows());
+        let l = lqe(a, &identity, c, w, v, None)?.gain;
+        Self::new(a, b, c, &k, &l, dt)
+    }
+
+    pub fn gain(&self) -> &DMatrix<f64> {
+        &self.k
+    }
+    pub fn estimator_gain(&self) -> &DMatrix<f64> {
+        &self.l
+    }
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    pub fn x_hat(&self) -> &DVector<f64> {
+        &self.x_hat
+    }
+
+    pub fn reset(&mut self, x_hat: &DVector<f64>) -> Result<()> {
+        check_vector("x_hat", x_hat, self.x_hat.len())?;
+        self.x_hat.copy_from(x_hat);
+        Ok(())
+    }
+
+    /// u_ff = B^+ (dx_ref/dt - A x_ref).
+    pub fn feedforward(&self, x_ref: &DVector<f64>, xdot_ref: &DVector<f64>) -> DVector<f64> {
+        &self.b_pinv * (xdot_ref - &self.a * x_ref)
+    }
+
+    /// u = u_ff - K (x_hat - x_ref).
+    pub fn control(&self, x_ref: &DVector<f64>, u_ff: &DVector<f64>) -> DVector<f64> {
+        u_ff - &self.k * (&self.x_hat - x_ref)
+    }
+
+    /// Advance the estimator by `dt` with u and y held.
+    pub fn advance(&mut self, u: &DVector<f64>, y: &DVector<f64>) {
+        self.x_hat = &self.phi * &self.x_hat + &self.gamma_u * u + &self.gamma_y * y;
+    }
+}
+
+/// The discrete-time LQG controller at a fixed sample period.
+#[derive(Debug, Clone)]
+pub struct DiscreteLqg {
+    ad: DMatrix<f64>,
+    bd: DMatrix<f64>,
+    bd_pinv: DMatrix<f64>,
+    c: DMatrix<f64>,
+    k: DMatrix<f64>,
+    m: DMatrix<f64>,
+    dt: f64,
+    x_prior: DVector<f64>,
+    x_post: DVector<f64>,
+}
+
+/// The discrete design, with what it was made of.
+#[derive(Debug, Clone)]
+pub struct DiscreteDesign {
+    pub ad: DMatrix<f64>,
+    pub bd: DMatrix<f64>,
+    pub k: DMatrix<f64>,
+    pub filter_gain: DMatrix<f64>,
+    pub regulator_eigenvalues: Vec<Complex<f64>>,
+    pub estimator_eigenvalues: Vec<Complex<f64>>,
+}
+
+impl DiscreteLqg {
+    /// From a discrete model and gains: K (m x n) and the filter gain M (n x p).
+    pub fn new(
+        ad: &DMatrix<f64>,
+        bd: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        k: &DMatrix<f64>,
+        filter_gain: &DMatrix<f64>,
+        dt: f64,
+    ) -> Result<Self> {
+        let n = validate::square("Ad", ad)?;
+        let m = validate::with_rows("Bd", bd, n)?;
+        let p = c.nrows();
+        validate::shape("C", c, p, n)?;
+        check_gain("K", k, m, n)?;
+        check_gain("M", filter_gain, n, p)?;
+        validate::positive_scalar("dt", dt)?;
+        Ok(DiscreteLqg {
+            ad: ad.clone(),
+            bd: bd.clone(),
+            bd_pinv: left_inverse(bd)?,
+            c: c.clone(),
+            k: k.clone(),
+            m: filter_gain.clone(),
+            dt,
+            x_prior: DVector::zeros(n),
+            x_post: DVector::zeros(n),
+        })
+    }
+
+    /// The design from a continuous model: ZOH at `dt`, K = dlqr(Ad, Bd, Q, R) with the
+    /// continuous weights applied per sample, the process noise intensity W discretised by
+    /// Van Loan's method, V the covariance of one sample's measurement noise.
+    #[allow(clippy::too_many_arguments)]
+    pub fn design(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        w: &DMatrix<f64>,
+        v: &DMatrix<f64>,
+        dt: f64,
+    ) -> Result<(Self, DiscreteDesign)> {
+        let (ad, bd) = c2d(a, b, dt)?;
+        let regulator = dlqr(&ad, &bd, q, r, None)?;
+        let wd = c2d_noise(a, w, dt)?;
+        let identity = DMatrix::identity(a.nrows(), a.nrows());
+        let estimator = dlqe(&ad, &identity, c, &wd, v, None)?;
+        let controller = Self::new(&ad, &bd, c, &regulator.gain, &estimator.filter_gain, dt)?;
+        let design = DiscreteDesign {
+            ad,
+            bd,
+            k: regulator.gain,
+            filter_gain: estimator.filter_gain,
+            regulator_eigenvalues: regulator.eigenvalues,
+            estimator_eigenvalues: estimator.eigenvalues,
+        };
+        Ok((controller, design))
+    }
+
+    pub fn gain(&self) -> &DMatrix<f64> {
+        &self.k
+    }
+    pub fn filter_gain(&self) -> &DMatrix<f64> {
+        &self.m
+    }
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// The current (posterior) estimate x[k|k] of the last sample.
+    pub fn x_hat(&self) -> &DVector<f64> {
+        &self.x_post
+    }
+
+    /// Set the prior estimate x[k|k-1] of the next sample.
+    pub fn reset(&mut self, x_prior: &DVector<f64>) -> Result<()> {
+        check_vector("x_hat", x_prior, self.x_prior.len())?;
+        self.x_prior.copy_from(x_prior);
+        self.x_post.copy_from(x_prior);
+        Ok(())
+    }
+
+    /// u_ff = Bd^+ (x_ref[k+1] - Ad x_ref[k]).
+    pub fn feedforward(&self, x_ref: &DVector<f64>, x_ref_next: &DVector<f64>) -> DVector<f64> {
+        &self.bd_pinv * (x_ref_next - &self.ad * x_ref)
+    }
+
+    /// One sample: filter update with y, control, and prediction to the next sample.
+    pub fn step(&mut self, y: &DVector<f64>, x_ref: &DVector<f64>, u_ff: &DVector<f64>) -> DVector<f64> {
+        self.x_post = &self.x_prior + &self.m * (y - &self.c * &self.x_prior);
+        let u = u_ff - &self.k * (&self.x_post - x_ref);
+        self.x_prior = &self.ad * &self.x_post + &self.bd * &u;
+        u
+    }
+}

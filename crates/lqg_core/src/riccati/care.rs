@@ -1,0 +1,145 @@
+//! The continuous algebraic Riccati equation
+//! `A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0`, by the matrix sign function of the
+//! balanced Hamiltonian followed by Newton–Kleinman refinement.
+//!
+//! Why the sign function: it needs only LU factorisations (no ordered Schur form, which
+//! nalgebra lacks), it is backward stable enough on a balanced Hamiltonian to land inside the
+//! region of quadratic convergence of Newton's method, and determinant scaling makes it fast
+//! even when the eigenvalues span many decades (the paper's have |lambda| from 50 to 6e4).
+
+use nalgebra::DMatrix;
+
+use super::{
+    diagnose, relative_residual, stable_closed_loop, Problem, RiccatiSolution, Roles, Scaled,
+    SolveInfo, SolveOptions, Standard, Time,
+};
+use crate::error::{NoSolution, Result};
+use crate::linalg;
+
+const MAX_NEWTON_STEPS: usize = 8;
+
+/// Solve the CARE; see the module documentation for the equation.
+pub fn solve_care(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
+    problem.validate(roles)?;
+    let std = Standard::new(problem, roles)?;
+    let scaled = Scaled::new(&std);
+    let n = scaled.a.nrows();
+
+    let mut h = DMatrix::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(&scaled.a);
+    h.view_mut((0, n), (n, n)).copy_from(&(-&scaled.g));
+    h.view_mut((n, 0), (n, n)).copy_from(&(-&scaled.q));
+    h.view_mut((n, n), (n, n)).copy_from(&(-scaled.a.transpose()));
+
+    let (sign, iterations) = linalg::matrix_sign(&h).map_err(|e| {
+        diagnose(
+            Time::Continuous,
+            &std,
+            roles,
+            NoSolution::NotConverged {
+                method: "matrix sign iteration",
+                iterations: e.iterations,
+            },
+        )
+    })?;
+    // The stable invariant subspace span([I; Z]) is the null space of sign(H) + I:
+    // [W12; W22 + I] Z = -[W11 + I; W21], solved in the least-squares sense.
+    let mut lhs = DMatrix::zeros(2 * n, n);
+    let mut rhs = DMatrix::zeros(2 * n, n);
+    lhs.view_mut((0, 0), (n, n)).copy_from(&sign.view((0, n), (n, n)));
+    lhs.view_mut((n, 0), (n, n))
+        .copy_from(&(sign.view((n, n), (n, n)) + DMatrix::identity(n, n)));
+    rhs.view_mut((0, 0), (n, n))
+        .copy_from(&(-(sign.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
+    rhs.view_mut((n, 0), (n, n)).copy_from(&(-sign.view((n, 0), (n, n))));
+    let qr = lhs.qr();
+    let upper = qr.r();
+    let rank_floor = upper.diagonal().amax() * 1e3 * f64::EPSILON * n as f64;
+    let not_stabilising = || {
+        diagnose(
+            Time::Continuous,
+            &std,
+            roles,
+            NoSolution::NotStabilizing { re: f64::NAN, im: f64::NAN },
+        )
+    };
+    if upper.diagonal().iter().any(|d| d.abs() <= rank_floor) {
+        return Err(not_stabilising());
+    }
+    let mut z = upper
+        .solve_upper_triangular(&(qr.q().transpose() * rhs))
+        .ok_or_else(not_stabilising)?;
+    linalg::symmetrize(&mut z);
+
+    let refinement_steps = newton_kleinman(&scaled, &mut z);
+
+    let y = scaled.unscale(&z);
+    let k_standard = std.standard_gain(Time::Continuous, &y, roles)?;
+    let closed_loop_eigenvalues = stable_closed_loop(Time::Continuous, &std, &k_standard, roles)?;
+    let gain = std.original_gain(&k_standard);
+    let x = std.original_solution(y);
+    let relative_residual = relative_residual(Time::Continuous, problem, &x);
+    let condition_estimate = options
+        .condition_estimate
+        .then(|| condition_estimate(&std, &k_standard, &x, problem));
+    Ok(RiccatiSolution {
+        x,
+        gain,
+        closed_loop_eigenvalues,
+        info: SolveInfo {
+            relative_residual,
+            condition_estimate,
+            iterations,
+            refinement_steps,
+        },
+    })
+}
+
+fn residual(s: &Scaled, z: &DMatrix<f64>) -> DMatrix<f64> {
+    let za = z * &s.a;
+    let mut r = za.transpose() + &za - z * &s.g * z + &s.q;
+    linalg::symmetrize(&mut r);
+    r
+}
+
+/// Newton's method on the scaled equation: (A - G Z)' D + D (A - G Z) = -res(Z). Steps that do
+/// not reduce the residual are rejected, so refinement can only improve the solution.
+fn newton_kleinman(s: &Scaled, z: &mut DMatrix<f64>) -> usize {
+    let mut res = residual(s, z);
+    let mut res_norm = res.norm();
+    let mut steps = 0;
+    for _ in 0..MAX_NEWTON_STEPS {
+        let scale = (&*z * &s.a).norm() * 2.0 + (&*z * &s.g * &*z).norm() + s.q.norm();
+        if res_norm <= f64::EPSILON * scale {
+            break;
+        }
+        let closed = &s.a - &s.g * &*z;
+        let Ok(delta) = linalg::lyapunov(&closed, &res) else {
+            break;
+        };
+        let candidate = &*z + delta;
+        let candidate_res = residual(s, &candidate);
+        let candidate_norm = candidate_res.norm();
+        if !(candidate_norm < res_norm) {
+            break;
+        }
+        *z = candidate;
+        res = candidate_res;
+        res_norm = candidate_norm;
+        steps += 1;
+    }
+    steps
+}
+
+/// Byers' condition estimate: (||Q|| + 2||A|| ||X|| + ||G|| ||X||^2) ||Omega^-1|| / ||X||, with
+/// Omega the closed-loop Lyapunov operator and ||Omega^-1|| = ||Omega^-1(I)||.
+fn condition_estimate(std: &Standard, k_standard: &DMatrix<f64>, x: &DMatrix<f64>, p: &Problem) -> f64 {
+    let closed = &std.a - &std.b * k_standard;
+    let n = x.nrows();
+    let Ok(inverse_at_identity) = linalg::lyapunov(&closed, &DMatrix::identity(n, n)) else {
+        return f64::INFINITY;
+    };
+    let x_norm = x.norm().max(f64::MIN_POSITIVE);
+    let numerator = p.q.norm() + 2.0 * p.a.norm() * x_norm + std.g().norm() * x_norm * x_norm;
+    numerator * inverse_at_identity.norm() / x_norm
+}

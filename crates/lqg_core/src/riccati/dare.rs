@@ -1,0 +1,154 @@
+//! The discrete algebraic Riccati equation
+//! `A'XA - E'XE - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0`, by the structure-preserving
+//! doubling algorithm (SDA-1 of Chu, Fan and Lin, 2005) on the balanced problem, followed by
+//! Newton–Hewer refinement.
+//!
+//! Why doubling: it converges quadratically, needs only LU factorisations, does not require A
+//! to be invertible (unlike the symplectic matrix of Laub's method) and keeps the symmetric
+//! structure of the iterates.
+
+use nalgebra::DMatrix;
+
+use super::{
+    diagnose, relative_residual, stable_closed_loop, Problem, RiccatiSolution, Roles, Scaled,
+    SolveInfo, SolveOptions, Standard, Time,
+};
+use crate::error::{NoSolution, Result};
+use crate::linalg;
+
+const MAX_DOUBLING_STEPS: usize = 100;
+const MAX_NEWTON_STEPS: usize = 8;
+
+/// Solve the DARE; see the module documentation for the equation.
+pub fn solve_dare(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
+    problem.validate(roles)?;
+    let std = Standard::new(problem, roles)?;
+    let scaled = Scaled::new(&std);
+
+    let not_converged = |iterations| {
+        diagnose(
+            Time::Discrete,
+            &std,
+            roles,
+            NoSolution::NotConverged {
+                method: "doubling iteration",
+                iterations,
+            },
+        )
+    };
+    let (mut z, iterations) = doubling(&scaled).map_err(|e| not_converged(e.iterations))?;
+
+    let refinement_steps = newton_hewer(&scaled, &mut z);
+
+    let y = scaled.unscale(&z);
+    let k_standard = std.standard_gain(Time::Discrete, &y, roles)?;
+    let closed_loop_eigenvalues = stable_closed_loop(Time::Discrete, &std, &k_standard, roles)?;
+    let gain = std.original_gain(&k_standard);
+    let x = std.original_solution(y);
+    let relative_residual = relative_residual(Time::Discrete, problem, &x);
+    let condition_estimate = options
+        .condition_estimate
+        .then(|| condition_estimate(&std, &k_standard, &x, problem));
+    Ok(RiccatiSolution {
+        x,
+        gain,
+        closed_loop_eigenvalues,
+        info: SolveInfo {
+            relative_residual,
+            condition_estimate,
+            iterations,
+            refinement_steps,
+        },
+    })
+}
+
+/// SDA-1: A <- A (I + G H)^-1 A, G <- G + A (I + G H)^-1 G A', H <- H + A' H (I + G H)^-1 A,
+/// with H -> the stabilising solution of Z = A' Z (I + G Z)^-1 A + Q.
+fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), linalg::NotConverged> {
+    let n = s.a.nrows();
+    let identity = DMatrix::<f64>::identity(n, n);
+    let (mut a, mut g, mut h) = (s.a.clone(), s.g.clone(), s.q.clone());
+    for iteration in 1..=MAX_DOUBLING_STEPS {
+        let w = &identity + &g * &h;
+        let lu = w.lu();
+        let (Some(wa), Some(wg)) = (lu.solve(&a), lu.solve(&g)) else {
+            return Err(linalg::NotConverged { iterations: iteration });
+        };
+        let mut h_next = &h + a.transpose() * &h * &wa;
+        let mut g_next = &g + &a * wg * a.transpose();
+        linalg::symmetrize(&mut h_next);
+        linalg::symmetrize(&mut g_next);
+        let change = linalg::norm1(&(&h_next - &h));
+        let size = linalg::norm1(&h_next);
+        a = &a * wa;
+        g = g_next;
+        h = h_next;
+        if !size.is_finite() {
+            break;
+        }
+        if change <= 1e-14 * size || size == 0.0 {
+            return Ok((h, iteration));
+        }
+    }
+    Err(linalg::NotConverged {
+        iterations: MAX_DOUBLING_STEPS,
+    })
+}
+
+/// The residual of the scaled equation and the gain at Z.
+fn residual(s: &Scaled, r: &DMatrix<f64>, z: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    let bz = s.b.transpose() * z;
+    let mut middle = r + &bz * &s.b;
+    linalg::symmetrize(&mut middle);
+    let k = middle.cholesky()?.solve(&(&bz * &s.a));
+    let aza = s.a.transpose() * z * &s.a;
+    let mut res = aza - z - (bz * &s.a).transpose() * &k + &s.q;
+    linalg::symmetrize(&mut res);
+    Some((res, k))
+}
+
+/// Newton's method on the scaled equation: the Stein equation (A - B K)' D (A - B K) - D = -res.
+fn newton_hewer(s: &Scaled, z: &mut DMatrix<f64>) -> usize {
+    let Some((mut res, mut k)) = residual(s, &s.r, z) else {
+        return 0;
+    };
+    let mut res_norm = res.norm();
+    let mut steps = 0;
+    for _ in 0..MAX_NEWTON_STEPS {
+        let scale = 2.0 * (s.a.transpose() * &*z * &s.a).norm() + z.norm() + s.q.norm();
+        if res_norm <= f64::EPSILON * scale {
+            break;
+        }
+        let closed = &s.a - &s.b * &k;
+        let Ok(delta) = linalg::stein(&closed, &res) else {
+            break;
+        };
+        let candidate = &*z + delta;
+        let Some((candidate_res, candidate_k)) = residual(s, &s.r, &candidate) else {
+            break;
+        };
+        let candidate_norm = candidate_res.norm();
+        if !(candidate_norm < res_norm) {
+            break;
+        }
+        *z = candidate;
+        res = candidate_res;
+        k = candidate_k;
+        res_norm = candidate_norm;
+        steps += 1;
+    }
+    steps
+}
+
+/// Condition estimate as for the CARE, with the closed-loop Stein operator.
+fn condition_estimate(std: &Standard, k_standard: &DMatrix<f64>, x: &DMatrix<f64>, p: &Problem) -> f64 {
+    let closed = &std.a - &std.b * k_standard;
+    let n = x.nrows();
+    let Ok(inverse_at_identity) = linalg::stein(&closed, &DMatrix::identity(n, n)) else {
+        return f64::INFINITY;
+    };
+    let x_norm = x.norm().max(f64::MIN_POSITIVE);
+    let a_norm = p.a.norm();
+    let numerator = p.q.norm() + a_norm * a_norm * x_norm + std.g().norm() * a_norm * a_norm * x_norm * x_norm;
+    numerator * inverse_at_identity.norm() / x_norm
+}

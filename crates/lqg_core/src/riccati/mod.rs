@@ -1,0 +1,422 @@
+//! Stabilising solutions of the continuous (CARE) and discrete (DARE) algebraic Riccati
+//! equations, with an optional cross term `S` and an optional nonsingular descriptor `E`.
+//!
+//! Every problem goes through the same preparation, kept here: the descriptor is removed
+//! (`Y = E' X E` solves the standard equation for `E^-1 A`, `E^-1 B`), the cross term is removed
+//! (`A - B R^-1 S'`, `Q - S R^-1 S'`), and the state is scaled by powers of two chosen to balance
+//! the Hamiltonian (a symplectic diagonal similarity, exact in floating point), then `X` by a
+//! scalar so that the quadratic and constant terms have equal norms. The CARE is then solved by
+//! the matrix sign function (`care.rs`), the DARE by structure-preserving doubling (`dare.rs`);
+//! both finish with Newton refinement in the scaled coordinates and a residual check in the
+//! original ones. When no stabilising solution comes out, `diagnose` says why.
+
+mod care;
+mod dare;
+
+pub use care::solve_care;
+pub use dare::solve_dare;
+
+use nalgebra::{Complex, DMatrix, DVector};
+
+use crate::error::{LqgError, NoSolution, Result};
+use crate::linalg;
+use crate::validate;
+
+/// A stabilising solution with the gain it implies.
+#[derive(Debug, Clone)]
+pub struct RiccatiSolution {
+    /// The stabilising solution X (symmetric).
+    pub x: DMatrix<f64>,
+    /// K = R^-1 (B' X E + S') for the CARE, (R + B' X B)^-1 (B' X A + S') for the DARE.
+    pub gain: DMatrix<f64>,
+    /// Eigenvalues of the closed loop: of the pencil (A - B K, E).
+    pub closed_loop_eigenvalues: Vec<Complex<f64>>,
+    pub info: SolveInfo,
+}
+
+/// How well the equation is solved, for callers who ask.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveInfo {
+    /// ||residual||_F / (sum of the Frobenius norms of the equation's terms).
+    pub relative_residual: f64,
+    /// Estimate of the relative condition number of X (Byers' estimate with the Lyapunov or
+    /// Stein operator's inverse measured at the identity); `None` unless requested.
+    pub condition_estimate: Option<f64>,
+    /// Sign-function or doubling iterations.
+    pub iterations: usize,
+    /// Newton refinement steps taken.
+    pub refinement_steps: usize,
+}
+
+/// Options of a solve.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SolveOptions {
+    /// Also estimate the condition number (one more Lyapunov / Stein solve).
+    pub condition_estimate: bool,
+}
+
+/// The names the caller gave the matrices, for messages.
+#[derive(Debug, Clone, Copy)]
+pub struct Roles {
+    pub a: &'static str,
+    pub b: &'static str,
+    pub q: &'static str,
+    pub r: &'static str,
+    pub s: &'static str,
+    pub e: &'static str,
+}
+
+impl Roles {
+    pub const RICCATI: Roles = Roles {
+        a: "A",
+        b: "B",
+        q: "Q",
+        r: "R",
+        s: "S",
+        e: "E",
+    };
+    pub const REGULATOR: Roles = Roles {
+        s: "N",
+        ..Roles::RICCATI
+    };
+}
+
+/// Borrowed, unvalidated data of a Riccati problem.
+#[derive(Debug, Clone, Copy)]
+pub struct Problem<'a> {
+    pub a: &'a DMatrix<f64>,
+    pub b: &'a DMatrix<f64>,
+    pub q: &'a DMatrix<f64>,
+    pub r: &'a DMatrix<f64>,
+    pub s: Option<&'a DMatrix<f64>>,
+    pub e: Option<&'a DMatrix<f64>>,
+}
+
+impl Problem<'_> {
+    /// Shapes, finiteness, symmetry of Q, definiteness of R; Q need not be semidefinite here
+    /// (SciPy's `solve_*_are` accept any symmetric Q; `lqr` checks it separately).
+    pub fn validate(&self, roles: &Roles) -> Result<(usize, usize)> {
+        let n = validate::square(roles.a, self.a)?;
+        let m = validate::with_rows(roles.b, self.b, n)?;
+        validate::symmetric(roles.q, self.q, n)?;
+        validate::positive_definite(roles.r, self.r, m)?;
+        if let Some(s) = self.s {
+            validate::shape(roles.s, s, n, m)?;
+        }
+        if let Some(e) = self.e {
+            validate::shape(roles.e, e, n, n)?;
+        }
+        Ok((n, m))
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Time {
+    Continuous,
+    Discrete,
+}
+
+/// The problem without descriptor and cross term: A, B are `E^-1 A - E^-1 B R^-1 S'` and
+/// `E^-1 B`, Q is `Q - S R^-1 S'`; the solution Y of this problem gives X = E^-T Y E^-1.
+pub(crate) struct Standard {
+    pub a: DMatrix<f64>,
+    pub b: DMatrix<f64>,
+    pub q: DMatrix<f64>,
+    pub r: DMatrix<f64>,
+    pub r_inverse: DMatrix<f64>,
+    /// R^-1 S', added to the gain of the standard problem.
+    pub cross_gain: Option<DMatrix<f64>>,
+    pub e_inverse: Option<DMatrix<f64>>,
+}
+
+impl Standard {
+    pub fn new(p: &Problem, roles: &Roles) -> Result<Self> {
+        let e_inverse = match p.e {
+            Some(e) => Some(
+                linalg::inverse_and_log_det(e)
+                    .ok_or(LqgError::Singular { name: roles.e })?
+                    .0,
+            ),
+            None => None,
+        };
+        let (mut a, b) = match &e_inverse {
+            Some(ei) => (ei * p.a, ei * p.b),
+            None => (p.a.clone(), p.b.clone()),
+        };
+        let r_inverse = p
+            .r
+            .clone()
+            .cholesky()
+            .ok_or(LqgError::NotPositiveDefinite { name: roles.r })?
+            .inverse();
+        let mut q = p.q.clone();
+        let cross_gain = p.s.map(|s| {
+            let k = &r_inverse * s.transpose();
+            a -= &b * &k;
+            q -= s * &k;
+            k
+        });
+        linalg::symmetrize(&mut q);
+        Ok(Standard {
+            a,
+            b,
+            q,
+            r: p.r.clone(),
+            r_inverse,
+            cross_gain,
+            e_inverse,
+        })
+    }
+
+    pub fn g(&self) -> DMatrix<f64> {
+        let mut g = &self.b * &self.r_inverse * self.b.transpose();
+        linalg::symmetrize(&mut g);
+        g
+    }
+
+    /// The gain of the standard problem from its solution Y (the closed loop is A - B K there).
+    pub fn standard_gain(&self, time: Time, y: &DMatrix<f64>, roles: &Roles) -> Result<DMatrix<f64>> {
+        let by = self.b.transpose() * y;
+        let k = match time {
+            Time::Continuous => &self.r_inverse * by,
+            Time::Discrete => {
+                let mut denominator = &self.r + &by * &self.b;
+                linalg::symmetrize(&mut denominator);
+                let Some(chol) = denominator.cholesky() else {
+                    let fallback = NoSolution::NotStabilizing { re: f64::NAN, im: f64::NAN };
+                    return Err(diagnose(time, self, roles, fallback));
+                };
+                chol.solve(&(by * &self.a))
+            }
+        };
+        Ok(k)
+    }
+
+    /// The gain of the original problem: the standard gain plus R^-1 S'.
+    pub fn original_gain(&self, k_standard: &DMatrix<f64>) -> DMatrix<f64> {
+        match &self.cross_gain {
+            Some(cross) => k_standard + cross,
+            None => k_standard.clone(),
+        }
+    }
+
+    /// X = E^-T Y E^-1.
+    pub fn original_solution(&self, y: DMatrix<f64>) -> DMatrix<f64> {
+        let mut x = match &self.e_inverse {
+            Some(ei) => ei.transpose() * y * ei,
+            None => y,
+        };
+        linalg::symmetrize(&mut x);
+        x
+    }
+}
+
+/// The standard problem scaled for the iteration: A^ = D^-1 A D, B^ = D^-1 B, Q^ = D Q D / alpha,
+/// R^ = R / alpha, whose solution Z gives Y = alpha D^-1 Z D^-1.
+pub(crate) struct Scaled {
+    pub a: DMatrix<f64>,
+    pub b: DMatrix<f64>,
+    pub q: DMatrix<f64>,
+    pub r: DMatrix<f64>,
+    pub g: DMatrix<f64>,
+    pub d: DVector<f64>,
+    pub alpha: f64,
+}
+
+impl Scaled {
+    pub fn new(std: &Standard) -> Self {
+        let g = std.g();
+        let d = balance(&std.a, &g, &std.q);
+        let n = d.len();
+        let a = DMatrix::from_fn(n, n, |i, j| std.a[(i, j)] * d[j] / d[i]);
+        let b = DMatrix::from_fn(n, std.b.ncols(), |i, j| std.b[(i, j)] / d[i]);
+        let q = DMatrix::from_fn(n, n, |i, j| std.q[(i, j)] * d[i] * d[j]);
+        let g = DMatrix::from_fn(n, n, |i, j| g[(i, j)] / (d[i] * d[j]));
+        let (q_norm, g_norm) = (q.norm(), g.norm());
+        let alpha = if q_norm > 0.0 && g_norm > 0.0 {
+            (q_norm / g_norm).sqrt()
+        } else {
+            1.0
+        };
+        Scaled {
+            a,
+            b,
+            q: q / alpha,
+            r: &std.r / alpha,
+            g: g * alpha,
+            d,
+            alpha,
+        }
+    }
+
+    pub fn unscale(&self, z: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = self.d.len();
+        DMatrix::from_fn(n, n, |i, j| self.alpha * z[(i, j)] / (self.d[i] * self.d[j]))
+    }
+}
+
+/// Powers of two d_i such that the symplectic similarity diag(D^-1, D) balances the rows and
+/// columns of the Hamiltonian [[A, -G], [-Q, -A']] (paired indices i and n + i scale together).
+fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> DVector<f64> {
+    let n = a.nrows();
+    let mut d = DVector::from_element(n, 1.0);
+    for _sweep in 0..40 {
+        let mut changed = false;
+        for i in 0..n {
+            let mut up = 0.0;
+            let mut down = 0.0;
+            for k in 0..n {
+                if k != i {
+                    up += a[(k, i)].abs() * d[i] / d[k];
+                    down += a[(i, k)].abs() * d[k] / d[i];
+                }
+                up += q[(i, k)].abs() * d[i] * d[k];
+                down += g[(i, k)].abs() / (d[i] * d[k]);
+            }
+            if up == 0.0 || down == 0.0 || !(up.is_finite() && down.is_finite()) {
+                continue;
+            }
+            let exponent = (0.5 * (down / up).log2()).round();
+            // Only move by a factor >= 4 at a time, which guarantees termination.
+            if exponent.abs() >= 2.0 {
+                d[i] *= exponent.exp2();
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    d
+}
+
+/// Relative residual of the original equation, and its terms' norms.
+pub(crate) fn relative_residual(time: Time, p: &Problem, x: &DMatrix<f64>) -> f64 {
+    let e = p.e.cloned().unwrap_or_else(|| DMatrix::identity(x.nrows(), x.ncols()));
+    let (t1, t2, coupling, middle) = match time {
+        Time::Continuous => {
+            let xe = x * &e;
+            (
+                p.a.transpose() * &xe,
+                xe.transpose() * p.a,
+                e.transpose() * x * p.b,
+                p.r.clone(),
+            )
+        }
+        Time::Discrete => (
+            p.a.transpose() * x * p.a,
+            e.transpose() * x * &e,
+            p.a.transpose() * x * p.b,
+            p.r + p.b.transpose() * x * p.b,
+        ),
+    };
+    let coupling = match p.s {
+        Some(s) => coupling + s,
+        None => coupling,
+    };
+    let t3 = match middle.clone().cholesky() {
+        Some(chol) => &coupling * chol.solve(&coupling.transpose()),
+        None => return f64::INFINITY,
+    };
+    let residual = match time {
+        Time::Continuous => &t1 + &t2 - &t3 + p.q,
+        Time::Discrete => &t1 - &t2 - &t3 + p.q,
+    };
+    let scale = t1.norm() + t2.norm() + t3.norm() + p.q.norm();
+    if scale == 0.0 {
+        residual.norm()
+    } else {
+        residual.norm() / scale
+    }
+}
+
+/// Why no stabilising solution came out: a structural cause when one is found, else `fallback`.
+pub(crate) fn diagnose(time: Time, std: &Standard, roles: &Roles, fallback: NoSolution) -> LqgError {
+    const RANK_TOLERANCE: f64 = 1e-9;
+    let n = std.a.nrows();
+    let marginal = |lambda: &Complex<f64>| match time {
+        Time::Continuous => lambda.re >= -1e-9 * (1.0 + lambda.norm()),
+        Time::Discrete => lambda.norm() >= 1.0 - 1e-9,
+    };
+    let open_loop = linalg::eigenvalues(&std.a);
+    for lambda in open_loop.iter().filter(|l| marginal(l)) {
+        if linalg::pbh_ratio(&std.a, &std.b, *lambda, true) <= RANK_TOLERANCE {
+            return NoSolution::NotStabilizable {
+                a: roles.a,
+                b: roles.b,
+                re: lambda.re,
+                im: lambda.im,
+            }
+            .into();
+        }
+    }
+    let q_semidefinite = linalg::smallest_symmetric_eigenvalue(&std.q)
+        >= -100.0 * n as f64 * f64::EPSILON * linalg::norm1(&std.q);
+    if q_semidefinite {
+        for lambda in open_loop.iter().filter(|l| marginal(l)) {
+            if linalg::pbh_ratio(&std.a, &std.q, *lambda, false) <= RANK_TOLERANCE {
+                return NoSolution::NotDetectable {
+                    q: roles.q,
+                    a: roles.a,
+                    re: lambda.re,
+                    im: lambda.im,
+                }
+                .into();
+            }
+        }
+    }
+    let g = std.g();
+    match time {
+        Time::Continuous => {
+            let mut h = DMatrix::zeros(2 * n, 2 * n);
+            h.view_mut((0, 0), (n, n)).copy_from(&std.a);
+            h.view_mut((0, n), (n, n)).copy_from(&(-&g));
+            h.view_mut((n, 0), (n, n)).copy_from(&(-&std.q));
+            h.view_mut((n, n), (n, n)).copy_from(&(-std.a.transpose()));
+            let scale = linalg::norm1(&h).max(f64::MIN_POSITIVE);
+            if let Some(l) = linalg::eigenvalues(&h)
+                .into_iter()
+                .find(|l| l.re.abs() <= 1e-8 * scale)
+            {
+                return NoSolution::ImaginaryAxis { re: l.re, im: l.im }.into();
+            }
+        }
+        Time::Discrete => {
+            if let Some((ai, _)) = linalg::inverse_and_log_det(&std.a) {
+                let ait = ai.transpose();
+                let mut s = DMatrix::zeros(2 * n, 2 * n);
+                s.view_mut((0, 0), (n, n)).copy_from(&(&std.a + &g * &ait * &std.q));
+                s.view_mut((0, n), (n, n)).copy_from(&(-(&g * &ait)));
+                s.view_mut((n, 0), (n, n)).copy_from(&(-(&ait * &std.q)));
+                s.view_mut((n, n), (n, n)).copy_from(&ait);
+                if let Some(l) = linalg::eigenvalues(&s)
+                    .into_iter()
+                    .find(|l| (l.norm() - 1.0).abs() <= 1e-8)
+                {
+                    return NoSolution::UnitCircle { modulus: l.norm() }.into();
+                }
+            }
+        }
+    }
+    fallback.into()
+}
+
+/// The closed-loop eigenvalues of the standard problem, or the error if one is not stable.
+pub(crate) fn stable_closed_loop(
+    time: Time,
+    std: &Standard,
+    k_standard: &DMatrix<f64>,
+    roles: &Roles,
+) -> Result<Vec<Complex<f64>>> {
+    let closed = &std.a - &std.b * k_standard;
+    let eigenvalues = linalg::eigenvalues(&closed);
+    let unstable = eigenvalues.iter().find(|l| match time {
+        Time::Continuous => l.re >= 0.0,
+        Time::Discrete => l.norm() >= 1.0,
+    });
+    if eigenvalues.is_empty() || unstable.is_some() {
+        let (re, im) = unstable.map_or((f64::NAN, f64::NAN), |l| (l.re, l.im));
+        return Err(diagnose(time, std, roles, NoSolution::NotStabilizing { re, im }));
+    }
+    Ok(eigenvalues)
+}

@@ -1,0 +1,124 @@
+//! Input checks shared by every public entry point of the crate: shapes, finiteness, symmetry
+//! and definiteness. Each check names the offending argument as the caller spelled it.
+
+use nalgebra::DMatrix;
+
+use crate::error::{LqgError, Result};
+
+/// Relative tolerance of the symmetry test, as SciPy's: `|M - M'|_1 <= 100 eps |M|_1`.
+const SYMMETRY_TOLERANCE: f64 = 100.0 * f64::EPSILON;
+
+pub fn finite(name: &'static str, m: &DMatrix<f64>) -> Result<()> {
+    for col in 0..m.ncols() {
+        for row in 0..m.nrows() {
+            let value = m[(row, col)];
+            if !value.is_finite() {
+                return Err(LqgError::NonFinite {
+                    name,
+                    row,
+                    col,
+                    value,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+pub fn shape(name: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
+    if m.nrows() != rows || m.ncols() != cols {
+        return Err(LqgError::Shape {
+            name,
+            expected: format!("({rows}, {cols})"),
+            rows: m.nrows(),
+            cols: m.ncols(),
+        });
+    }
+    finite(name, m)
+}
+
+/// A finite square matrix with at least one row; returns its order.
+pub fn square(name: &'static str, m: &DMatrix<f64>) -> Result<usize> {
+    if m.nrows() != m.ncols() || m.nrows() == 0 {
+        return Err(LqgError::Shape {
+            name,
+            expected: "(n, n) with n >= 1".to_string(),
+            rows: m.nrows(),
+            cols: m.ncols(),
+        });
+    }
+    finite(name, m)?;
+    Ok(m.nrows())
+}
+
+/// A finite matrix with `rows` rows and at least one column; returns its column count.
+pub fn with_rows(name: &'static str, m: &DMatrix<f64>, rows: usize) -> Result<usize> {
+    if m.nrows() != rows || m.ncols() == 0 {
+        return Err(LqgError::Shape {
+            name,
+            expected: format!("({rows}, m) with m >= 1"),
+            rows: m.nrows(),
+            cols: m.ncols(),
+        });
+    }
+    finite(name, m)?;
+    Ok(m.ncols())
+}
+
+pub fn symmetric(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
+    shape(name, m, n, n)?;
+    let norm = crate::linalg::norm1(m);
+    let asymmetry = crate::linalg::norm1(&(m - m.transpose()));
+    if asymmetry > SYMMETRY_TOLERANCE * norm {
+        let (mut row, mut col, mut difference) = (0, 0, 0.0_f64);
+        for j in 0..n {
+            for i in 0..n {
+                let d = m[(i, j)] - m[(j, i)];
+                if d.abs() > difference.abs() {
+                    (row, col, difference) = (i, j, d);
+                }
+            }
+        }
+        return Err(LqgError::NotSymmetric {
+            name,
+            row,
+            col,
+            difference,
+        });
+    }
+    Ok(())
+}
+
+pub fn positive_definite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
+    symmetric(name, m, n)?;
+    let smallest = crate::linalg::smallest_symmetric_eigenvalue(m);
+    // Cholesky alone accepts matrices that are singular to working precision.
+    let scale = crate::linalg::norm1(m);
+    if m.clone().cholesky().is_none() || smallest <= n as f64 * f64::EPSILON * scale {
+        return Err(LqgError::NotPositiveDefinite { name });
+    }
+    Ok(())
+}
+
+pub fn positive_semidefinite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
+    symmetric(name, m, n)?;
+    let smallest = crate::linalg::smallest_symmetric_eigenvalue(m);
+    let scale = crate::linalg::norm1(m);
+    if smallest < -100.0 * n as f64 * f64::EPSILON * scale {
+        return Err(LqgError::NotPositiveSemidefinite {
+            name,
+            min_eigenvalue: smallest,
+        });
+    }
+    Ok(())
+}
+
+pub fn positive_scalar(name: &'static str, value: f64) -> Result<()> {
+    if !(value.is_finite() && value > 0.0) {
+        return Err(LqgError::InvalidArgument {
+            name,
+            message: format!("must be a finite positive number, got {value}"),
+        });
+    }
+    Ok(())
+}
