@@ -21,7 +21,9 @@ fn python_exception(py: Python<'_>, class_name: &str, message: String) -> PyErr 
 
 pub fn lqg_error(py: Python<'_>, error: LqgError) -> PyErr {
     match error {
-        LqgError::NoStabilizingSolution(_) => python_exception(py, "RiccatiError", error.to_string()),
+        LqgError::NoStabilizingSolution(_) => {
+            python_exception(py, "RiccatiError", error.to_string())
+        }
         other => PyValueError::new_err(other.to_string()),
     }
 }

@@ -64,7 +64,12 @@ fn info_dict<'py>(py: Python<'py>, info: &core::SolveInfo) -> PyResult<Bound<'py
     Ok(d)
 }
 
-type SolutionTuple<'py> = (PyMatrix<'py>, PyMatrix<'py>, PyComplexVector<'py>, Bound<'py, PyDict>);
+type SolutionTuple<'py> = (
+    PyMatrix<'py>,
+    PyMatrix<'py>,
+    PyComplexVector<'py>,
+    Bound<'py, PyDict>,
+);
 
 fn solution_tuple<'py>(py: Python<'py>, s: core::RiccatiSolution) -> PyResult<SolutionTuple<'py>> {
     Ok((
@@ -87,12 +92,23 @@ fn riccati<'py>(
     e: Option<Matrix<'py>>,
     condition: bool,
 ) -> PyResult<SolutionTuple<'py>> {
-    let (a, b, q, r, s, e) = (matrix(&a), matrix(&b), matrix(&q), matrix(&r), optional(&s), optional(&e));
+    let (a, b, q, r, s, e) = (
+        matrix(&a),
+        matrix(&b),
+        matrix(&q),
+        matrix(&r),
+        optional(&s),
+        optional(&e),
+    );
     let options = core::SolveOptions {
         condition_estimate: condition,
     };
     let solution = solve(py, a.nrows(), || {
-        let solver = if discrete { core::solve_dare } else { core::solve_care };
+        let solver = if discrete {
+            core::solve_dare
+        } else {
+            core::solve_care
+        };
         solver(&a, &b, &q, &r, s.as_ref(), e.as_ref(), &options)
     })
     .py_result(py)?;
@@ -198,12 +214,25 @@ fn lqe<'py>(
     v: Matrix<'py>,
     n: Option<Matrix<'py>>,
 ) -> PyResult<GainTuple<'py>> {
-    let (a, g, c, w, v, n) = (matrix(&a), matrix(&g), matrix(&c), matrix(&w), matrix(&v), optional(&n));
+    let (a, g, c, w, v, n) = (
+        matrix(&a),
+        matrix(&g),
+        matrix(&c),
+        matrix(&w),
+        matrix(&v),
+        optional(&n),
+    );
     let gain = solve(py, a.nrows(), || core::lqe(&a, &g, &c, &w, &v, n.as_ref())).py_result(py)?;
     Ok(gain_tuple(py, gain))
 }
 
-type EstimatorTuple<'py> = (PyMatrix<'py>, PyMatrix<'py>, PyMatrix<'py>, PyMatrix<'py>, PyComplexVector<'py>);
+type EstimatorTuple<'py> = (
+    PyMatrix<'py>,
+    PyMatrix<'py>,
+    PyMatrix<'py>,
+    PyMatrix<'py>,
+    PyComplexVector<'py>,
+);
 
 /// (filter gain M, predictor gain L, prior P, posterior covariance, eig(A - L C)).
 #[pyfunction]
@@ -217,7 +246,14 @@ fn dlqe<'py>(
     v: Matrix<'py>,
     n: Option<Matrix<'py>>,
 ) -> PyResult<EstimatorTuple<'py>> {
-    let (a, g, c, w, v, n) = (matrix(&a), matrix(&g), matrix(&c), matrix(&w), matrix(&v), optional(&n));
+    let (a, g, c, w, v, n) = (
+        matrix(&a),
+        matrix(&g),
+        matrix(&c),
+        matrix(&w),
+        matrix(&v),
+        optional(&n),
+    );
     let e = solve(py, a.nrows(), || core::dlqe(&a, &g, &c, &w, &v, n.as_ref())).py_result(py)?;
     Ok((
         to_numpy(py, &e.filter_gain),
@@ -241,19 +277,39 @@ fn lqi<'py>(
     n: Option<Matrix<'py>>,
     dt: Option<f64>,
 ) -> PyResult<GainTuple<'py>> {
-    let (a, b, c, q, r, n) = (matrix(&a), matrix(&b), matrix(&c), matrix(&q), matrix(&r), optional(&n));
-    let gain = solve(py, a.nrows(), || core::lqi(&a, &b, &c, &q, &r, n.as_ref(), dt)).py_result(py)?;
+    let (a, b, c, q, r, n) = (
+        matrix(&a),
+        matrix(&b),
+        matrix(&c),
+        matrix(&q),
+        matrix(&r),
+        optional(&n),
+    );
+    let gain = solve(py, a.nrows(), || {
+        core::lqi(&a, &b, &c, &q, &r, n.as_ref(), dt)
+    })
+    .py_result(py)?;
     Ok(gain_tuple(py, gain))
 }
 
 #[pyfunction]
-fn c2d<'py>(py: Python<'py>, a: Matrix<'py>, b: Matrix<'py>, dt: f64) -> PyResult<(PyMatrix<'py>, PyMatrix<'py>)> {
+fn c2d<'py>(
+    py: Python<'py>,
+    a: Matrix<'py>,
+    b: Matrix<'py>,
+    dt: f64,
+) -> PyResult<(PyMatrix<'py>, PyMatrix<'py>)> {
     let (ad, bd) = core::c2d(&matrix(&a), &matrix(&b), dt).py_result(py)?;
     Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
 }
 
 #[pyfunction]
-fn c2d_noise<'py>(py: Python<'py>, a: Matrix<'py>, w: Matrix<'py>, dt: f64) -> PyResult<PyMatrix<'py>> {
+fn c2d_noise<'py>(
+    py: Python<'py>,
+    a: Matrix<'py>,
+    w: Matrix<'py>,
+    dt: f64,
+) -> PyResult<PyMatrix<'py>> {
     let wd = core::c2d_noise(&matrix(&a), &matrix(&w), dt).py_result(py)?;
     Ok(to_numpy(py, &wd))
 }
@@ -296,7 +352,11 @@ impl PyKalmanFilter {
         self.inner.predict(&vector(&u)).py_result(py)
     }
 
-    fn update<'py>(&mut self, py: Python<'py>, y: PyReadonlyArray1<'py, f64>) -> PyResult<PyVector<'py>> {
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        y: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<PyVector<'py>> {
         let innovation = self.inner.update(&vector(&y)).py_result(py)?;
         Ok(vector_to_numpy(py, &innovation))
     }

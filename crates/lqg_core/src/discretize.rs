@@ -30,7 +30,9 @@ pub fn c2d_noise(a: &DMatrix<f64>, w: &DMatrix<f64>, dt: f64) -> Result<DMatrix<
     let mut block = DMatrix::zeros(2 * n, 2 * n);
     block.view_mut((0, 0), (n, n)).copy_from(&(-a * dt));
     block.view_mut((0, n), (n, n)).copy_from(&(w * dt));
-    block.view_mut((n, n), (n, n)).copy_from(&(a.transpose() * dt));
+    block
+        .view_mut((n, n), (n, n))
+        .copy_from(&(a.transpose() * dt));
     let e = block.exp();
     let phi_t = e.view((n, n), (n, n));
     let mut wd = phi_t.transpose() * e.view((0, n), (n, n));

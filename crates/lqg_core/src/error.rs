@@ -28,10 +28,14 @@ pub enum NoSolution {
         im: f64,
     },
     /// The Hamiltonian matrix has eigenvalues on (or numerically on) the imaginary axis.
-    #[error("the Hamiltonian matrix has an eigenvalue on the imaginary axis ({re:+.3e}{im:+.6e}i)")]
+    #[error(
+        "the Hamiltonian matrix has an eigenvalue on the imaginary axis ({re:+.3e}{im:+.6e}i)"
+    )]
     ImaginaryAxis { re: f64, im: f64 },
     /// The symplectic pencil has eigenvalues on (or numerically on) the unit circle.
-    #[error("the symplectic pencil has an eigenvalue on the unit circle (|lambda| = {modulus:.12})")]
+    #[error(
+        "the symplectic pencil has an eigenvalue on the unit circle (|lambda| = {modulus:.12})"
+    )]
     UnitCircle { modulus: f64 },
     /// The iteration did not converge and no structural cause was found.
     #[error("the {method} did not converge in {iterations} iterations")]
@@ -40,7 +44,9 @@ pub enum NoSolution {
         iterations: usize,
     },
     /// A solution was computed but does not stabilise the closed loop.
-    #[error("the computed solution is not stabilising (closed-loop eigenvalue {re:+.6e}{im:+.6e}i)")]
+    #[error(
+        "the computed solution is not stabilising (closed-loop eigenvalue {re:+.6e}{im:+.6e}i)"
+    )]
     NotStabilizing { re: f64, im: f64 },
 }
 
@@ -61,7 +67,9 @@ pub enum LqgError {
         col: usize,
         value: f64,
     },
-    #[error("{name} is not symmetric: {name}[{row}, {col}] - {name}[{col}, {row}] = {difference:e}")]
+    #[error(
+        "{name} is not symmetric: {name}[{row}, {col}] - {name}[{col}, {row}] = {difference:e}"
+    )]
     NotSymmetric {
         name: &'static str,
         row: usize,

@@ -146,7 +146,13 @@ impl Dual {
 fn estimator_error(e: LqgError) -> LqgError {
     match e {
         LqgError::NoStabilizingSolution(NoSolution::NotStabilizable { re, im, .. }) => {
-            NoSolution::NotDetectable { q: "C", a: "A", re, im }.into()
+            NoSolution::NotDetectable {
+                q: "C",
+                a: "A",
+                re,
+                im,
+            }
+            .into()
         }
         LqgError::NoStabilizingSolution(NoSolution::NotDetectable { re, im, .. }) => {
             NoSolution::NotStabilizable {
@@ -266,7 +272,8 @@ pub fn lqi(
         }
         Some(dt) => {
             validate::positive_scalar("dt", dt)?;
-            aa.view_mut((order, 0), (outputs, order)).copy_from(&(-c * dt));
+            aa.view_mut((order, 0), (outputs, order))
+                .copy_from(&(-c * dt));
             aa.view_mut((order, order), (outputs, outputs))
                 .fill_with_identity();
             dlqr(&aa, &ba, q, r, n)

@@ -95,7 +95,15 @@ impl KalmanFilter {
                 crate::gains::dlqe(&a, &identity, &c, &w, &v, None)?.prior_covariance
             }
         };
-        Ok(KalmanFilter { a, b, c, w, v, x, p })
+        Ok(KalmanFilter {
+            a,
+            b,
+            c,
+            w,
+            v,
+            x,
+            p,
+        })
     }
 
     pub fn x(&self) -> &DVector<f64> {
@@ -166,7 +174,15 @@ impl<const N: usize, const M: usize, const P: usize> FixedKalmanFilter<N, M, P> 
         )?;
         validate::positive_semidefinite("P0", &DMatrix::from_column_slice(N, N, p0.as_slice()), N)?;
         vector("x0", &DVector::from_column_slice(x0.as_slice()), N)?;
-        Ok(FixedKalmanFilter { a, b, c, w, v, x: x0, p: p0 })
+        Ok(FixedKalmanFilter {
+            a,
+            b,
+            c,
+            w,
+            v,
+            x: x0,
+            p: p0,
+        })
     }
 
     #[inline]
@@ -252,4 +268,3 @@ impl SteadyStateKalmanFilter {
         Ok(innovation)
     }
 }
-

@@ -28,7 +28,10 @@ pub fn symmetrize(m: &mut DMatrix<f64>) {
 pub fn smallest_symmetric_eigenvalue(m: &DMatrix<f64>) -> f64 {
     let mut s = m.clone();
     symmetrize(&mut s);
-    s.symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min)
+    s.symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Inverse and log |det| of a square matrix, or `None` when it is singular to working precision.
@@ -48,7 +51,10 @@ pub fn inverse_and_log_det(m: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64)> {
         log_det += d.ln();
     }
     let inverse = lu.try_inverse()?;
-    inverse.iter().all(|v| v.is_finite()).then_some((inverse, log_det))
+    inverse
+        .iter()
+        .all(|v| v.is_finite())
+        .then_some((inverse, log_det))
 }
 
 /// Outcome of an iteration that can fail without a structural explanation.
@@ -68,7 +74,9 @@ pub fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), NotConverg
     let mut scaling = true;
     for iteration in 1..=MAX_SIGN_ITERATIONS {
         let Some((inverse, log_det)) = inverse_and_log_det(&z) else {
-            return Err(NotConverged { iterations: iteration });
+            return Err(NotConverged {
+                iterations: iteration,
+            });
         };
         let c = if scaling { (-log_det / n).exp() } else { 1.0 };
         let next = (&z * (0.5 * c)) + (inverse * (0.5 / c));
@@ -100,7 +108,9 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotC
     let mut scaling = true;
     for iteration in 1..=MAX_SIGN_ITERATIONS {
         let Some((inverse, log_det)) = inverse_and_log_det(&fk) else {
-            return Err(NotConverged { iterations: iteration });
+            return Err(NotConverged {
+                iterations: iteration,
+            });
         };
         let s = if scaling { (-log_det / n).exp() } else { 1.0 };
         let next_f = (&fk * (0.5 * s)) + (&inverse * (0.5 / s));
@@ -156,11 +166,20 @@ pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
 
 /// Smallest singular value of [A - lambda I, B] relative to its largest (by_columns = true),
 /// or of [A - lambda I; B] (by_columns = false): the PBH test of reachability / observability.
-pub fn pbh_ratio(a: &DMatrix<f64>, b: &DMatrix<f64>, lambda: Complex<f64>, by_columns: bool) -> f64 {
+pub fn pbh_ratio(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    lambda: Complex<f64>,
+    by_columns: bool,
+) -> f64 {
     let n = a.nrows();
     let shifted = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| {
         let v = Complex::new(a[(i, j)], 0.0);
-        if i == j { v - lambda } else { v }
+        if i == j {
+            v - lambda
+        } else {
+            v
+        }
     });
     let other = b.map(|v| Complex::new(v, 0.0));
     let stacked = if by_columns {
@@ -180,7 +199,11 @@ pub fn pbh_ratio(a: &DMatrix<f64>, b: &DMatrix<f64>, lambda: Complex<f64>, by_co
             let largest = values.iter().copied().fold(0.0, f64::max);
             // min(rows, cols) = n singular values; the rank is full when the n-th is nonzero.
             let smallest = values.iter().copied().fold(f64::INFINITY, f64::min);
-            if largest > 0.0 { smallest / largest } else { 0.0 }
+            if largest > 0.0 {
+                smallest / largest
+            } else {
+                0.0
+            }
         }
         None => f64::NAN,
     }
@@ -210,7 +233,8 @@ mod tests {
     fn sign_of_diagonal_matrix() {
         let h = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1e4, 3.0, -0.5, 2e-3]));
         let (s, _) = matrix_sign(&h).unwrap();
-        let expected = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1.0, 1.0, -1.0, 1.0]));
+        let expected =
+            DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1.0, 1.0, -1.0, 1.0]));
         assert!((s - expected).norm() < 1e-13);
     }
 }

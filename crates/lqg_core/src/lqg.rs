@@ -251,7 +251,12 @@ impl DiscreteLqg {
     }
 
     /// One sample: filter update with y, control, and prediction to the next sample.
-    pub fn step(&mut self, y: &DVector<f64>, x_ref: &DVector<f64>, u_ff: &DVector<f64>) -> DVector<f64> {
+    pub fn step(
+        &mut self,
+        y: &DVector<f64>,
+        x_ref: &DVector<f64>,
+        u_ff: &DVector<f64>,
+    ) -> DVector<f64> {
         self.x_post = &self.x_prior + &self.m * (y - &self.c * &self.x_prior);
         let u = u_ff - &self.k * (&self.x_post - x_ref);
         self.x_prior = &self.ad * &self.x_post + &self.bd * &u;

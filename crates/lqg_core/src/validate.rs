@@ -91,10 +91,14 @@ pub fn symmetric(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
 
 pub fn positive_definite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
     symmetric(name, m, n)?;
-    let smallest = crate::linalg::smallest_symmetric_eigenvalue(m);
-    // Cholesky alone accepts matrices that are singular to working precision.
+    // Cholesky alone accepts matrices that are singular to working precision: also require
+    // every pivot to stand clear of the rounding level.
     let scale = crate::linalg::norm1(m);
-    if m.clone().cholesky().is_none() || smallest <= n as f64 * f64::EPSILON * scale {
+    let Some(chol) = m.clone().cholesky() else {
+        return Err(LqgError::NotPositiveDefinite { name });
+    };
+    let l = chol.l_dirty();
+    if (0..n).any(|i| l[(i, i)] * l[(i, i)] <= n as f64 * f64::EPSILON * scale) {
         return Err(LqgError::NotPositiveDefinite { name });
     }
     Ok(())
@@ -102,6 +106,9 @@ pub fn positive_definite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Resu
 
 pub fn positive_semidefinite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
     symmetric(name, m, n)?;
+    if m.clone().cholesky().is_some() {
+        return Ok(());
+    }
     let smallest = crate::linalg::smallest_symmetric_eigenvalue(m);
     let scale = crate::linalg::norm1(m);
     if smallest < -100.0 * n as f64 * f64::EPSILON * scale {

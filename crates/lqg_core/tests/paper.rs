@@ -37,7 +37,11 @@ fn paper_regulator_gain_matches_print() {
     let printed = [[386.30, 7.06], [386.30, 7.06], [446.21, 4.46]];
     for j in 0..3 {
         for col in 0..6 {
-            let expected = if col / 2 == j { printed[j][col % 2] } else { 0.0 };
+            let expected = if col / 2 == j {
+                printed[j][col % 2]
+            } else {
+                0.0
+            };
             assert!(
                 (k[(j, col)] - expected).abs() < 0.005,
                 "K[{j},{col}] = {} vs printed {expected}",
@@ -52,13 +56,19 @@ fn paper_estimator_gain_matches_print_except_boom_first_entry() {
     let (a, _, c) = paper_model();
     let w = diag(&[0.1; 6]);
     let v = diag(&[0.02; 3]);
-    let l = lqe(&a, &DMatrix::identity(6, 6), &c, &w, &v, None).unwrap().gain;
+    let l = lqe(&a, &DMatrix::identity(6, 6), &c, &w, &v, None)
+        .unwrap()
+        .gain;
     // Printed: 0.0651 (boom; the exact value is 0.0642), 0.0626, 0.0625 and -2.4979, -2.4980, -2.4980.
     let expected = [[0.0642, -2.4979], [0.0626, -2.4980], [0.0625, -2.4980]];
     for j in 0..3 {
         for (i, value) in expected[j].iter().enumerate() {
             let got = l[(2 * j + i, j)];
-            assert!((got - value).abs() < 5e-5, "L[{},{j}] = {got} vs {value}", 2 * j + i);
+            assert!(
+                (got - value).abs() < 5e-5,
+                "L[{},{j}] = {got} vs {value}",
+                2 * j + i
+            );
         }
     }
 }
@@ -68,7 +78,14 @@ fn double_integrator_closed_form() {
     // x'' = u, Q = I, R = 1: K = [1, sqrt(3)], X = [[sqrt(3), 1], [1, sqrt(3)]].
     let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
     let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
-    let g = lqr(&a, &b, &DMatrix::identity(2, 2), &DMatrix::identity(1, 1), None).unwrap();
+    let g = lqr(
+        &a,
+        &b,
+        &DMatrix::identity(2, 2),
+        &DMatrix::identity(1, 1),
+        None,
+    )
+    .unwrap();
     let s3 = 3f64.sqrt();
     assert!((g.gain[(0, 0)] - 1.0).abs() < 1e-14);
     assert!((g.gain[(0, 1)] - s3).abs() < 1e-14);
@@ -81,16 +98,32 @@ fn scalar_care_and_dare_closed_forms() {
     // 2 a x - b^2 x^2 / r + q = 0  =>  x = r (a + sqrt(a^2 + b^2 q / r)) / b^2.
     let (a, b, q, r) = (0.7, 2.0, 3.0, 0.5);
     let m = |v: f64| DMatrix::from_element(1, 1, v);
-    let x = solve_care(&m(a), &m(b), &m(q), &m(r), None, None, &SolveOptions::default())
-        .unwrap()
-        .x[(0, 0)];
+    let x = solve_care(
+        &m(a),
+        &m(b),
+        &m(q),
+        &m(r),
+        None,
+        None,
+        &SolveOptions::default(),
+    )
+    .unwrap()
+    .x[(0, 0)];
     let exact = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
     assert!((x - exact).abs() < 1e-14 * exact);
     // x = a^2 x - a^2 b^2 x^2 / (r + b^2 x) + q: b^2 x^2 + (r - a^2 r - q b^2) x - q r = 0.
     let (a, b, q, r) = (1.3, 0.8, 2.0, 0.4);
-    let x = solve_dare(&m(a), &m(b), &m(q), &m(r), None, None, &SolveOptions::default())
-        .unwrap()
-        .x[(0, 0)];
+    let x = solve_dare(
+        &m(a),
+        &m(b),
+        &m(q),
+        &m(r),
+        None,
+        None,
+        &SolveOptions::default(),
+    )
+    .unwrap()
+    .x[(0, 0)];
     let (qa, qb, qc) = (b * b, r - a * a * r - q * b * b, -q * r);
     let exact = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
     assert!((x - exact).abs() < 1e-14 * exact);
@@ -113,14 +146,34 @@ fn paper_model_sampled_at_one_kilohertz() {
 fn unstabilisable_pair_is_reported() {
     let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
     let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
-    let err = lqr(&a, &b, &DMatrix::identity(2, 2), &DMatrix::identity(1, 1), None).unwrap_err();
+    let err = lqr(
+        &a,
+        &b,
+        &DMatrix::identity(2, 2),
+        &DMatrix::identity(1, 1),
+        None,
+    )
+    .unwrap_err();
     assert!(
-        matches!(err, LqgError::NoStabilizingSolution(NoSolution::NotStabilizable { .. })),
+        matches!(
+            err,
+            LqgError::NoStabilizingSolution(NoSolution::NotStabilizable { .. })
+        ),
         "{err}"
     );
-    let err = dlqr(&(a * 2.0), &b, &DMatrix::identity(2, 2), &DMatrix::identity(1, 1), None).unwrap_err();
+    let err = dlqr(
+        &(a * 2.0),
+        &b,
+        &DMatrix::identity(2, 2),
+        &DMatrix::identity(1, 1),
+        None,
+    )
+    .unwrap_err();
     assert!(
-        matches!(err, LqgError::NoStabilizingSolution(NoSolution::NotStabilizable { .. })),
+        matches!(
+            err,
+            LqgError::NoStabilizingSolution(NoSolution::NotStabilizable { .. })
+        ),
         "{err}"
     );
 }
@@ -132,7 +185,10 @@ fn undetectable_pair_is_reported() {
     let q = DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, 1.0]);
     let err = lqr(&a, &b, &q, &DMatrix::identity(2, 2), None).unwrap_err();
     assert!(
-        matches!(err, LqgError::NoStabilizingSolution(NoSolution::NotDetectable { .. })),
+        matches!(
+            err,
+            LqgError::NoStabilizingSolution(NoSolution::NotDetectable { .. })
+        ),
         "{err}"
     );
 }
@@ -149,9 +205,15 @@ fn malformed_input_names_the_argument() {
     assert_eq!(err, LqgError::NotPositiveDefinite { name: "R" });
     let q = DMatrix::from_row_slice(2, 2, &[1.0, 0.5, 0.0, 1.0]);
     let err = lqr(&a, &b, &q, &DMatrix::identity(1, 1), None).unwrap_err();
-    assert!(matches!(err, LqgError::NotSymmetric { name: "Q", .. }), "{err}");
+    assert!(
+        matches!(err, LqgError::NotSymmetric { name: "Q", .. }),
+        "{err}"
+    );
     let mut q = DMatrix::identity(2, 2);
     q[(1, 1)] = f64::NAN;
     let err = lqr(&a, &b, &q, &DMatrix::identity(1, 1), None).unwrap_err();
-    assert!(matches!(err, LqgError::NonFinite { name: "Q", .. }), "{err}");
+    assert!(
+        matches!(err, LqgError::NonFinite { name: "Q", .. }),
+        "{err}"
+    );
 }

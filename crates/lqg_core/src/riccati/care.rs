@@ -10,8 +10,8 @@
 use nalgebra::DMatrix;
 
 use super::{
-    diagnose, relative_residual, stable_closed_loop, Problem, RiccatiSolution, Roles, Scaled,
-    SolveInfo, SolveOptions, Standard, Time,
+    blocks, diagnose, relative_residual, stable_closed_loop, Problem, RiccatiSolution, Roles,
+    Scaled, SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{NoSolution, Result};
 use crate::linalg;
@@ -19,8 +19,20 @@ use crate::linalg;
 const MAX_NEWTON_STEPS: usize = 8;
 
 /// Solve the CARE; see the module documentation for the equation.
-pub fn solve_care(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
+pub fn solve_care(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
     problem.validate(roles)?;
+    match blocks::decoupled(problem) {
+        Some(blocks) => blocks::solve(Time::Continuous, problem, roles, options, &blocks, dense),
+        None => dense(problem, roles, options),
+    }
+}
+
+/// The CARE without looking for decoupled blocks (the input is already validated).
+fn dense(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
     let std = Standard::new(problem, roles)?;
     let scaled = Scaled::new(&std);
     let n = scaled.a.nrows();
@@ -29,7 +41,8 @@ pub fn solve_care(problem: &Problem, roles: &Roles, options: &SolveOptions) -> R
     h.view_mut((0, 0), (n, n)).copy_from(&scaled.a);
     h.view_mut((0, n), (n, n)).copy_from(&(-&scaled.g));
     h.view_mut((n, 0), (n, n)).copy_from(&(-&scaled.q));
-    h.view_mut((n, n), (n, n)).copy_from(&(-scaled.a.transpose()));
+    h.view_mut((n, n), (n, n))
+        .copy_from(&(-scaled.a.transpose()));
 
     let (sign, iterations) = linalg::matrix_sign(&h).map_err(|e| {
         diagnose(
@@ -46,12 +59,14 @@ pub fn solve_care(problem: &Problem, roles: &Roles, options: &SolveOptions) -> R
     // [W12; W22 + I] Z = -[W11 + I; W21], solved in the least-squares sense.
     let mut lhs = DMatrix::zeros(2 * n, n);
     let mut rhs = DMatrix::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n)).copy_from(&sign.view((0, n), (n, n)));
+    lhs.view_mut((0, 0), (n, n))
+        .copy_from(&sign.view((0, n), (n, n)));
     lhs.view_mut((n, 0), (n, n))
         .copy_from(&(sign.view((n, n), (n, n)) + DMatrix::identity(n, n)));
     rhs.view_mut((0, 0), (n, n))
         .copy_from(&(-(sign.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
-    rhs.view_mut((n, 0), (n, n)).copy_from(&(-sign.view((n, 0), (n, n))));
+    rhs.view_mut((n, 0), (n, n))
+        .copy_from(&(-sign.view((n, 0), (n, n))));
     let qr = lhs.qr();
     let upper = qr.r();
     let rank_floor = upper.diagonal().amax() * 1e3 * f64::EPSILON * n as f64;
@@ -60,7 +75,10 @@ pub fn solve_care(problem: &Problem, roles: &Roles, options: &SolveOptions) -> R
             Time::Continuous,
             &std,
             roles,
-            NoSolution::NotStabilizing { re: f64::NAN, im: f64::NAN },
+            NoSolution::NotStabilizing {
+                re: f64::NAN,
+                im: f64::NAN,
+            },
         )
     };
     if upper.diagonal().iter().any(|d| d.abs() <= rank_floor) {
@@ -120,7 +138,7 @@ fn newton_kleinman(s: &Scaled, z: &mut DMatrix<f64>) -> usize {
         let candidate = &*z + delta;
         let candidate_res = residual(s, &candidate);
         let candidate_norm = candidate_res.norm();
-        if !(candidate_norm < res_norm) {
+        if candidate_norm.is_nan() || candidate_norm >= res_norm {
             break;
         }
         *z = candidate;
@@ -133,7 +151,12 @@ fn newton_kleinman(s: &Scaled, z: &mut DMatrix<f64>) -> usize {
 
 /// Byers' condition estimate: (||Q|| + 2||A|| ||X|| + ||G|| ||X||^2) ||Omega^-1|| / ||X||, with
 /// Omega the closed-loop Lyapunov operator and ||Omega^-1|| = ||Omega^-1(I)||.
-fn condition_estimate(std: &Standard, k_standard: &DMatrix<f64>, x: &DMatrix<f64>, p: &Problem) -> f64 {
+fn condition_estimate(
+    std: &Standard,
+    k_standard: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+    p: &Problem,
+) -> f64 {
     let closed = &std.a - &std.b * k_standard;
     let n = x.nrows();
     let Ok(inverse_at_identity) = linalg::lyapunov(&closed, &DMatrix::identity(n, n)) else {

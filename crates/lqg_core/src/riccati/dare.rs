@@ -10,8 +10,8 @@
 use nalgebra::DMatrix;
 
 use super::{
-    diagnose, relative_residual, stable_closed_loop, Problem, RiccatiSolution, Roles, Scaled,
-    SolveInfo, SolveOptions, Standard, Time,
+    blocks, diagnose, relative_residual, stable_closed_loop, Problem, RiccatiSolution, Roles,
+    Scaled, SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{NoSolution, Result};
 use crate::linalg;
@@ -20,8 +20,20 @@ const MAX_DOUBLING_STEPS: usize = 100;
 const MAX_NEWTON_STEPS: usize = 8;
 
 /// Solve the DARE; see the module documentation for the equation.
-pub fn solve_dare(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
+pub fn solve_dare(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
     problem.validate(roles)?;
+    match blocks::decoupled(problem) {
+        Some(blocks) => blocks::solve(Time::Discrete, problem, roles, options, &blocks, dense),
+        None => dense(problem, roles, options),
+    }
+}
+
+/// The DARE without looking for decoupled blocks (the input is already validated).
+fn dense(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
     let std = Standard::new(problem, roles)?;
     let scaled = Scaled::new(&std);
 
@@ -72,7 +84,9 @@ fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), linalg::No
         let w = &identity + &g * &h;
         let lu = w.lu();
         let (Some(wa), Some(wg)) = (lu.solve(&a), lu.solve(&g)) else {
-            return Err(linalg::NotConverged { iterations: iteration });
+            return Err(linalg::NotConverged {
+                iterations: iteration,
+            });
         };
         let mut h_next = &h + a.transpose() * &h * &wa;
         let mut g_next = &g + &a * wg * a.transpose();
@@ -96,7 +110,11 @@ fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), linalg::No
 }
 
 /// The residual of the scaled equation and the gain at Z.
-fn residual(s: &Scaled, r: &DMatrix<f64>, z: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+fn residual(
+    s: &Scaled,
+    r: &DMatrix<f64>,
+    z: &DMatrix<f64>,
+) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
     let bz = s.b.transpose() * z;
     let mut middle = r + &bz * &s.b;
     linalg::symmetrize(&mut middle);
@@ -128,7 +146,7 @@ fn newton_hewer(s: &Scaled, z: &mut DMatrix<f64>) -> usize {
             break;
         };
         let candidate_norm = candidate_res.norm();
-        if !(candidate_norm < res_norm) {
+        if candidate_norm.is_nan() || candidate_norm >= res_norm {
             break;
         }
         *z = candidate;
@@ -141,7 +159,12 @@ fn newton_hewer(s: &Scaled, z: &mut DMatrix<f64>) -> usize {
 }
 
 /// Condition estimate as for the CARE, with the closed-loop Stein operator.
-fn condition_estimate(std: &Standard, k_standard: &DMatrix<f64>, x: &DMatrix<f64>, p: &Problem) -> f64 {
+fn condition_estimate(
+    std: &Standard,
+    k_standard: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+    p: &Problem,
+) -> f64 {
     let closed = &std.a - &std.b * k_standard;
     let n = x.nrows();
     let Ok(inverse_at_identity) = linalg::stein(&closed, &DMatrix::identity(n, n)) else {
@@ -149,6 +172,7 @@ fn condition_estimate(std: &Standard, k_standard: &DMatrix<f64>, x: &DMatrix<f64
     };
     let x_norm = x.norm().max(f64::MIN_POSITIVE);
     let a_norm = p.a.norm();
-    let numerator = p.q.norm() + a_norm * a_norm * x_norm + std.g().norm() * a_norm * a_norm * x_norm * x_norm;
+    let numerator =
+        p.q.norm() + a_norm * a_norm * x_norm + std.g().norm() * a_norm * a_norm * x_norm * x_norm;
     numerator * inverse_at_identity.norm() / x_norm
 }

@@ -10,6 +10,7 @@
 //! both finish with Newton refinement in the scaled coordinates and a residual check in the
 //! original ones. When no stabilising solution comes out, `diagnose` says why.
 
+mod blocks;
 mod care;
 mod dare;
 
@@ -143,12 +144,11 @@ impl Standard {
             Some(ei) => (ei * p.a, ei * p.b),
             None => (p.a.clone(), p.b.clone()),
         };
-        let r_inverse = p
-            .r
-            .clone()
-            .cholesky()
-            .ok_or(LqgError::NotPositiveDefinite { name: roles.r })?
-            .inverse();
+        let r_inverse =
+            p.r.clone()
+                .cholesky()
+                .ok_or(LqgError::NotPositiveDefinite { name: roles.r })?
+                .inverse();
         let mut q = p.q.clone();
         let cross_gain = p.s.map(|s| {
             let k = &r_inverse * s.transpose();
@@ -175,7 +175,12 @@ impl Standard {
     }
 
     /// The gain of the standard problem from its solution Y (the closed loop is A - B K there).
-    pub fn standard_gain(&self, time: Time, y: &DMatrix<f64>, roles: &Roles) -> Result<DMatrix<f64>> {
+    pub fn standard_gain(
+        &self,
+        time: Time,
+        y: &DMatrix<f64>,
+        roles: &Roles,
+    ) -> Result<DMatrix<f64>> {
         let by = self.b.transpose() * y;
         let k = match time {
             Time::Continuous => &self.r_inverse * by,
@@ -183,7 +188,10 @@ impl Standard {
                 let mut denominator = &self.r + &by * &self.b;
                 linalg::symmetrize(&mut denominator);
                 let Some(chol) = denominator.cholesky() else {
-                    let fallback = NoSolution::NotStabilizing { re: f64::NAN, im: f64::NAN };
+                    let fallback = NoSolution::NotStabilizing {
+                        re: f64::NAN,
+                        im: f64::NAN,
+                    };
                     return Err(diagnose(time, self, roles, fallback));
                 };
                 chol.solve(&(by * &self.a))
@@ -251,7 +259,9 @@ impl Scaled {
 
     pub fn unscale(&self, z: &DMatrix<f64>) -> DMatrix<f64> {
         let n = self.d.len();
-        DMatrix::from_fn(n, n, |i, j| self.alpha * z[(i, j)] / (self.d[i] * self.d[j]))
+        DMatrix::from_fn(n, n, |i, j| {
+            self.alpha * z[(i, j)] / (self.d[i] * self.d[j])
+        })
     }
 }
 
@@ -263,23 +273,29 @@ fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> DVector<f64>
     for _sweep in 0..40 {
         let mut changed = false;
         for i in 0..n {
-            let mut up = 0.0;
-            let mut down = 0.0;
+            // Terms that scale with d_i (up), with 1 / d_i (down), and the diagonal entries of
+            // Q and G, which scale with d_i^2 and 1 / d_i^2.
+            let (mut up, mut down) = (0.0, 0.0);
             for k in 0..n {
                 if k != i {
-                    up += a[(k, i)].abs() * d[i] / d[k];
-                    down += a[(i, k)].abs() * d[k] / d[i];
+                    up += a[(k, i)].abs() * d[i] / d[k] + q[(i, k)].abs() * d[i] * d[k];
+                    down += a[(i, k)].abs() * d[k] / d[i] + g[(i, k)].abs() / (d[i] * d[k]);
                 }
-                up += q[(i, k)].abs() * d[i] * d[k];
-                down += g[(i, k)].abs() / (d[i] * d[k]);
             }
-            if up == 0.0 || down == 0.0 || !(up.is_finite() && down.is_finite()) {
+            let up2 = q[(i, i)].abs() * d[i] * d[i];
+            let down2 = g[(i, i)].abs() / (d[i] * d[i]);
+            let (grow, shrink) = (up + up2, down + down2);
+            if grow == 0.0 || shrink == 0.0 || !(grow.is_finite() && shrink.is_finite()) {
                 continue;
             }
-            let exponent = (0.5 * (down / up).log2()).round();
-            // Only move by a factor >= 4 at a time, which guarantees termination.
-            if exponent.abs() >= 2.0 {
-                d[i] *= exponent.exp2();
+            let exponent = (0.5 * (shrink / grow).log2()).round();
+            let f = exponent.exp2();
+            let norm_after = up * f + up2 * f * f + down / f + down2 / (f * f);
+            // As LAPACK's gebal: move only when it shrinks the pair's norm by 5 %, which
+            // guarantees termination.
+            if exponent != 0.0 && norm_after < 0.95 * (grow + shrink) {
+                let factor = f;
+                d[i] *= factor;
                 changed = true;
             }
         }
@@ -292,7 +308,9 @@ fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> DVector<f64>
 
 /// Relative residual of the original equation, and its terms' norms.
 pub(crate) fn relative_residual(time: Time, p: &Problem, x: &DMatrix<f64>) -> f64 {
-    let e = p.e.cloned().unwrap_or_else(|| DMatrix::identity(x.nrows(), x.ncols()));
+    let e =
+        p.e.cloned()
+            .unwrap_or_else(|| DMatrix::identity(x.nrows(), x.ncols()));
     let (t1, t2, coupling, middle) = match time {
         Time::Continuous => {
             let xe = x * &e;
@@ -331,7 +349,12 @@ pub(crate) fn relative_residual(time: Time, p: &Problem, x: &DMatrix<f64>) -> f6
 }
 
 /// Why no stabilising solution came out: a structural cause when one is found, else `fallback`.
-pub(crate) fn diagnose(time: Time, std: &Standard, roles: &Roles, fallback: NoSolution) -> LqgError {
+pub(crate) fn diagnose(
+    time: Time,
+    std: &Standard,
+    roles: &Roles,
+    fallback: NoSolution,
+) -> LqgError {
     const RANK_TOLERANCE: f64 = 1e-9;
     let n = std.a.nrows();
     let marginal = |lambda: &Complex<f64>| match time {
@@ -385,7 +408,8 @@ pub(crate) fn diagnose(time: Time, std: &Standard, roles: &Roles, fallback: NoSo
             if let Some((ai, _)) = linalg::inverse_and_log_det(&std.a) {
                 let ait = ai.transpose();
                 let mut s = DMatrix::zeros(2 * n, 2 * n);
-                s.view_mut((0, 0), (n, n)).copy_from(&(&std.a + &g * &ait * &std.q));
+                s.view_mut((0, 0), (n, n))
+                    .copy_from(&(&std.a + &g * &ait * &std.q));
                 s.view_mut((0, n), (n, n)).copy_from(&(-(&g * &ait)));
                 s.view_mut((n, 0), (n, n)).copy_from(&(-(&ait * &std.q)));
                 s.view_mut((n, n), (n, n)).copy_from(&ait);
@@ -416,7 +440,12 @@ pub(crate) fn stable_closed_loop(
     });
     if eigenvalues.is_empty() || unstable.is_some() {
         let (re, im) = unstable.map_or((f64::NAN, f64::NAN), |l| (l.re, l.im));
-        return Err(diagnose(time, std, roles, NoSolution::NotStabilizing { re, im }));
+        return Err(diagnose(
+            time,
+            std,
+            roles,
+            NoSolution::NotStabilizing { re, im },
+        ));
     }
     Ok(eigenvalues)
 }
