@@ -1,0 +1,74 @@
+"""Identification on synthetic systems with known m, b, c, and the fit definition."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from excavator.identification import fit_second_order, simulate_joint_model
+from excavator.metrics import fit_percent
+
+
+def _step(t, amplitude=0.05, at=0.01):
+    return np.where(t >= at, amplitude, 0.0)
+
+
+def test_simulation_matches_scipy_lsim():
+    m, b, c = 1.1285e-4, 0.020057, 1.0
+    t = np.arange(0, 0.2, 1e-4)
+    u = _step(t)
+    y = simulate_joint_model(m, b, c, t, u)
+    _, y_ref, _ = signal.lsim(signal.lti([1.0], [m, b, c]), u, t, interp=False)
+    assert np.max(np.abs(y - y_ref)) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "m, b, c",
+    [(1.1285e-4, 0.020057, 1.0), (1.0065e-4, 0.020011, 1.0), (2.5e-3, 0.06, 1.05)],
+)
+def test_recovers_known_parameters_without_noise(m, b, c):
+    t = np.arange(0, 0.3, 1e-4)
+    u = _step(t)
+    y = simulate_joint_model(m, b, c, t, u)
+    fit = fit_second_order(t, u, y)
+    assert fit.m == pytest.approx(m, rel=1e-6)
+    assert fit.b == pytest.approx(b, rel=1e-6)
+    assert fit.c == pytest.approx(c, rel=1e-6)
+    assert fit.fit_percent > 99.999
+
+
+def test_noisy_fit_covers_truth_within_standard_errors():
+    m, b, c = 1.0e-4, 0.02, 1.0
+    t = np.arange(0, 0.3, 1e-4)
+    u = _step(t)
+    rng = np.random.default_rng(1)
+    y = simulate_joint_model(m, b, c, t, u) + rng.normal(0, 2e-4, t.size)
+    fit = fit_second_order(t, u, y)
+    for true, est, se in ((m, fit.m, fit.m_se), (b, fit.b, fit.b_se), (c, fit.c, fit.c_se)):
+        assert se > 0
+        assert abs(est - true) < 5 * se
+    assert 90 < fit.fit_percent < 100
+    assert fit.natural_frequency == pytest.approx(100.0, rel=0.02)
+    assert fit.damping_ratio == pytest.approx(1.0, rel=0.05)
+
+
+def test_fit_percent_definition():
+    y = np.array([0.0, 1.0, 2.0, 3.0])
+    assert fit_percent(y, y) == 100.0
+    assert fit_percent(y, np.full(4, y.mean())) == pytest.approx(0.0)
+    y_hat = y + np.array([0.1, -0.1, 0.1, -0.1])
+    expected = 100 * (1 - 0.2 / np.sqrt(5.0))
+    assert fit_percent(y, y_hat) == pytest.approx(expected)
+    with pytest.raises(ValueError, match="same shape"):
+        fit_percent(y, y[:3])
+    with pytest.raises(ValueError, match="constant"):
+        fit_percent(np.ones(3), np.ones(3))
+
+
+def test_bad_input_is_rejected():
+    t = np.array([0.0, 0.1, 0.3, 0.4])
+    with pytest.raises(ValueError, match="uniformly"):
+        fit_second_order(t, np.ones(4), np.ones(4))
+    with pytest.raises(ValueError, match="one shape"):
+        fit_second_order(np.arange(4.0), np.ones(3), np.ones(4))
