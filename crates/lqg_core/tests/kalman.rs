@@ -4,13 +4,15 @@
 use lqg_core::{dlqe, FixedKalmanFilter, KalmanFilter, SteadyStateKalmanFilter};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
-fn model() -> (
+type Model = (
     DMatrix<f64>,
     DMatrix<f64>,
     DMatrix<f64>,
     DMatrix<f64>,
     DMatrix<f64>,
-) {
+);
+
+fn model() -> Model {
     let a = DMatrix::from_row_slice(3, 3, &[0.9, 0.1, 0.0, -0.2, 0.8, 0.1, 0.0, 0.05, 0.95]);
     let b = DMatrix::from_row_slice(3, 2, &[0.0, 1.0, 1.0, 0.0, 0.5, 0.5]);
     let c = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
