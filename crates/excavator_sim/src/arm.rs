@@ -114,13 +114,6 @@ impl RapierArm {
             .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))
     }
 
-    fn mb_mut(&mut self) -> Result<(&mut Multibody, usize)> {
-        self.world
-            .multibody_joints
-            .get_mut(self.handle)
-            .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))
-    }
-
     fn q(&self) -> [f64; 3] {
         let mut q = [0.0; 3];
         if let Ok((mb, _)) = self.mb() {

@@ -176,6 +176,12 @@ pub struct ValveParams {
     pub laminar_dp: f64,
     /// s: first-order time constant of the spool (0 = ideal)
     pub spool_time_constant: f64,
+    /// 1/Pa: dynamic (high-passed) load-pressure feedback into the spool command, x_v -= k (p_L - lowpass(p_L)).
+    /// The valve-cylinder resonance (about 30 rad/s on the boom) has almost no damping of its own; this is the
+    /// classic way (Merritt ch. 7) to damp it without a leak that would waste pump flow or let the load drift.
+    pub pressure_feedback: [f64; 3],
+    /// s: time constant of the high-pass of the pressure feedback (the static load passes unaffected)
+    pub pressure_feedback_tau: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -572,6 +578,10 @@ impl Config {
                 range(&format!("{k}.leakage"), v.leakage, 0.0, 1e-8)?;
                 pos(&format!("{k}.laminar_dp"), v.laminar_dp, 1.0, 1e7)?;
                 range(&format!("{k}.spool_time_constant"), v.spool_time_constant, 0.0, 1.0)?;
+                for i in 0..3 {
+                    range(&format!("{k}.pressure_feedback[{i}]"), v.pressure_feedback[i], 0.0, 1e-5)?;
+                }
+                pos(&format!("{k}.pressure_feedback_tau"), v.pressure_feedback_tau, 1e-4, 100.0)?;
             }
         }
 

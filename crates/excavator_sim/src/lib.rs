@@ -5,8 +5,14 @@ pub mod arm;
 pub mod config;
 pub mod dynamics;
 pub mod error;
+pub mod hydraulics;
 pub mod kinematics;
 pub mod linkage;
+pub mod noise;
+pub mod plant;
+pub mod soil;
+pub mod urdf;
 
 pub use config::Config;
 pub use error::{Result, SimError};
+pub use plant::{Plant, PlantState};

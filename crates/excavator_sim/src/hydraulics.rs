@@ -1,0 +1,367 @@
+//! Owns the actuators: the three cylinders as force elements along their pin lines, driven from desired rod lengths.
+//! Two models (chosen by `hydraulics.model`):
+//! - `servo` (preset `paper`): an idealised stiff, well-damped rod-length servo. Real hydraulics of this machine
+//!   cannot reach the paper's 94-100 rad/s (soil-and-hydraulics.md), so, as a motion-driven joint in Simscape, the
+//!   rod force is the inverse-dynamics force that makes each joint follow omega^2 / (s^2 + 2 zeta omega s +
+//!   omega^2) from its desired angle (the desired rod length mapped through the exact cylinder kinematics), limited
+//!   to what the bore and relief pressure allow. That is the paper's Table 1 with c = 1.
+//! - `valve` (preset `realistic`): valve-controlled double-acting cylinders (Merritt): orifice flows, chamber
+//!   pressures with the bulk modulus, port relief valves, the pump's flow limit, Coulomb and viscous friction, and
+//!   the inner rod-position loop x_v = kp (y_d - y), saturated at the spool stroke. The pressures are stiff, so each
+//!   chamber is updated by backward Euler (a monotone scalar equation solved by safeguarded Newton), which is
+//!   stable at any step.
+//!
+//! The rod force F of a cylinder acts equal and opposite on its two pins; the plant maps it to the joint torque
+//! F dL/dtheta by virtual work (through the four-bar for the bucket).
+
+use crate::config::{Config, HydraulicsModel, ServoParams, ValveParams};
+use crate::error::{Result, SimError};
+
+/// Areas and stroke of one cylinder.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CylinderGeom {
+    /// Piston (bore-side) area, m^2.
+    pub area_a: f64,
+    /// Annulus (rod-side) area, m^2.
+    pub area_b: f64,
+    /// Pin-to-pin length at full retraction / extension, m.
+    pub y_min: f64,
+    pub y_max: f64,
+}
+
+/// What the mechanics tells the actuators each step (joint space, per joint).
+#[derive(Debug, Clone, Copy)]
+pub struct ActuatorContext<'a> {
+    pub q: &'a [f64; 3],
+    pub qd: &'a [f64; 3],
+    /// Desired joint angles matching the desired rod lengths.
+    pub q_des: &'a [f64; 3],
+    /// Mass matrix, velocity-product and gravity forces of the arm.
+    pub mass: &'a [[f64; 3]; 3],
+    pub coriolis: &'a [f64; 3],
+    pub gravity: &'a [f64; 3],
+    /// dL_i/dtheta_i, m/rad.
+    pub moment_arms: &'a [f64; 3],
+    /// Current and desired rod lengths, rod speeds.
+    pub y: &'a [f64; 3],
+    pub y_des: &'a [f64; 3],
+    pub y_dot: &'a [f64; 3],
+}
+
+/// The valve model's per-cylinder state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Chambers {
+    p_a: f64,
+    p_b: f64,
+    spool: f64,
+    /// Low-passed load pressure (p_A A_A - p_B A_B) / A_A of the pressure feedback, Pa.
+    p_load_lp: f64,
+}
+
+/// The actuators of all three cylinders.
+#[derive(Debug, Clone)]
+pub struct Hydraulics {
+    pub geom: [CylinderGeom; 3],
+    relief: f64,
+    tank: f64,
+    pump_flow: f64,
+    beta: f64,
+    model: HydraulicsModel,
+    servo: Option<ServoParams>,
+    valve: Option<ValveParams>,
+    chambers: [Chambers; 3],
+    /// Last rod forces, N.
+    force: [f64; 3],
+    /// Last spool openings (valve model), normalised.
+    spool: [f64; 3],
+}
+
+impl Hydraulics {
+    pub fn new(cfg: &Config) -> Result<Self> {
+        let c = &cfg.cylinders;
+        let area = |d: f64| std::f64::consts::PI * d * d / 4.0;
+        let mk = |bore: f64, rod: f64, r: [f64; 2]| CylinderGeom {
+            area_a: area(bore),
+            area_b: area(bore) - area(rod),
+            y_min: r[0],
+            y_max: r[1],
+        };
+        let h = &cfg.hydraulics;
+        let hy = Hydraulics {
+            geom: [
+                mk(c.boom.bore, c.boom.rod_diameter, c.boom.length_range),
+                mk(c.stick.bore, c.stick.rod_diameter, c.stick.length_range),
+                mk(c.bucket.bore, c.bucket.rod_diameter, c.bucket.length_range),
+            ],
+            relief: h.relief_pressure,
+            tank: h.tank_pressure,
+            pump_flow: h.pump_flow,
+            beta: h.bulk_modulus,
+            model: h.model,
+            servo: h.servo.clone(),
+            valve: h.valve.clone(),
+            chambers: [Chambers {
+                p_a: h.tank_pressure,
+                p_b: h.tank_pressure,
+                spool: 0.0,
+                p_load_lp: 0.0,
+            }; 3],
+            force: [0.0; 3],
+            spool: [0.0; 3],
+        };
+        match hy.model {
+            HydraulicsModel::Servo if hy.servo.is_none() => Err(SimError::config(
+                "hydraulics.servo",
+                "section required when hydraulics.model = \"servo\"",
+            )),
+            HydraulicsModel::Valve if hy.valve.is_none() => Err(SimError::config(
+                "hydraulics.valve",
+                "section required when hydraulics.model = \"valve\"",
+            )),
+            _ => Ok(hy),
+        }
+    }
+
+    pub fn model(&self) -> HydraulicsModel {
+        self.model
+    }
+
+    /// Push / pull force limits of cylinder i at relief pressure, N.
+    pub fn force_limits(&self, i: usize) -> [f64; 2] {
+        let g = &self.geom[i];
+        [
+            -(self.relief * g.area_b - self.tank * g.area_a),
+            self.relief * g.area_a - self.tank * g.area_b,
+        ]
+    }
+
+    /// Initialise the chamber pressures so that the cylinders hold the static forces `f` (N) with closed valves.
+    pub fn reset_hold(&mut self, f: &[f64; 3]) {
+        for i in 0..3 {
+            let g = self.geom[i];
+            let (p_a, p_b) = if f[i] >= 0.0 {
+                let p_b = self.tank;
+                ((f[i] + p_b * g.area_b) / g.area_a, p_b)
+            } else {
+                let p_a = self.tank;
+                (p_a, (p_a * g.area_a - f[i]) / g.area_b)
+            };
+            let p_a = p_a.clamp(0.0, self.relief);
+            let p_b = p_b.clamp(0.0, self.relief);
+            self.chambers[i] = Chambers {
+                p_a,
+                p_b,
+                spool: 0.0,
+                p_load_lp: (p_a * g.area_a - p_b * g.area_b) / g.area_a,
+            };
+            self.force[i] = f[i];
+        }
+        self.spool = [0.0; 3];
+    }
+
+    /// Chamber pressures (p_A, p_B) per cylinder, Pa. The servo model reports the pressures that would carry its
+    /// force with the other chamber at tank pressure.
+    pub fn pressures(&self) -> [f64; 6] {
+        let mut p = [0.0; 6];
+        for i in 0..3 {
+            let (a, b) = match self.model {
+                HydraulicsModel::Valve => (self.chambers[i].p_a, self.chambers[i].p_b),
+                HydraulicsModel::Servo => {
+                    let g = self.geom[i];
+                    let f = self.force[i];
+                    if f >= 0.0 {
+                        ((f + self.tank * g.area_b) / g.area_a, self.tank)
+                    } else {
+                        (self.tank, (self.tank * g.area_a - f) / g.area_b)
+                    }
+                }
+            };
+            p[2 * i] = a;
+            p[2 * i + 1] = b;
+        }
+        p
+    }
+
+    /// Last rod forces, N (positive extends the cylinder).
+    pub fn forces(&self) -> [f64; 3] {
+        self.force
+    }
+
+    /// Last normalised spool openings (valve model; zero for the servo).
+    pub fn spool(&self) -> [f64; 3] {
+        self.spool
+    }
+
+    /// Advance the actuator states by `dt` and return the rod forces for this step (N). `passive` gives zero force.
+    pub fn step(&mut self, dt: f64, ctx: &ActuatorContext) -> [f64; 3] {
+        self.force = match self.model {
+            HydraulicsModel::Servo => self.servo_force(ctx),
+            HydraulicsModel::Valve => self.valve_step(dt, ctx),
+        };
+        self.force
+    }
+
+    fn servo_force(&self, ctx: &ActuatorContext) -> [f64; 3] {
+        let Some(s) = &self.servo else {
+            return [0.0; 3];
+        };
+        let mut a = [0.0; 3];
+        for i in 0..3 {
+            let w = s.omega_n[i];
+            a[i] = w * w * (ctx.q_des[i] - ctx.q[i]) - 2.0 * s.zeta[i] * w * ctx.qd[i];
+        }
+        let mut f = [0.0; 3];
+        for i in 0..3 {
+            let mut tau: f64 = (0..3).map(|j| ctx.mass[i][j] * a[j]).sum::<f64>() + ctx.coriolis[i];
+            if s.gravity_compensation {
+                tau += ctx.gravity[i];
+            }
+            let r = ctx.moment_arms[i];
+            f[i] = if r.abs() > 1e-9 { tau / r } else { 0.0 };
+            if s.force_limit {
+                let [lo, hi] = self.force_limits(i);
+                f[i] = f[i].clamp(lo, hi);
+            }
+        }
+        f
+    }
+
+    fn valve_step(&mut self, dt: f64, ctx: &ActuatorContext) -> [f64; 3] {
+        let Some(v) = self.valve.clone() else {
+            return [0.0; 3];
+        };
+        let ps = self.relief;
+        let pt = self.tank;
+        // Spool positions from the inner rod-position loop.
+        let mut x = [0.0; 3];
+        let lp = 1.0 - (-dt / v.pressure_feedback_tau).exp();
+        for i in 0..3 {
+            let g = self.geom[i];
+            let ch = &mut self.chambers[i];
+            let p_load = (ch.p_a * g.area_a - ch.p_b * g.area_b) / g.area_a;
+            ch.p_load_lp += lp * (p_load - ch.p_load_lp);
+            let cmd = (v.kp[i] * (ctx.y_des[i] - ctx.y[i])
+                - v.pressure_feedback[i] * (p_load - ch.p_load_lp))
+                .clamp(-1.0, 1.0);
+            ch.spool = if v.spool_time_constant > 0.0 {
+                // Exact first-order update: stable at any step.
+                let a = (-dt / v.spool_time_constant).exp();
+                cmd + (ch.spool - cmd) * a
+            } else {
+                cmd
+            };
+            x[i] = ch.spool;
+        }
+        // Pump flow limit: the supply edges share the pump's flow; if they would draw more (at the present
+        // pressures), every supply edge is throttled by the same factor.
+        let kv = [0, 1, 2].map(|i| v.valve_flow_nominal[i] / v.valve_dp_nominal.sqrt());
+        let mut demand = 0.0;
+        for i in 0..3 {
+            let ch = self.chambers[i];
+            let p_in = if x[i] >= 0.0 { ch.p_a } else { ch.p_b };
+            demand += kv[i] * x[i].abs() * orifice(ps - p_in, v.laminar_dp).max(0.0);
+        }
+        let share = if demand > self.pump_flow {
+            self.pump_flow / demand
+        } else {
+            1.0
+        };
+        let mut f = [0.0; 3];
+        for i in 0..3 {
+            let g = self.geom[i];
+            let ch = self.chambers[i];
+            let stroke = ctx.y[i].clamp(g.y_min, g.y_max);
+            let v_a = v.dead_volume[i] + g.area_a * (stroke - g.y_min);
+            let v_b = v.dead_volume[i] + g.area_b * (g.y_max - stroke);
+            let yd = ctx.y_dot[i];
+            let xi = x[i];
+            let k = kv[i] * xi.abs();
+            // Metering: x > 0 connects A to supply and B to tank; x < 0 the reverse.
+            let (ka_s, ka_t, kb_s, kb_t) = if xi >= 0.0 {
+                (k * share, 0.0, 0.0, k)
+            } else {
+                (0.0, k, k * share, 0.0)
+            };
+            let lam = v.laminar_dp;
+            let leak = v.leakage;
+            let (pa_old, pb_old) = (ch.p_a, ch.p_b);
+            // Chamber A: dp/dt = beta/V (Q_in(p) - A ydot - leak (p - p_B)); backward Euler in p_A.
+            let qa = |p: f64| {
+                ka_s * orifice(ps - p, lam) - ka_t * orifice(p - pt, lam) - g.area_a * yd - leak * (p - pb_old)
+            };
+            let dqa = |p: f64| {
+                -ka_s * orifice_slope(ps - p, lam) - ka_t * orifice_slope(p - pt, lam) - leak
+            };
+            let p_a = implicit_pressure(pa_old, dt * self.beta / v_a, &qa, &dqa, self.relief);
+            let qb = |p: f64| {
+                kb_s * orifice(ps - p, lam) - kb_t * orifice(p - pt, lam) + g.area_b * yd - leak * (p - pa_old)
+            };
+            let dqb = |p: f64| {
+                -kb_s * orifice_slope(ps - p, lam) - kb_t * orifice_slope(p - pt, lam) - leak
+            };
+            let p_b = implicit_pressure(pb_old, dt * self.beta / v_b, &qb, &dqb, self.relief);
+            let ch = &mut self.chambers[i];
+            ch.p_a = p_a;
+            ch.p_b = p_b;
+            let friction = v.coulomb_friction[i] * (yd / 0.01).tanh() + v.viscous_friction[i] * yd;
+            f[i] = p_a * g.area_a - p_b * g.area_b - friction;
+            self.spool[i] = xi;
+        }
+        f
+    }
+}
+
+/// Orifice flow per unit K x: sign(dp) sqrt(|dp|), made laminar (linear) for |dp| below `lam` so that it is smooth
+/// and strictly increasing through dp = 0.
+#[inline]
+fn orifice(dp: f64, lam: f64) -> f64 {
+    dp / (dp.abs() + lam).sqrt()
+}
+
+#[inline]
+fn orifice_slope(dp: f64, lam: f64) -> f64 {
+    let s = dp.abs() + lam;
+    (s - 0.5 * dp.abs()) / (s * s.sqrt())
+}
+
+/// Backward-Euler chamber update: find p with p - p_old - c q(p) = 0, where q is decreasing in p (so the residual
+/// is increasing and the root unique). The port relief valve caps p at `relief`; cavitation floors it at 0.
+fn implicit_pressure(
+    p_old: f64,
+    c: f64,
+    q: &dyn Fn(f64) -> f64,
+    dq: &dyn Fn(f64) -> f64,
+    relief: f64,
+) -> f64 {
+    let r = |p: f64| p - p_old - c * q(p);
+    let (mut lo, mut hi) = (0.0, relief);
+    if r(hi) <= 0.0 {
+        return hi; // the relief valve opens and takes the excess flow
+    }
+    if r(lo) >= 0.0 {
+        return lo;
+    }
+    let mut p = p_old.clamp(lo, hi);
+    for _ in 0..60 {
+        let res = r(p);
+        if res.abs() <= 1e-9 * relief {
+            return p;
+        }
+        if res > 0.0 {
+            hi = p;
+        } else {
+            lo = p;
+        }
+        let slope = 1.0 - c * dq(p);
+        let next = p - res / slope;
+        p = if next > lo && next < hi {
+            next
+        } else {
+            0.5 * (lo + hi)
+        };
+        if hi - lo < 1e-6 {
+            break;
+        }
+    }
+    p
+}

@@ -1,0 +1,346 @@
+//! Owns the assembled plant (what Python calls `Simulator`): the arm, the cylinders, the soil and the noise stepped
+//! together at the physics step. Input: desired cylinder rod lengths (m), held between calls, as in the paper.
+//! Output: true joint state, noisy measurements, tip, cylinder lengths, pressures, soil force. A non-finite or
+//! unphysical state stops the plant with `SimError::Diverged`, naming the time and the state.
+
+use crate::arm::Arm;
+use crate::config::{Config, HydraulicsModel};
+use crate::dynamics::ArmModel;
+use crate::error::{Result, SimError};
+use crate::hydraulics::{ActuatorContext, Hydraulics};
+use crate::kinematics::Kinematics;
+use crate::noise::NoiseSource;
+use crate::soil::Soil;
+use crate::urdf;
+
+/// A snapshot of everything the runner records.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantState {
+    pub t: f64,
+    pub q: [f64; 3],
+    pub qd: [f64; 3],
+    pub tip: [f64; 2],
+    pub cylinder_lengths: [f64; 3],
+    /// Desired rod lengths currently applied.
+    pub command: [f64; 3],
+    pub rod_forces: [f64; 3],
+    /// (p_A, p_B) of boom, stick, bucket, Pa.
+    pub pressures: [f64; 6],
+    pub soil_force: [f64; 2],
+    pub cut_depth: f64,
+}
+
+/// The nonlinear backhoe.
+pub struct Plant {
+    cfg: Config,
+    kin: Kinematics,
+    model: ArmModel,
+    arm: Arm,
+    hyd: Hydraulics,
+    soil: Soil,
+    noise: NoiseSource,
+    passive: bool,
+    t: f64,
+    dt: f64,
+    command: [f64; 3],
+    /// Joint angles matching `command` (cached: the command changes at the controller rate, not every step).
+    q_des: [f64; 3],
+    /// Reachable cylinder-length interval over the joint limits.
+    reach: [[f64; 2]; 3],
+}
+
+impl Plant {
+    /// A plant at the start pose of the levelling pass, at rest, cylinders holding it. `passive`: the cylinders
+    /// exert no force and there is no soil (the free arm under gravity).
+    pub fn new(cfg: &Config, seed: u64, passive: bool) -> Result<Self> {
+        cfg.validate()?;
+        let kin = Kinematics::from_config(cfg)?;
+        let model = ArmModel::from_config(cfg);
+        let arm = Arm::new(cfg)?;
+        let hyd = Hydraulics::new(cfg)?;
+        let soil = Soil::new(cfg)?;
+        let noise = NoiseSource::new(&cfg.noise, seed);
+        let mut reach = [[0.0; 2]; 3];
+        for (i, r) in reach.iter_mut().enumerate() {
+            let mut lo = [0.0, -1.0, -0.5];
+            let mut hi = lo;
+            lo[i] = kin.limits[i][0];
+            hi[i] = kin.limits[i][1];
+            let a = kin.cylinder_lengths(&lo)?[i];
+            let b = kin.cylinder_lengths(&hi)?[i];
+            *r = [a.min(b), a.max(b)];
+        }
+        let mut plant = Plant {
+            cfg: cfg.clone(),
+            kin,
+            model,
+            arm,
+            hyd,
+            soil,
+            noise,
+            passive,
+            t: 0.0,
+            dt: cfg.simulation.dt,
+            command: [0.0; 3],
+            q_des: [0.0; 3],
+            reach,
+        };
+        let lv = &cfg.levelling;
+        let q0 = plant
+            .kin
+            .inverse([lv.x_start, lv.grade_z], lv.phi_deg.to_radians())?;
+        plant.reset(&q0, None)?;
+        Ok(plant)
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+    pub fn kinematics(&self) -> &Kinematics {
+        &self.kin
+    }
+    pub fn arm_model(&self) -> &ArmModel {
+        &self.model
+    }
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+    pub fn passive(&self) -> bool {
+        self.passive
+    }
+    pub fn q(&self) -> [f64; 3] {
+        self.arm.q()
+    }
+    pub fn qd(&self) -> [f64; 3] {
+        self.arm.qd()
+    }
+    /// Tooth tip (x, z), m.
+    pub fn tip(&self) -> [f64; 2] {
+        self.kin.tip(&self.arm.q()).0
+    }
+    /// Cylinder pin-to-pin lengths, m.
+    pub fn cylinder_lengths(&self) -> Result<[f64; 3]> {
+        self.kin.cylinder_lengths(&self.arm.q())
+    }
+    /// The desired rod lengths being applied.
+    pub fn command(&self) -> [f64; 3] {
+        self.command
+    }
+    pub fn pressures(&self) -> [f64; 6] {
+        self.hyd.pressures()
+    }
+    pub fn rod_forces(&self) -> [f64; 3] {
+        if self.passive {
+            [0.0; 3]
+        } else {
+            self.hyd.forces()
+        }
+    }
+    pub fn soil(&self) -> &Soil {
+        &self.soil
+    }
+    pub fn soil_force(&self) -> [f64; 2] {
+        self.soil.force()
+    }
+    /// Total mechanical energy of the arm (kinetic + gravity), J.
+    pub fn energy(&self) -> f64 {
+        self.model.energy(&self.arm.q(), &self.arm.qd())
+    }
+    /// Reachable cylinder lengths over the joint limits, `[[min, max]; 3]`.
+    pub fn reachable_lengths(&self) -> [[f64; 2]; 3] {
+        self.reach
+    }
+
+    /// Noisy joint angles (one sensor sample).
+    pub fn measure(&mut self) -> [f64; 3] {
+        let q = self.arm.q();
+        self.noise.measure(&q)
+    }
+
+    /// Restart the noise streams.
+    pub fn reseed(&mut self, seed: u64) {
+        self.noise.reseed(seed);
+    }
+
+    /// Everything at once.
+    pub fn state(&self) -> PlantState {
+        let q = self.arm.q();
+        PlantState {
+            t: self.t,
+            q,
+            qd: self.arm.qd(),
+            tip: self.kin.tip(&q).0,
+            cylinder_lengths: self.kin.cylinder_lengths(&q).unwrap_or([f64::NAN; 3]),
+            command: self.command,
+            rod_forces: self.rod_forces(),
+            pressures: self.hyd.pressures(),
+            soil_force: self.soil.force(),
+            cut_depth: self.soil.depth(),
+        }
+    }
+
+    /// Put the arm at q (rad) with rates qd (default zero), t = 0, fresh terrain; the command holds the pose and
+    /// the chamber pressures carry its static load.
+    pub fn reset(&mut self, q: &[f64; 3], qd: Option<&[f64; 3]>) -> Result<()> {
+        self.kin.check_limits(q)?;
+        let qd = qd.copied().unwrap_or([0.0; 3]);
+        if !qd.iter().all(|x| x.is_finite()) {
+            return Err(SimError::Shape(format!("non-finite joint rates {qd:?}")));
+        }
+        self.arm.set_state(q, &qd)?;
+        let (len, arms) = self.kin.cylinders(q)?;
+        let g = self.model.gravity_torques(q);
+        let hold = [0, 1, 2].map(|i| g[i] / arms[i]);
+        self.hyd.reset_hold(&hold);
+        self.command = len;
+        self.q_des = *q;
+        self.soil.reset();
+        self.t = 0.0;
+        Ok(())
+    }
+
+    /// Set the desired rod lengths (m). Non-finite values are an error; lengths beyond the stroke are clipped to
+    /// the reachable range (the cylinder runs to its end stop).
+    pub fn set_command(&mut self, u: &[f64; 3]) -> Result<()> {
+        if !u.iter().all(|x| x.is_finite()) {
+            return Err(SimError::Shape(format!(
+                "non-finite cylinder command {u:?}"
+            )));
+        }
+        let clipped = [0, 1, 2].map(|i| u[i].clamp(self.reach[i][0], self.reach[i][1]));
+        if clipped != self.command {
+            self.command = clipped;
+            if self.hyd.model() == HydraulicsModel::Servo {
+                self.q_des = self.kin.joint_angles_from_lengths(&clipped)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Desired joint angles -> desired rod lengths (clipped at the joint limits), and apply them.
+    pub fn set_joint_command(&mut self, q_des: &[f64; 3]) -> Result<()> {
+        if !q_des.iter().all(|x| x.is_finite()) {
+            return Err(SimError::Shape(format!(
+                "non-finite desired joint angles {q_des:?}"
+            )));
+        }
+        let lim = self.kin.limits;
+        let q = [0, 1, 2].map(|i| q_des[i].clamp(lim[i][0], lim[i][1]));
+        let len = self.kin.cylinder_lengths(&q)?;
+        self.command = len;
+        self.q_des = q;
+        Ok(())
+    }
+
+    /// Advance n physics steps, holding `u` (desired rod lengths, m) if given, else the last command.
+    pub fn step(&mut self, u: Option<&[f64; 3]>, n: usize) -> Result<()> {
+        if let Some(u) = u {
+            self.set_command(u)?;
+        }
+        for _ in 0..n {
+            self.step_once()?;
+        }
+        Ok(())
+    }
+
+    fn step_once(&mut self) -> Result<()> {
+        let dt = self.dt;
+        let q = self.arm.q();
+        let qd = self.arm.qd();
+        let mut tau = [0.0; 3];
+        if !self.passive {
+            let (y, arms) = match self.kin.cylinders(&q) {
+                Ok(v) => v,
+                Err(e) => return Err(self.diverged(format!("{e}"))),
+            };
+            let y_dot = [0, 1, 2].map(|i| arms[i] * qd[i]);
+            let (mass, coriolis, gravity) = match self.hyd.model() {
+                HydraulicsModel::Servo => self.model.terms(&q, &qd),
+                HydraulicsModel::Valve => ([[0.0; 3]; 3], [0.0; 3], [0.0; 3]),
+            };
+            let ctx = ActuatorContext {
+                q: &q,
+                qd: &qd,
+                q_des: &self.q_des,
+                mass: &mass,
+                coriolis: &coriolis,
+                gravity: &gravity,
+                moment_arms: &arms,
+                y: &y,
+                y_des: &self.command,
+                y_dot: &y_dot,
+            };
+            let f = self.hyd.step(dt, &ctx);
+            for i in 0..3 {
+                tau[i] = f[i] * arms[i];
+            }
+            // Soil at the tooth tip.
+            let (tip, _) = self.kin.tip(&q);
+            let jac = self.kin.tip_jacobian(&q);
+            let vel = [
+                jac[0][0] * qd[0] + jac[0][1] * qd[1] + jac[0][2] * qd[2],
+                jac[1][0] * qd[0] + jac[1][1] * qd[1] + jac[1][2] * qd[2],
+            ];
+            let pin = self.model.joint_positions(&q)[2];
+            let fs = self.soil.step(tip, vel, pin);
+            if fs != [0.0; 2] {
+                for j in 0..3 {
+                    tau[j] += jac[0][j] * fs[0] + jac[1][j] * fs[1];
+                }
+            }
+        }
+        self.arm.step(dt, &tau);
+        if self.noise.has_process() {
+            let (dq, dqd) = self.noise.process_increment(dt);
+            let q1 = self.arm.q();
+            let qd1 = self.arm.qd();
+            let q2 = [0, 1, 2].map(|i| q1[i] + dq[i]);
+            let qd2 = [0, 1, 2].map(|i| qd1[i] + dqd[i]);
+            self.arm.set_state(&q2, &qd2)?;
+        }
+        self.t += dt;
+        self.check()
+    }
+
+    fn check(&self) -> Result<()> {
+        let q = self.arm.q();
+        let qd = self.arm.qd();
+        if !q.iter().chain(qd.iter()).all(|x| x.is_finite()) {
+            return Err(self.diverged("non-finite joint state".into()));
+        }
+        if qd.iter().any(|x| x.abs() > 100.0) {
+            return Err(self.diverged("joint rate above 100 rad/s".into()));
+        }
+        // The servo's pressures are derived from its force, not states; only the valve model can blow up in them.
+        let p = self.hyd.pressures();
+        let valve = self.hyd.model() == HydraulicsModel::Valve;
+        if p.iter().any(|x| !x.is_finite() || (valve && x.abs() > self.cfg.simulation.max_pressure)) {
+            return Err(self.diverged(format!(
+                "chamber pressure beyond simulation.max_pressure = {:e} Pa",
+                self.cfg.simulation.max_pressure
+            )));
+        }
+        Ok(())
+    }
+
+    fn diverged(&self, why: String) -> SimError {
+        let q = self.arm.q();
+        let qd = self.arm.qd();
+        let p = self.hyd.pressures();
+        SimError::Diverged {
+            t: self.t,
+            state: format!(
+                "{why}; q = [{:.6}, {:.6}, {:.6}] rad, qd = [{:.6}, {:.6}, {:.6}] rad/s, pressures = [{:.3e}, {:.3e}, {:.3e}, {:.3e}, {:.3e}, {:.3e}] Pa",
+                q[0], q[1], q[2], qd[0], qd[1], qd[2], p[0], p[1], p[2], p[3], p[4], p[5]
+            ),
+        }
+    }
+
+    /// The arm as URDF (same zero and sign of the joint angles as the simulator).
+    pub fn to_urdf(&self) -> String {
+        urdf::to_urdf(&self.cfg)
+    }
+}

@@ -1,0 +1,184 @@
+//! Mechanics and actuators: pendulum period, energy conservation of the passive frictionless arm (both backends, and
+//! rapier against the closed-form model), static cylinder forces against gravity over the moment arm, a 60 s hold
+//! with valve hydraulics at the default step, the paper servo's step response.
+
+use excavator_sim::config::{ArmBackend, Config, SoilModel};
+use excavator_sim::Plant;
+
+fn free_limits(cfg: &mut Config) {
+    cfg.joint_limits_deg.theta1 = [-360.0, 360.0];
+    cfg.joint_limits_deg.theta2 = [-360.0, 360.0];
+    cfg.joint_limits_deg.theta3 = [-360.0, 360.0];
+}
+
+fn quiet(name: &str) -> Config {
+    let mut cfg = Config::preset(name).unwrap();
+    cfg.noise.enabled = false;
+    cfg.soil.model = SoilModel::None;
+    cfg
+}
+
+#[test]
+fn single_pendulum_small_angle_period() {
+    for backend in [ArmBackend::Analytic, ArmBackend::Rapier] {
+        let mut cfg = quiet("paper");
+        free_limits(&mut cfg);
+        cfg.simulation.backend = backend;
+        // Stick and bucket reduced to negligible point masses at their pins: the boom is a physical pendulum.
+        for l in [&mut cfg.links.stick, &mut cfg.links.bucket] {
+            l.mass = 1e-3;
+            l.com = [0.0, 0.0];
+            l.inertia_com = 1e-6;
+        }
+        let b = cfg.links.boom.clone();
+        let d = b.com[0].hypot(b.com[1]);
+        let i_o = b.inertia_com + b.mass * d * d;
+        let g = cfg.simulation.gravity;
+        let period = 2.0 * std::f64::consts::PI * (i_o / (b.mass * g * d)).sqrt();
+        let mut plant = Plant::new(&cfg, 0, true).unwrap();
+        // Hanging equilibrium: the COM straight below O.
+        let eq = -std::f64::consts::FRAC_PI_2 - b.com[1].atan2(b.com[0]);
+        let amp = 0.01;
+        plant.reset(&[eq + amp, -0.5, 0.0], None).unwrap();
+        // Time the upward zero crossings of (q - eq).
+        let mut prev = amp;
+        let mut crossings = Vec::new();
+        let dt = plant.dt();
+        while plant.t() < 2.2 * period {
+            plant.step(None, 1).unwrap();
+            let x = plant.q()[0] - eq;
+            if prev < 0.0 && x >= 0.0 {
+                crossings.push(plant.t() - dt * x / (x - prev));
+            }
+            prev = x;
+        }
+        assert!(crossings.len() >= 2);
+        let measured = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+        let err = (measured - period).abs() / period;
+        eprintln!("{backend:?}: pendulum period {measured:.6} s vs {period:.6} s, rel. error {err:.2e}");
+        assert!(err < 1e-3, "{backend:?}: {measured} vs {period}");
+    }
+}
+
+#[test]
+fn passive_frictionless_arm_conserves_energy() {
+    let mut finals = Vec::new();
+    for backend in [ArmBackend::Analytic, ArmBackend::Rapier] {
+        let mut cfg = quiet("paper");
+        free_limits(&mut cfg);
+        cfg.simulation.backend = backend;
+        let mut plant = Plant::new(&cfg, 0, true).unwrap();
+        plant.reset(&[-1.0, 0.4, 0.3], None).unwrap();
+        let e0 = plant.energy();
+        // Energy scale: the swing energy above the hanging rest state.
+        let hang = plant.arm_model().energy(&[-std::f64::consts::FRAC_PI_2, 0.0, 0.0], &[0.0; 3]);
+        let hang = hang.min(e0);
+        let scale = e0 - hang;
+        let mut worst: f64 = 0.0;
+        while plant.t() < 5.0 {
+            plant.step(None, 10).unwrap();
+            worst = worst.max((plant.energy() - e0).abs());
+        }
+        let drift = worst / scale;
+        eprintln!("{backend:?}: max energy error {worst:.3} J of {scale:.1} J swing energy = {:.4} %", 100.0 * drift);
+        assert!(drift < 1e-3, "{backend:?}: drift {drift}");
+        finals.push(plant.q());
+    }
+    // The two backends integrate the same equations.
+    eprintln!("analytic {:?} rapier {:?}", finals[0], finals[1]);
+}
+
+#[test]
+fn rapier_and_closed_form_model_agree() {
+    let mut runs = Vec::new();
+    for backend in [ArmBackend::Analytic, ArmBackend::Rapier] {
+        let mut cfg = quiet("paper");
+        cfg.simulation.backend = backend;
+        let mut plant = Plant::new(&cfg, 0, true).unwrap();
+        plant.reset(&[0.3, -1.2, -0.8], None).unwrap();
+        plant.step(None, 3000).unwrap();
+        runs.push(plant.q());
+    }
+    for i in 0..3 {
+        assert!((runs[0][i] - runs[1][i]).abs() < 1e-4, "{runs:?}");
+    }
+}
+
+#[test]
+fn static_cylinder_forces_equal_gravity_torque_over_moment_arm() {
+    // Valve hydraulics: after settling, p_A A_A - p_B A_B carries the gravity torque through the moment arm.
+    let cfg = quiet("realistic");
+    let mut plant = Plant::new(&cfg, 0, false).unwrap();
+    let q0 = [0.35, -1.3, -0.6];
+    plant.reset(&q0, None).unwrap();
+    plant.step(None, 20000).unwrap();
+    let q = plant.q();
+    let pose = plant.kinematics().forward(&q).unwrap();
+    let g = plant.arm_model().gravity_torques(&q);
+    let f = plant.rod_forces();
+    for i in 0..3 {
+        let expect = g[i] / pose.moment_arms[i];
+        eprintln!("cylinder {i}: force {:.1} N, gravity/arm {:.1} N, q drift {:.2e}", f[i], expect, q[i] - q0[i]);
+        assert!((f[i] - expect).abs() < 0.01 * expect.abs() + 50.0, "cyl {i}: {} vs {expect}", f[i]);
+        assert!((q[i] - q0[i]).abs() < 5e-3);
+    }
+    // rapier holds still under exactly those torques.
+    let mut cfg = quiet("paper");
+    cfg.simulation.backend = ArmBackend::Rapier;
+    let mut arm = excavator_sim::arm::Arm::new(&cfg).unwrap();
+    arm.set_state(&q0, &[0.0; 3]).unwrap();
+    let g = arm.model().gravity_torques(&q0);
+    for _ in 0..2000 {
+        arm.step(1e-4, &g);
+    }
+    for i in 0..3 {
+        assert!((arm.q()[i] - q0[i]).abs() < 1e-6, "{:?}", arm.q());
+    }
+}
+
+#[test]
+fn valve_hydraulics_hold_60_s_at_default_step() {
+    let mut cfg = Config::preset("realistic").unwrap();
+    cfg.simulation.backend = ArmBackend::Analytic;
+    let mut plant = Plant::new(&cfg, 7, false).unwrap();
+    let q0 = plant.q();
+    let n = (60.0 / plant.dt()).round() as usize;
+    plant.step(None, n).unwrap();
+    let q = plant.q();
+    let p = plant.pressures();
+    eprintln!("after 60 s: q - q0 = {:?}, pressures {:?}", [q[0] - q0[0], q[1] - q0[1], q[2] - q0[2]], p);
+    for i in 0..3 {
+        assert!((q[i] - q0[i]).abs() < 0.02);
+    }
+    assert!(p.iter().all(|x| x.is_finite() && *x >= 0.0 && *x <= cfg.hydraulics.relief_pressure));
+}
+
+#[test]
+fn paper_servo_step_response_matches_table1() {
+    // A 0.01 rad step on each joint alone: rise to 63 % and overshoot of omega^2/(s^2 + 2 zeta omega s + omega^2).
+    let cfg = quiet("paper");
+    for j in 0..3 {
+        let mut plant = Plant::new(&cfg, 0, false).unwrap();
+        let q0 = plant.q();
+        let mut qd = q0;
+        qd[j] += 0.01;
+        plant.set_joint_command(&qd).unwrap();
+        let mut peak: f64 = 0.0;
+        let mut t63 = None;
+        while plant.t() < 0.2 {
+            plant.step(None, 1).unwrap();
+            let x = (plant.q()[j] - q0[j]) / 0.01;
+            peak = peak.max(x);
+            if t63.is_none() && x >= 1.0 - (-1f64).exp() {
+                t63 = Some(plant.t());
+            }
+        }
+        let w = cfg.hydraulics.servo.as_ref().unwrap().omega_n[j];
+        // For zeta = 1, 1 - (1 + w t) e^{-w t} = 0.632 at w t = 2.146.
+        let t63 = t63.unwrap();
+        eprintln!("joint {j}: t63 {t63:.5} s (critically damped model {:.5}), peak {peak:.4}", 2.146 / w);
+        assert!((t63 - 2.146 / w).abs() < 0.15 * 2.146 / w);
+        assert!(peak < 1.02);
+        assert!((plant.q()[j] - qd[j]).abs() < 2e-4);
+    }
+}

@@ -1,0 +1,93 @@
+//! Soil: the paper's force against its formula at a known depth and velocity, the cut leaving the grade behind,
+//! the swept-area cap, and the FEE regression numbers of soil-and-hydraulics.md.
+
+use excavator_sim::config::{Config, FeeSoil, SoilModel};
+use excavator_sim::soil::{fee, Soil};
+
+#[test]
+fn paper_force_matches_formula_at_known_depth_and_velocity() {
+    let cfg = Config::preset("paper").unwrap();
+    let mut soil = Soil::new(&cfg).unwrap();
+    let ground = cfg.soil.terrain.ground_z;
+    let h = 0.1;
+    let v = [-0.2, 0.0];
+    let tip = [3.0, ground - h];
+    let f = soil.step(tip, v, [3.1, ground + 0.8]);
+    let p = &cfg.soil.paper;
+    let ft = p.k_c * p.b * h * (0.2f64 / cfg.soil.velocity_smoothing).tanh();
+    // F_t opposes the velocity (+x here), F_n = psi F_t pushes up.
+    assert!((f[0] - ft).abs() < 1e-9 * ft, "{f:?} vs {ft}");
+    assert!((f[1] - p.psi * ft).abs() < 1e-9 * ft, "{f:?}");
+    assert!((ft - 13_597.5).abs() < 1.0); // the paper's 13.6 kN
+    // Moving on along the grade: same depth ahead, the surface behind is cut to the tooth path.
+    let mut x = tip[0];
+    for _ in 0..1000 {
+        x += v[0] * 1e-3;
+        let f2 = soil.step([x, tip[1]], v, [x + 0.1, ground + 0.8]);
+        assert!((f2[0] - ft).abs() < 1e-6 * ft);
+    }
+    assert!((soil.terrain.height(2.9) - tip[1]).abs() < 1e-9);
+    assert!((soil.terrain.height(x - 0.1) - ground).abs() < 1e-12);
+    // At rest the smoothed force vanishes; above the ground there is none.
+    assert_eq!(soil.step([x, tip[1]], [0.0, 0.0], [x, 0.0]), [0.0, 0.0]);
+    assert_eq!(soil.step([x, ground + 0.2], v, [x, 0.0]), [0.0, 0.0]);
+}
+
+#[test]
+fn swept_area_grows_with_the_cut_and_is_capped() {
+    let mut cfg = Config::preset("paper").unwrap();
+    cfg.soil.model = SoilModel::Swept;
+    let mut soil = Soil::new(&cfg).unwrap();
+    let ground = cfg.soil.terrain.ground_z;
+    let v = [-0.2, 0.0];
+    let mut x = 4.0;
+    let mut last = [0.0; 2];
+    for _ in 0..=100 {
+        last = soil.step([x, ground - 0.1], v, [x, 0.0]);
+        x -= 0.001;
+    }
+    // 0.1 m of travel at 0.1 m depth: A = 0.01 m^2.
+    assert!((soil.swept_area() - 0.01).abs() < 1e-9, "{}", soil.swept_area());
+    let k_s = cfg.soil.swept.as_ref().unwrap().k_s;
+    let expect = k_s * cfg.soil.paper.b * 0.01 * (0.2f64 / 0.01).tanh();
+    assert!((last[0] - expect).abs() < 1e-6 * expect);
+    for _ in 0..10_000 {
+        soil.step([x, ground - 0.1], v, [x, 0.0]);
+        x -= 0.001;
+        if x < -0.5 {
+            break;
+        }
+    }
+    let cap = cfg.machine.bucket_capacity / cfg.soil.paper.b;
+    assert!((soil.swept_area() - cap).abs() < 1e-12);
+}
+
+#[test]
+fn fee_regression_numbers() {
+    let w = 0.75;
+    let d = 0.1;
+    // Stiff clay at rho = 60 deg: F about 13.4 kN, F_h about 13.8 kN.
+    let s = FeeSoil::preset("stiff_clay").unwrap();
+    let r = fee(&s, w, d, 60f64.to_radians(), 0.0);
+    eprintln!("stiff clay rho 60: F {:.0} N, F_h {:.0} N, F_v {:.0} N, beta {:.1} deg", r.f, r.f_h, r.f_v, r.beta.to_degrees());
+    assert!((r.f - 13.4e3).abs() < 0.03 * 13.4e3);
+    assert!((r.f_h - 13.8e3).abs() < 0.03 * 13.8e3);
+    // k_eq = F/(w d) and F_v/F_h at rho = 45 deg (table of soil-and-hydraulics.md).
+    let table = [
+        ("loose_sand", 2.2, 0.47),
+        ("dense_sand", 3.4, 0.36),
+        ("sandy_loam", 25.0, 0.26),
+        ("silty_loam", 44.0, 0.30),
+        ("firm_clay", 73.0, 0.36),
+        ("stiff_clay", 141.0, 0.36),
+    ];
+    for (name, k_eq, ratio) in table {
+        let s = FeeSoil::preset(name).unwrap();
+        let r = fee(&s, w, d, 45f64.to_radians(), 0.0);
+        let k = r.f / (w * d) / 1e3;
+        let q = r.f_v / r.f_h;
+        eprintln!("{name}: k_eq {k:.1} kPa (table {k_eq}), F_v/F_h {q:.2} (table {ratio})");
+        assert!((k - k_eq).abs() < 0.05 * k_eq + 0.1, "{name}: {k}");
+        assert!((q - ratio).abs() < 0.02, "{name}: {q}");
+    }
+}
