@@ -3,6 +3,7 @@
 
 pub mod arm;
 pub mod config;
+pub mod controller;
 pub mod dynamics;
 pub mod error;
 pub mod hydraulics;
@@ -10,9 +11,12 @@ pub mod kinematics;
 pub mod linkage;
 pub mod noise;
 pub mod plant;
+pub mod runner;
 pub mod soil;
 pub mod urdf;
 
 pub use config::Config;
 pub use error::{Result, SimError};
 pub use plant::{Plant, PlantState};
+pub use controller::{Controller, ControllerSpec, Reference};
+pub use runner::{run, run_batch, RunOptions, RunResult};

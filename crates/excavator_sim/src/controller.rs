@@ -1,0 +1,439 @@
+//! Owns the controllers that run inside the Rust loop and the reference they track. A controller is sampled at its
+//! own period (a multiple of the physics step); it sees only the noisy joint angles and the reference, never the
+//! soil forces, and returns the desired joint angles u that the actuators turn into desired rod lengths (the
+//! paper's input: Table 1 models the response from u to the joint angle). Implementations: plain feed-forward,
+//! per-joint PID, and adapters over `lqg_core`'s continuous and discrete LQG.
+
+use lqg_core::lqg::{ContinuousLqg, DiscreteLqg};
+use nalgebra::{DMatrix, DVector};
+
+use crate::config::{Config, JointModel};
+use crate::error::{Result, SimError};
+use crate::kinematics::Kinematics;
+
+/// A reference joint trajectory: samples of time, angle, rate and acceleration (rad, rad/s, rad/s^2).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    pub t: Vec<f64>,
+    pub q: Vec<[f64; 3]>,
+    pub qd: Vec<[f64; 3]>,
+    pub qdd: Vec<[f64; 3]>,
+}
+
+/// The reference at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefSample {
+    pub q: [f64; 3],
+    pub qd: [f64; 3],
+    pub qdd: [f64; 3],
+}
+
+impl Reference {
+    /// Checks: equal lengths, at least two samples, strictly increasing finite times, finite values.
+    pub fn new(t: Vec<f64>, q: Vec<[f64; 3]>, qd: Vec<[f64; 3]>, qdd: Vec<[f64; 3]>) -> Result<Self> {
+        let n = t.len();
+        if n < 2 || q.len() != n || qd.len() != n || qdd.len() != n {
+            return Err(SimError::Shape(format!(
+                "reference arrays need equal lengths >= 2: t {}, q {}, qd {}, qdd {}",
+                n,
+                q.len(),
+                qd.len(),
+                qdd.len()
+            )));
+        }
+        if let Some(i) = (1..n).find(|&i| !(t[i] > t[i - 1]) || !t[i].is_finite() || !t[0].is_finite()) {
+            return Err(SimError::Shape(format!(
+                "reference times must be finite and strictly increasing (index {i}: {} after {})",
+                t[i],
+                t[i - 1]
+            )));
+        }
+        for (name, a) in [("q", &q), ("qd", &qd), ("qdd", &qdd)] {
+            if let Some(i) = a.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
+                return Err(SimError::Shape(format!("reference {name}[{i}] is not finite")));
+            }
+        }
+        Ok(Reference { t, q, qd, qdd })
+    }
+
+    pub fn t0(&self) -> f64 {
+        self.t[0]
+    }
+    pub fn t_end(&self) -> f64 {
+        self.t[self.t.len() - 1]
+    }
+
+    /// Linear interpolation; held constant (at rest values of the ends) outside the time range.
+    pub fn sample(&self, t: f64) -> RefSample {
+        let n = self.t.len();
+        if t <= self.t[0] {
+            return RefSample {
+                q: self.q[0],
+                qd: self.qd[0],
+                qdd: self.qdd[0],
+            };
+        }
+        if t >= self.t[n - 1] {
+            return RefSample {
+                q: self.q[n - 1],
+                qd: self.qd[n - 1],
+                qdd: self.qdd[n - 1],
+            };
+        }
+        let i = self.t.partition_point(|&x| x <= t).clamp(1, n - 1);
+        let f = (t - self.t[i - 1]) / (self.t[i] - self.t[i - 1]);
+        let lerp = |a: &[f64; 3], b: &[f64; 3]| [0, 1, 2].map(|j| a[j] + (b[j] - a[j]) * f);
+        RefSample {
+            q: lerp(&self.q[i - 1], &self.q[i]),
+            qd: lerp(&self.qd[i - 1], &self.qd[i]),
+            qdd: lerp(&self.qdd[i - 1], &self.qdd[i]),
+        }
+    }
+
+    /// The paper's levelling pass from the configuration: the tooth tip along z = grade_z from x_start to x_end
+    /// with the bucket angle held, a quintic (minimum-jerk) time law from rest to rest over `duration`, sampled
+    /// every `dt`, through the inverse kinematics (rates and accelerations by the exact Jacobian relations).
+    pub fn levelling(cfg: &Config, dt: f64) -> Result<Self> {
+        let kin = Kinematics::from_config(cfg)?;
+        let lv = &cfg.levelling;
+        let phi = lv.phi_deg.to_radians();
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(SimError::Shape(format!("sample period must be positive, got {dt}")));
+        }
+        let n = (lv.duration / dt).round() as usize + 1;
+        let mut t = Vec::with_capacity(n);
+        let mut q = Vec::with_capacity(n);
+        let mut qd = Vec::with_capacity(n);
+        let mut qdd = Vec::with_capacity(n);
+        let dx = lv.x_end - lv.x_start;
+        for k in 0..n {
+            let tk = (k as f64 * dt).min(lv.duration);
+            let s = tk / lv.duration;
+            let (p, pd, pdd) = (
+                10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5),
+                (30.0 * s.powi(2) - 60.0 * s.powi(3) + 30.0 * s.powi(4)) / lv.duration,
+                (60.0 * s - 180.0 * s.powi(2) + 120.0 * s.powi(3)) / (lv.duration * lv.duration),
+            );
+            let x = lv.x_start + dx * p;
+            let qk = kin.inverse([x, lv.grade_z], phi)?;
+            // [J_tip; 1 1 1] qd = [xdot, 0, 0]; qdd from the same system with the velocity-product terms.
+            let xd = dx * pd;
+            let xdd = dx * pdd;
+            let qdk = solve_tip_rates(&kin, &qk, [xd, 0.0, 0.0])?;
+            let h = 1e-6;
+            let qp = [0, 1, 2].map(|i| qk[i] + h * qdk[i]);
+            let jdot_qd = {
+                let j0 = kin.tip_jacobian(&qk);
+                let j1 = kin.tip_jacobian(&qp);
+                [0, 1].map(|r| (0..3).map(|c| (j1[r][c] - j0[r][c]) / h * qdk[c]).sum::<f64>())
+            };
+            let qddk = solve_tip_rates(&kin, &qk, [xdd - jdot_qd[0], -jdot_qd[1], 0.0])?;
+            t.push(tk);
+            q.push(qk);
+            qd.push(qdk);
+            qdd.push(qddk);
+        }
+        Reference::new(t, q, qd, qdd)
+    }
+}
+
+fn solve_tip_rates(kin: &Kinematics, q: &[f64; 3], rhs: [f64; 3]) -> Result<[f64; 3]> {
+    let j = kin.tip_jacobian(q);
+    let m = DMatrix::from_row_slice(3, 3, &[j[0][0], j[0][1], j[0][2], j[1][0], j[1][1], j[1][2], 1.0, 1.0, 1.0]);
+    let b = DVector::from_column_slice(&rhs);
+    let x = m
+        .lu()
+        .solve(&b)
+        .ok_or_else(|| SimError::Kinematics(format!("singular tip Jacobian at q = {q:?}")))?;
+    Ok([x[0], x[1], x[2]])
+}
+
+/// A controller sampled every `period()` seconds.
+pub trait Controller: Send {
+    /// Sample period, s.
+    fn period(&self) -> f64;
+    /// Prepare for a run starting at `t0` with the arm at rest at `q0` (as measured).
+    fn reset(&mut self, t0: f64, q0: &[f64; 3], reference: &Reference) -> Result<()>;
+    /// One sample: measured joint angles at time t -> desired joint angles (rad) held until the next sample.
+    fn control(&mut self, t: f64, measured_q: &[f64; 3], reference: &Reference) -> [f64; 3];
+}
+
+/// Model inversion of the paper's joint model theta = u / (m s^2 + b s + c): u = m qdd + b qd + c q is the input
+/// that makes the reference an exact response of the model. Without a model the reference angle passes through.
+fn inverse_model(models: &Option<[JointModel; 3]>, r: &RefSample) -> [f64; 3] {
+    match models {
+        None => r.q,
+        Some(m) => [0, 1, 2].map(|i| m[i].m * r.qdd[i] + m[i].b * r.qd[i] + m[i].c * r.q[i]),
+    }
+}
+
+/// Plain feed-forward: u = the reference (or its model inversion); no feedback.
+#[derive(Debug, Clone)]
+pub struct Feedforward {
+    pub period: f64,
+    pub models: Option<[JointModel; 3]>,
+}
+
+impl Controller for Feedforward {
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn reset(&mut self, _t0: f64, _q0: &[f64; 3], _reference: &Reference) -> Result<()> {
+        positive_period(self.period)
+    }
+    fn control(&mut self, t: f64, _y: &[f64; 3], reference: &Reference) -> [f64; 3] {
+        inverse_model(&self.models, &reference.sample(t))
+    }
+}
+
+/// Per-joint PID on the joint-angle error, added to the feed-forward:
+/// u = ff + kp e + ki integral(e) + kd de_f/dt, e = q_ref - y, the derivative filtered with time constant tau_d
+/// (first order, exact discretisation) because y is noisy. Defaults (`Pid::paper_defaults`): kp = 1, ki = 20 /s,
+/// kd = 0, tau_d = 5 ms, at 1 kHz: on the paper's unity-gain 94-100 rad/s joints this gives a crossover near
+/// 60 rad/s with about 75 deg phase margin, and the integrator removes the static error left by soil forces.
+#[derive(Debug, Clone)]
+pub struct Pid {
+    pub period: f64,
+    pub kp: [f64; 3],
+    pub ki: [f64; 3],
+    pub kd: [f64; 3],
+    pub tau_d: f64,
+    pub models: Option<[JointModel; 3]>,
+    integral: [f64; 3],
+    e_prev: [f64; 3],
+    d_filt: [f64; 3],
+    started: bool,
+}
+
+impl Pid {
+    pub fn new(
+        period: f64,
+        kp: [f64; 3],
+        ki: [f64; 3],
+        kd: [f64; 3],
+        tau_d: f64,
+        models: Option<[JointModel; 3]>,
+    ) -> Self {
+        Pid {
+            period,
+            kp,
+            ki,
+            kd,
+            tau_d,
+            models,
+            integral: [0.0; 3],
+            e_prev: [0.0; 3],
+            d_filt: [0.0; 3],
+            started: false,
+        }
+    }
+
+    /// The documented default gains at 1 kHz (see the type's doc).
+    pub fn paper_defaults() -> Self {
+        Pid::new(1e-3, [1.0; 3], [20.0; 3], [0.0; 3], 5e-3, None)
+    }
+}
+
+impl Controller for Pid {
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn reset(&mut self, _t0: f64, _q0: &[f64; 3], _reference: &Reference) -> Result<()> {
+        positive_period(self.period)?;
+        for (k, v) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(SimError::Shape(format!("PID gain {k} is not finite: {v:?}")));
+            }
+        }
+        if !(self.tau_d >= 0.0 && self.tau_d.is_finite()) {
+            return Err(SimError::Shape(format!("PID tau_d must be >= 0, got {}", self.tau_d)));
+        }
+        self.integral = [0.0; 3];
+        self.e_prev = [0.0; 3];
+        self.d_filt = [0.0; 3];
+        self.started = false;
+        Ok(())
+    }
+    fn control(&mut self, t: f64, y: &[f64; 3], reference: &Reference) -> [f64; 3] {
+        let r = reference.sample(t);
+        let ff = inverse_model(&self.models, &r);
+        let a = if self.tau_d > 0.0 {
+            (-self.period / self.tau_d).exp()
+        } else {
+            0.0
+        };
+        let mut u = [0.0; 3];
+        for i in 0..3 {
+            let e = r.q[i] - y[i];
+            let raw = if self.started {
+                (e - self.e_prev[i]) / self.period
+            } else {
+                0.0
+            };
+            self.d_filt[i] = a * self.d_filt[i] + (1.0 - a) * raw;
+            self.integral[i] += e * self.period;
+            self.e_prev[i] = e;
+            u[i] = ff[i] + self.kp[i] * e + self.ki[i] * self.integral[i] + self.kd[i] * self.d_filt[i];
+        }
+        self.started = true;
+        u
+    }
+}
+
+/// Which `lqg_core` controller an [`Lqg`] wraps.
+#[derive(Debug, Clone)]
+pub enum LqgKind {
+    /// The estimator is advanced exactly over each sample (ZOH); the control law is the continuous one sampled.
+    Continuous(ContinuousLqg),
+    /// The current-estimate discrete LQG at its own sample period.
+    Discrete(DiscreteLqg),
+}
+
+/// Adapter: the state is (q1, qd1, q2, qd2, q3, qd3) as in the paper; y the three measured angles; u the desired
+/// angles. The reference state and its derivative come from the reference trajectory.
+#[derive(Debug, Clone)]
+pub struct Lqg {
+    pub kind: LqgKind,
+}
+
+impl Lqg {
+    pub fn continuous(c: ContinuousLqg) -> Self {
+        Lqg {
+            kind: LqgKind::Continuous(c),
+        }
+    }
+    pub fn discrete(d: DiscreteLqg) -> Self {
+        Lqg {
+            kind: LqgKind::Discrete(d),
+        }
+    }
+
+    /// The paper's design from the configuration's [paper] section (A, B, C from Table 1; Q, R, W, V of section
+    /// 4.2-4.3), continuous (`discrete = false`: CARE gains, estimator stepped at `period`) or discrete (DARE on the
+    /// ZOH model at `period`; W as a continuous intensity, V as one sample's covariance).
+    pub fn paper(cfg: &Config, discrete: bool, period: f64) -> Result<Self> {
+        let p = cfg.paper.as_ref().ok_or_else(|| {
+            SimError::config("paper", "section required for the paper's LQG design")
+        })?;
+        let (a, b, c) = paper_model(&[p.table1.boom, p.table1.stick, p.table1.bucket]);
+        let d = &p.design;
+        let q = DMatrix::from_diagonal(&DVector::from_column_slice(&d.Q_diag));
+        let r = DMatrix::from_diagonal(&DVector::from_column_slice(&d.R_diag));
+        let w = DMatrix::from_diagonal(&DVector::from_column_slice(&d.W_diag));
+        let v = DMatrix::from_diagonal(&DVector::from_column_slice(&d.V_diag));
+        let lqg_err = |e: lqg_core::LqgError| SimError::Shape(format!("LQG design failed: {e}"));
+        if discrete {
+            let (ctl, _) = DiscreteLqg::design(&a, &b, &c, &q, &r, &w, &v, period).map_err(lqg_err)?;
+            Ok(Lqg::discrete(ctl))
+        } else {
+            let ctl = ContinuousLqg::design(&a, &b, &c, &q, &r, &w, &v, period).map_err(lqg_err)?;
+            Ok(Lqg::continuous(ctl))
+        }
+    }
+
+    fn x_of(r: &RefSample) -> (DVector<f64>, DVector<f64>) {
+        let x = DVector::from_column_slice(&[r.q[0], r.qd[0], r.q[1], r.qd[1], r.q[2], r.qd[2]]);
+        let xd = DVector::from_column_slice(&[r.qd[0], r.qdd[0], r.qd[1], r.qdd[1], r.qd[2], r.qdd[2]]);
+        (x, xd)
+    }
+}
+
+/// A, B, C of the paper's decoupled joint models (state q1, qd1, q2, qd2, q3, qd3).
+pub fn paper_model(m: &[JointModel; 3]) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let mut a = DMatrix::zeros(6, 6);
+    let mut b = DMatrix::zeros(6, 3);
+    let mut c = DMatrix::zeros(3, 6);
+    for i in 0..3 {
+        a[(2 * i, 2 * i + 1)] = 1.0;
+        a[(2 * i + 1, 2 * i)] = -m[i].c / m[i].m;
+        a[(2 * i + 1, 2 * i + 1)] = -m[i].b / m[i].m;
+        b[(2 * i + 1, i)] = 1.0 / m[i].m;
+        c[(i, 2 * i)] = 1.0;
+    }
+    (a, b, c)
+}
+
+impl Controller for Lqg {
+    fn period(&self) -> f64 {
+        match &self.kind {
+            LqgKind::Continuous(c) => c.dt(),
+            LqgKind::Discrete(d) => d.dt(),
+        }
+    }
+    fn reset(&mut self, _t0: f64, q0: &[f64; 3], _reference: &Reference) -> Result<()> {
+        let x0 = DVector::from_column_slice(&[q0[0], 0.0, q0[1], 0.0, q0[2], 0.0]);
+        let r = match &mut self.kind {
+            LqgKind::Continuous(c) => c.reset(&x0),
+            LqgKind::Discrete(d) => d.reset(&x0),
+        };
+        r.map_err(|e| SimError::Shape(format!("LQG reset failed: {e}")))
+    }
+    fn control(&mut self, t: f64, y: &[f64; 3], reference: &Reference) -> [f64; 3] {
+        let yv = DVector::from_column_slice(y);
+        let (x_ref, xd_ref) = Lqg::x_of(&reference.sample(t));
+        let u = match &mut self.kind {
+            LqgKind::Continuous(c) => {
+                let u_ff = c.feedforward(&x_ref, &xd_ref);
+                let u = c.control(&x_ref, &u_ff);
+                c.advance(&u, &yv);
+                u
+            }
+            LqgKind::Discrete(d) => {
+                let (x_next, _) = Lqg::x_of(&reference.sample(t + d.dt()));
+                let u_ff = d.feedforward(&x_ref, &x_next);
+                d.step(&yv, &x_ref, &u_ff)
+            }
+        };
+        [u[0], u[1], u[2]]
+    }
+}
+
+/// A plain description of a controller, from which each run of a batch builds its own instance.
+#[derive(Debug, Clone)]
+pub enum ControllerSpec {
+    Feedforward {
+        period: f64,
+        models: Option<[JointModel; 3]>,
+    },
+    Pid {
+        period: f64,
+        kp: [f64; 3],
+        ki: [f64; 3],
+        kd: [f64; 3],
+        tau_d: f64,
+        models: Option<[JointModel; 3]>,
+    },
+    /// The paper's LQG designed from the configuration.
+    PaperLqg { discrete: bool, period: f64 },
+    /// A ready LQG (designed elsewhere, e.g. from identified models in Python).
+    Lqg(LqgKind),
+}
+
+impl ControllerSpec {
+    pub fn build(&self, cfg: &Config) -> Result<Box<dyn Controller>> {
+        Ok(match self {
+            ControllerSpec::Feedforward { period, models } => Box::new(Feedforward {
+                period: *period,
+                models: *models,
+            }),
+            ControllerSpec::Pid {
+                period,
+                kp,
+                ki,
+                kd,
+                tau_d,
+                models,
+            } => Box::new(Pid::new(*period, *kp, *ki, *kd, *tau_d, *models)),
+            ControllerSpec::PaperLqg { discrete, period } => Box::new(Lqg::paper(cfg, *discrete, *period)?),
+            ControllerSpec::Lqg(kind) => Box::new(Lqg { kind: kind.clone() }),
+        })
+    }
+}
+
+fn positive_period(p: f64) -> Result<()> {
+    if p > 0.0 && p.is_finite() {
+        Ok(())
+    } else {
+        Err(SimError::Shape(format!("controller period must be positive, got {p}")))
+    }
+}

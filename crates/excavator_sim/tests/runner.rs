@@ -1,0 +1,116 @@
+//! Closed loop: levelling runs with the shipped controllers, determinism (same seed bit-identical, batches
+//! independent of the thread count), and divergence reported as an error with time and state.
+
+use excavator_sim::config::{ArmBackend, Config};
+use excavator_sim::controller::{Controller, ControllerSpec, Pid, Reference};
+use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
+use excavator_sim::SimError;
+
+fn short_paper() -> Config {
+    let mut cfg = Config::preset("paper").unwrap();
+    cfg.levelling.duration = 2.0;
+    cfg.simulation.backend = ArmBackend::Analytic;
+    cfg
+}
+
+fn max_tip_error(r: &excavator_sim::RunResult) -> [f64; 2] {
+    let mut e = [0.0f64; 2];
+    for (a, b) in r.tip.iter().zip(&r.tip_desired) {
+        e[0] = e[0].max((a[0] - b[0]).abs());
+        e[1] = e[1].max((a[1] - b[1]).abs());
+    }
+    e
+}
+
+#[test]
+fn levelling_with_pid_feedforward_and_discrete_lqg() {
+    let cfg = short_paper();
+    let reference = Reference::levelling(&cfg, 1e-3).unwrap();
+    let models = cfg.paper.as_ref().map(|p| [p.table1.boom, p.table1.stick, p.table1.bucket]);
+    let specs = [
+        ("feedforward", ControllerSpec::Feedforward { period: 1e-3, models }),
+        ("pid", ControllerSpec::Pid { period: 1e-3, kp: [1.0; 3], ki: [20.0; 3], kd: [0.0; 3], tau_d: 5e-3, models }),
+        ("discrete lqg", ControllerSpec::PaperLqg { discrete: true, period: 1e-3 }),
+    ];
+    for (name, spec) in specs {
+        let mut ctl = spec.build(&cfg).unwrap();
+        let r = run(&cfg, &reference, ctl.as_mut(), &RunOptions { seed: 3, ..Default::default() }).unwrap();
+        let e = max_tip_error(&r);
+        let fmax = r.soil_force.iter().map(|f| f[0].hypot(f[1])).fold(0.0, f64::max);
+        eprintln!("{name}: max tip error x {:.4} m, z {:.4} m, max soil force {:.0} N, {} samples", e[0], e[1], fmax, r.len());
+        assert_eq!(r.len(), 2001);
+        assert!(e[0] < 0.05 && e[1] < 0.05, "{name}: {e:?}");
+        assert!(fmax > 5e3, "the tip cuts soil");
+    }
+}
+
+#[test]
+fn same_seed_is_bit_identical_and_batches_ignore_thread_count() {
+    let mut cfg = short_paper();
+    cfg.levelling.duration = 0.5;
+    let reference = Reference::levelling(&cfg, 1e-3).unwrap();
+    let spec = ControllerSpec::PaperLqg { discrete: true, period: 1e-3 };
+    let opts = RunOptions::default();
+    let seeds = [1u64, 2, 3, 4];
+    let one = run_batch_with_threads(&cfg, &reference, &spec, &seeds, &opts, 1).unwrap();
+    let two = run_batch_with_threads(&cfg, &reference, &spec, &seeds, &opts, 2).unwrap();
+    for (a, b) in one.iter().zip(&two) {
+        let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+        assert_eq!(a, b); // exact f64 equality of every recorded series
+    }
+    let a = one[0].as_ref().unwrap();
+    let c = one[1].as_ref().unwrap();
+    assert_ne!(a.q_measured, c.q_measured, "different seeds differ");
+    // Single runs repeat exactly too, and on the rapier backend.
+    cfg.simulation.backend = ArmBackend::Rapier;
+    let mut r = Vec::new();
+    for _ in 0..2 {
+        let mut ctl = Pid::paper_defaults();
+        r.push(run(&cfg, &reference, &mut ctl, &RunOptions { seed: 9, ..Default::default() }).unwrap());
+    }
+    assert_eq!(r[0], r[1]);
+}
+
+struct Broken;
+impl Controller for Broken {
+    fn period(&self) -> f64 {
+        1e-3
+    }
+    fn reset(&mut self, _: f64, _: &[f64; 3], _: &Reference) -> excavator_sim::Result<()> {
+        Ok(())
+    }
+    fn control(&mut self, t: f64, y: &[f64; 3], _: &Reference) -> [f64; 3] {
+        if t > 0.1 {
+            [f64::NAN; 3]
+        } else {
+            *y
+        }
+    }
+}
+
+#[test]
+fn divergence_is_an_error_with_time_and_state() {
+    let cfg = short_paper();
+    let reference = Reference::levelling(&cfg, 1e-3).unwrap();
+    match run(&cfg, &reference, &mut Broken, &RunOptions::default()) {
+        Err(SimError::Diverged { t, state }) => {
+            assert!((t - 0.101).abs() < 1e-9, "{t}");
+            assert!(state.contains("u ="), "{state}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // A plant pushed beyond physics: absurd valve gains with no damping blow the pressures up or hit the limits;
+    // either way the run ends with an error or a bounded state, never a panic.
+    let mut cfg = Config::preset("realistic").unwrap();
+    cfg.simulation.backend = ArmBackend::Analytic;
+    cfg.levelling.duration = 0.5;
+    cfg.simulation.max_pressure = cfg.hydraulics.relief_pressure;
+    let v = cfg.hydraulics.valve.as_mut().unwrap();
+    v.kp = [1e5; 3];
+    v.pressure_feedback = [0.0; 3];
+    let mut ctl = Pid::paper_defaults();
+    let r = run(&cfg, &reference, &mut ctl, &RunOptions::default());
+    if let Err(e) = &r {
+        assert!(matches!(e, SimError::Diverged { .. }), "{e}");
+    }
+}
