@@ -52,9 +52,13 @@ impl RapierArm {
                 .local_anchor1(Vector::new(anchor, 0.0))
                 .local_anchor2(Vector::new(0.0, 0.0))
                 .limits(limits[i]);
-            handle = Some(world.insert_multibody_joint(parent, h, joint).ok_or_else(|| {
-                SimError::Kinematics("rapier refused a multibody joint".to_string())
-            })?);
+            handle = Some(
+                world
+                    .insert_multibody_joint(parent, h, joint)
+                    .ok_or_else(|| {
+                        SimError::Kinematics("rapier refused a multibody joint".to_string())
+                    })?,
+            );
             bodies[i] = h;
             parent = h;
             anchor = model.lengths[i];
@@ -205,7 +209,9 @@ impl Arm {
         let limits = cfg.joint_limits();
         let damping = cfg.simulation.joint_damping;
         let backend = match cfg.simulation.backend {
-            ArmBackend::Rapier => Backend::Rapier(Box::new(RapierArm::new(&model, &limits, &damping)?)),
+            ArmBackend::Rapier => {
+                Backend::Rapier(Box::new(RapierArm::new(&model, &limits, &damping)?))
+            }
             ArmBackend::Analytic => Backend::Analytic(AnalyticArm {
                 q: [0.0; 3],
                 qd: [0.0; 3],

@@ -523,8 +523,18 @@ impl Config {
             let k = "cylinders.bucket";
             for i in 0..2 {
                 range(&format!("{k}.base[{i}]"), b.base[i], -20.0, 20.0)?;
-                range(&format!("{k}.rocker_pivot[{i}]"), b.rocker_pivot[i], -20.0, 20.0)?;
-                range(&format!("{k}.bucket_pin[{i}]"), b.bucket_pin[i], -20.0, 20.0)?;
+                range(
+                    &format!("{k}.rocker_pivot[{i}]"),
+                    b.rocker_pivot[i],
+                    -20.0,
+                    20.0,
+                )?;
+                range(
+                    &format!("{k}.bucket_pin[{i}]"),
+                    b.bucket_pin[i],
+                    -20.0,
+                    20.0,
+                )?;
             }
             pos(&format!("{k}.rocker_length"), b.rocker_length, 1e-3, 10.0)?;
             pos(&format!("{k}.link_length"), b.link_length, 1e-3, 10.0)?;
@@ -555,8 +565,18 @@ impl Config {
                     )
                 })?;
                 for i in 0..3 {
-                    pos(&format!("hydraulics.servo.omega_n[{i}]"), s.omega_n[i], 0.1, 1e4)?;
-                    pos(&format!("hydraulics.servo.zeta[{i}]"), s.zeta[i], 1e-3, 10.0)?;
+                    pos(
+                        &format!("hydraulics.servo.omega_n[{i}]"),
+                        s.omega_n[i],
+                        0.1,
+                        1e4,
+                    )?;
+                    pos(
+                        &format!("hydraulics.servo.zeta[{i}]"),
+                        s.zeta[i],
+                        1e-3,
+                        10.0,
+                    )?;
                 }
             }
             HydraulicsModel::Valve => {
@@ -568,20 +588,60 @@ impl Config {
                 })?;
                 let k = "hydraulics.valve";
                 for i in 0..3 {
-                    pos(&format!("{k}.valve_flow_nominal[{i}]"), v.valve_flow_nominal[i], 1e-6, 1.0)?;
+                    pos(
+                        &format!("{k}.valve_flow_nominal[{i}]"),
+                        v.valve_flow_nominal[i],
+                        1e-6,
+                        1.0,
+                    )?;
                     pos(&format!("{k}.kp[{i}]"), v.kp[i], 1e-3, 1e6)?;
-                    pos(&format!("{k}.dead_volume[{i}]"), v.dead_volume[i], 1e-6, 1.0)?;
-                    range(&format!("{k}.viscous_friction[{i}]"), v.viscous_friction[i], 0.0, 1e7)?;
-                    range(&format!("{k}.coulomb_friction[{i}]"), v.coulomb_friction[i], 0.0, 1e6)?;
+                    pos(
+                        &format!("{k}.dead_volume[{i}]"),
+                        v.dead_volume[i],
+                        1e-6,
+                        1.0,
+                    )?;
+                    range(
+                        &format!("{k}.viscous_friction[{i}]"),
+                        v.viscous_friction[i],
+                        0.0,
+                        1e7,
+                    )?;
+                    range(
+                        &format!("{k}.coulomb_friction[{i}]"),
+                        v.coulomb_friction[i],
+                        0.0,
+                        1e6,
+                    )?;
                 }
-                pos(&format!("{k}.valve_dp_nominal"), v.valve_dp_nominal, 1e4, 1e8)?;
+                pos(
+                    &format!("{k}.valve_dp_nominal"),
+                    v.valve_dp_nominal,
+                    1e4,
+                    1e8,
+                )?;
                 range(&format!("{k}.leakage"), v.leakage, 0.0, 1e-8)?;
                 pos(&format!("{k}.laminar_dp"), v.laminar_dp, 1.0, 1e7)?;
-                range(&format!("{k}.spool_time_constant"), v.spool_time_constant, 0.0, 1.0)?;
+                range(
+                    &format!("{k}.spool_time_constant"),
+                    v.spool_time_constant,
+                    0.0,
+                    1.0,
+                )?;
                 for i in 0..3 {
-                    range(&format!("{k}.pressure_feedback[{i}]"), v.pressure_feedback[i], 0.0, 1e-5)?;
+                    range(
+                        &format!("{k}.pressure_feedback[{i}]"),
+                        v.pressure_feedback[i],
+                        0.0,
+                        1e-5,
+                    )?;
                 }
-                pos(&format!("{k}.pressure_feedback_tau"), v.pressure_feedback_tau, 1e-4, 100.0)?;
+                pos(
+                    &format!("{k}.pressure_feedback_tau"),
+                    v.pressure_feedback_tau,
+                    1e-4,
+                    100.0,
+                )?;
             }
         }
 
@@ -669,7 +729,12 @@ impl Config {
 
         let n = &self.noise;
         for i in 0..6 {
-            range(&format!("noise.process_psd[{i}]"), n.process_psd[i], 0.0, 1e3)?;
+            range(
+                &format!("noise.process_psd[{i}]"),
+                n.process_psd[i],
+                0.0,
+                1e3,
+            )?;
         }
         for i in 0..3 {
             range(
@@ -691,7 +756,12 @@ impl Config {
                 1e7,
             )?;
         }
-        pos("simulation.max_pressure", sim.max_pressure, h.relief_pressure, 1e10)?;
+        pos(
+            "simulation.max_pressure",
+            sim.max_pressure,
+            h.relief_pressure,
+            1e10,
+        )?;
         Ok(())
     }
 }
@@ -725,7 +795,10 @@ fn interval(key: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
     if r[0] >= r[1] {
         return Err(SimError::config(
             key,
-            format!("must be [min, max] with min < max, got [{}, {}]", r[0], r[1]),
+            format!(
+                "must be [min, max] with min < max, got [{}, {}]",
+                r[0], r[1]
+            ),
         ));
     }
     Ok(())

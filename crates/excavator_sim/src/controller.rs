@@ -30,7 +30,12 @@ pub struct RefSample {
 
 impl Reference {
     /// Checks: equal lengths, at least two samples, strictly increasing finite times, finite values.
-    pub fn new(t: Vec<f64>, q: Vec<[f64; 3]>, qd: Vec<[f64; 3]>, qdd: Vec<[f64; 3]>) -> Result<Self> {
+    pub fn new(
+        t: Vec<f64>,
+        q: Vec<[f64; 3]>,
+        qd: Vec<[f64; 3]>,
+        qdd: Vec<[f64; 3]>,
+    ) -> Result<Self> {
         let n = t.len();
         if n < 2 || q.len() != n || qd.len() != n || qdd.len() != n {
             return Err(SimError::Shape(format!(
@@ -41,7 +46,9 @@ impl Reference {
                 qdd.len()
             )));
         }
-        if let Some(i) = (1..n).find(|&i| !(t[i] > t[i - 1]) || !t[i].is_finite() || !t[0].is_finite()) {
+        if let Some(i) =
+            (1..n).find(|&i| t[i] <= t[i - 1] || !t[i].is_finite() || !t[0].is_finite())
+        {
             return Err(SimError::Shape(format!(
                 "reference times must be finite and strictly increasing (index {i}: {} after {})",
                 t[i],
@@ -50,7 +57,9 @@ impl Reference {
         }
         for (name, a) in [("q", &q), ("qd", &qd), ("qdd", &qdd)] {
             if let Some(i) = a.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
-                return Err(SimError::Shape(format!("reference {name}[{i}] is not finite")));
+                return Err(SimError::Shape(format!(
+                    "reference {name}[{i}] is not finite"
+                )));
             }
         }
         Ok(Reference { t, q, qd, qdd })
@@ -98,7 +107,9 @@ impl Reference {
         let lv = &cfg.levelling;
         let phi = lv.phi_deg.to_radians();
         if !(dt > 0.0 && dt.is_finite()) {
-            return Err(SimError::Shape(format!("sample period must be positive, got {dt}")));
+            return Err(SimError::Shape(format!(
+                "sample period must be positive, got {dt}"
+            )));
         }
         let n = (lv.duration / dt).round() as usize + 1;
         let mut t = Vec::with_capacity(n);
@@ -125,7 +136,11 @@ impl Reference {
             let jdot_qd = {
                 let j0 = kin.tip_jacobian(&qk);
                 let j1 = kin.tip_jacobian(&qp);
-                [0, 1].map(|r| (0..3).map(|c| (j1[r][c] - j0[r][c]) / h * qdk[c]).sum::<f64>())
+                [0, 1].map(|r| {
+                    (0..3)
+                        .map(|c| (j1[r][c] - j0[r][c]) / h * qdk[c])
+                        .sum::<f64>()
+                })
             };
             let qddk = solve_tip_rates(&kin, &qk, [xdd - jdot_qd[0], -jdot_qd[1], 0.0])?;
             t.push(tk);
@@ -139,7 +154,13 @@ impl Reference {
 
 fn solve_tip_rates(kin: &Kinematics, q: &[f64; 3], rhs: [f64; 3]) -> Result<[f64; 3]> {
     let j = kin.tip_jacobian(q);
-    let m = DMatrix::from_row_slice(3, 3, &[j[0][0], j[0][1], j[0][2], j[1][0], j[1][1], j[1][2], 1.0, 1.0, 1.0]);
+    let m = DMatrix::from_row_slice(
+        3,
+        3,
+        &[
+            j[0][0], j[0][1], j[0][2], j[1][0], j[1][1], j[1][2], 1.0, 1.0, 1.0,
+        ],
+    );
     let b = DVector::from_column_slice(&rhs);
     let x = m
         .lu()
@@ -242,11 +263,16 @@ impl Controller for Pid {
         positive_period(self.period)?;
         for (k, v) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
             if !v.iter().all(|x| x.is_finite()) {
-                return Err(SimError::Shape(format!("PID gain {k} is not finite: {v:?}")));
+                return Err(SimError::Shape(format!(
+                    "PID gain {k} is not finite: {v:?}"
+                )));
             }
         }
         if !(self.tau_d >= 0.0 && self.tau_d.is_finite()) {
-            return Err(SimError::Shape(format!("PID tau_d must be >= 0, got {}", self.tau_d)));
+            return Err(SimError::Shape(format!(
+                "PID tau_d must be >= 0, got {}",
+                self.tau_d
+            )));
         }
         self.integral = [0.0; 3];
         self.e_prev = [0.0; 3];
@@ -273,7 +299,10 @@ impl Controller for Pid {
             self.d_filt[i] = a * self.d_filt[i] + (1.0 - a) * raw;
             self.integral[i] += e * self.period;
             self.e_prev[i] = e;
-            u[i] = ff[i] + self.kp[i] * e + self.ki[i] * self.integral[i] + self.kd[i] * self.d_filt[i];
+            u[i] = ff[i]
+                + self.kp[i] * e
+                + self.ki[i] * self.integral[i]
+                + self.kd[i] * self.d_filt[i];
         }
         self.started = true;
         u
@@ -323,7 +352,8 @@ impl Lqg {
         let v = DMatrix::from_diagonal(&DVector::from_column_slice(&d.V_diag));
         let lqg_err = |e: lqg_core::LqgError| SimError::Shape(format!("LQG design failed: {e}"));
         if discrete {
-            let (ctl, _) = DiscreteLqg::design(&a, &b, &c, &q, &r, &w, &v, period).map_err(lqg_err)?;
+            let (ctl, _) =
+                DiscreteLqg::design(&a, &b, &c, &q, &r, &w, &v, period).map_err(lqg_err)?;
             Ok(Lqg::discrete(ctl))
         } else {
             let ctl = ContinuousLqg::design(&a, &b, &c, &q, &r, &w, &v, period).map_err(lqg_err)?;
@@ -333,7 +363,8 @@ impl Lqg {
 
     fn x_of(r: &RefSample) -> (DVector<f64>, DVector<f64>) {
         let x = DVector::from_column_slice(&[r.q[0], r.qd[0], r.q[1], r.qd[1], r.q[2], r.qd[2]]);
-        let xd = DVector::from_column_slice(&[r.qd[0], r.qdd[0], r.qd[1], r.qdd[1], r.qd[2], r.qdd[2]]);
+        let xd =
+            DVector::from_column_slice(&[r.qd[0], r.qdd[0], r.qd[1], r.qdd[1], r.qd[2], r.qdd[2]]);
         (x, xd)
     }
 }
@@ -424,7 +455,9 @@ impl ControllerSpec {
                 tau_d,
                 models,
             } => Box::new(Pid::new(*period, *kp, *ki, *kd, *tau_d, *models)),
-            ControllerSpec::PaperLqg { discrete, period } => Box::new(Lqg::paper(cfg, *discrete, *period)?),
+            ControllerSpec::PaperLqg { discrete, period } => {
+                Box::new(Lqg::paper(cfg, *discrete, *period)?)
+            }
             ControllerSpec::Lqg(kind) => Box::new(Lqg { kind: kind.clone() }),
         })
     }
@@ -434,6 +467,8 @@ fn positive_period(p: f64) -> Result<()> {
     if p > 0.0 && p.is_finite() {
         Ok(())
     } else {
-        Err(SimError::Shape(format!("controller period must be positive, got {p}")))
+        Err(SimError::Shape(format!(
+            "controller period must be positive, got {p}"
+        )))
     }
 }

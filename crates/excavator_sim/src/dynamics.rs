@@ -27,7 +27,11 @@ impl ArmModel {
             lengths: [l.boom.length, l.stick.length, l.bucket.length],
             masses: [l.boom.mass, l.stick.mass, l.bucket.mass],
             coms: [l.boom.com, l.stick.com, l.bucket.com],
-            inertias: [l.boom.inertia_com, l.stick.inertia_com, l.bucket.inertia_com],
+            inertias: [
+                l.boom.inertia_com,
+                l.stick.inertia_com,
+                l.bucket.inertia_com,
+            ],
             gravity: cfg.simulation.gravity,
         }
     }
@@ -115,7 +119,9 @@ impl ArmModel {
             }
         }
         let coms = self.com_positions(q);
-        let v: f64 = (0..3).map(|i| self.masses[i] * self.gravity * coms[i][1]).sum();
+        let v: f64 = (0..3)
+            .map(|i| self.masses[i] * self.gravity * coms[i][1])
+            .sum();
         t + v
     }
 

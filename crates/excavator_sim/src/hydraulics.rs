@@ -287,14 +287,18 @@ impl Hydraulics {
             let (pa_old, pb_old) = (ch.p_a, ch.p_b);
             // Chamber A: dp/dt = beta/V (Q_in(p) - A ydot - leak (p - p_B)); backward Euler in p_A.
             let qa = |p: f64| {
-                ka_s * orifice(ps - p, lam) - ka_t * orifice(p - pt, lam) - g.area_a * yd - leak * (p - pb_old)
+                ka_s * orifice(ps - p, lam)
+                    - ka_t * orifice(p - pt, lam)
+                    - g.area_a * yd
+                    - leak * (p - pb_old)
             };
             let dqa = |p: f64| {
                 -ka_s * orifice_slope(ps - p, lam) - ka_t * orifice_slope(p - pt, lam) - leak
             };
             let p_a = implicit_pressure(pa_old, dt * self.beta / v_a, &qa, &dqa, self.relief);
             let qb = |p: f64| {
-                kb_s * orifice(ps - p, lam) - kb_t * orifice(p - pt, lam) + g.area_b * yd - leak * (p - pa_old)
+                kb_s * orifice(ps - p, lam) - kb_t * orifice(p - pt, lam) + g.area_b * yd
+                    - leak * (p - pa_old)
             };
             let dqb = |p: f64| {
                 -kb_s * orifice_slope(ps - p, lam) - kb_t * orifice_slope(p - pt, lam) - leak

@@ -125,11 +125,7 @@ impl Kinematics {
         let (s2, c2) = a2.sin_cos();
         let (s3, c3) = a3.sin_cos();
         [
-            [
-                -l1 * s1 - l2 * s2 - l3 * s3,
-                -l2 * s2 - l3 * s3,
-                -l3 * s3,
-            ],
+            [-l1 * s1 - l2 * s2 - l3 * s3, -l2 * s2 - l3 * s3, -l3 * s3],
             [l1 * c1 + l2 * c2 + l3 * c3, l2 * c2 + l3 * c3, l3 * c3],
         ]
     }

@@ -1,6 +1,10 @@
 //! `excavator_sim`: the nonlinear planar backhoe of the Boreks 2201 (rapier multibody arm, hydraulic cylinders,
 //! soil cutting forces, sensor noise) and the closed-loop runner. This file only declares modules and re-exports.
 
+// The numerics index the three joints and their parallel arrays (q, qd, moment arms, forces) by joint number;
+// `for i in 0..3` over several arrays reads better than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 pub mod arm;
 pub mod config;
 pub mod controller;
@@ -16,7 +20,7 @@ pub mod soil;
 pub mod urdf;
 
 pub use config::Config;
+pub use controller::{Controller, ControllerSpec, Reference};
 pub use error::{Result, SimError};
 pub use plant::{Plant, PlantState};
-pub use controller::{Controller, ControllerSpec, Reference};
 pub use runner::{run, run_batch, RunOptions, RunResult};

@@ -89,8 +89,9 @@ impl BucketLinkage {
         let k = add(self.l, rot(self.k_bucket, theta3));
         let jk = sub(k, self.j);
         let d = norm(jk);
-        let cos_a = (d * d + self.rocker * self.rocker - self.link * self.link) / (2.0 * d * self.rocker);
-        if !(d > 0.0) || !cos_a.is_finite() || cos_a.abs() > 1.0 {
+        let cos_a =
+            (d * d + self.rocker * self.rocker - self.link * self.link) / (2.0 * d * self.rocker);
+        if d.is_nan() || d <= 0.0 || !cos_a.is_finite() || cos_a.abs() > 1.0 {
             return Err(SimError::Kinematics(format!(
                 "bucket four-bar cannot close at theta3 = {:.4} rad ({:.2} deg): |J-K| = {d:.4} m, rocker {} m, link {} m",
                 theta3,

@@ -317,7 +317,9 @@ impl Plant {
         // The servo's pressures are derived from its force, not states; only the valve model can blow up in them.
         let p = self.hyd.pressures();
         let valve = self.hyd.model() == HydraulicsModel::Valve;
-        if p.iter().any(|x| !x.is_finite() || (valve && x.abs() > self.cfg.simulation.max_pressure)) {
+        if p.iter()
+            .any(|x| !x.is_finite() || (valve && x.abs() > self.cfg.simulation.max_pressure))
+        {
             return Err(self.diverged(format!(
                 "chamber pressure beyond simulation.max_pressure = {:e} Pa",
                 self.cfg.simulation.max_pressure

@@ -11,23 +11,13 @@ use crate::error::{Result, SimError};
 use crate::plant::Plant;
 
 /// Options of one run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunOptions {
     pub seed: u64,
     /// Initial joint angles (default: the reference at its first sample), at rest.
     pub q0: Option<[f64; 3]>,
     /// `passive = true` runs the free arm (no cylinder force, no soil).
     pub passive: bool,
-}
-
-impl Default for RunOptions {
-    fn default() -> Self {
-        RunOptions {
-            seed: 0,
-            q0: None,
-            passive: false,
-        }
-    }
 }
 
 /// The recorded time series, one entry per controller sample (before the sample's command is applied).
@@ -68,12 +58,19 @@ impl RunResult {
 }
 
 /// One closed-loop run from the reference's first to its last sample.
-pub fn run(cfg: &Config, reference: &Reference, controller: &mut dyn Controller, opts: &RunOptions) -> Result<RunResult> {
+pub fn run(
+    cfg: &Config,
+    reference: &Reference,
+    controller: &mut dyn Controller,
+    opts: &RunOptions,
+) -> Result<RunResult> {
     let mut plant = Plant::new(cfg, opts.seed, opts.passive)?;
     let dt = plant.dt();
     let period = controller.period();
     if !(period > 0.0 && period.is_finite()) {
-        return Err(SimError::Shape(format!("controller period must be positive, got {period}")));
+        return Err(SimError::Shape(format!(
+            "controller period must be positive, got {period}"
+        )));
     }
     // The controller period is rounded to a whole number of physics steps.
     let substeps = ((period / dt).round() as usize).max(1);
@@ -91,7 +88,22 @@ pub fn run(cfg: &Config, reference: &Reference, controller: &mut dyn Controller,
     macro_rules! reserve {
         ($($f:ident),*) => { $( out.$f.reserve(n); )* };
     }
-    reserve!(t, q, q_measured, q_desired, qd, u, tip, tip_desired, cylinder_command, cylinder_length, pressures, rod_force, soil_force, cut_depth);
+    reserve!(
+        t,
+        q,
+        q_measured,
+        q_desired,
+        qd,
+        u,
+        tip,
+        tip_desired,
+        cylinder_command,
+        cylinder_length,
+        pressures,
+        rod_force,
+        soil_force,
+        cut_depth
+    );
     for k in 0..n {
         let t = t0 + (k * substeps) as f64 * dt;
         let y = plant.measure();
@@ -130,7 +142,13 @@ pub fn run(cfg: &Config, reference: &Reference, controller: &mut dyn Controller,
 }
 
 /// Many seeded runs in parallel (rayon's global pool). Results are in the order of `seeds`.
-pub fn run_batch(cfg: &Config, reference: &Reference, spec: &ControllerSpec, seeds: &[u64], opts: &RunOptions) -> Vec<Result<RunResult>> {
+pub fn run_batch(
+    cfg: &Config,
+    reference: &Reference,
+    spec: &ControllerSpec,
+    seeds: &[u64],
+    opts: &RunOptions,
+) -> Vec<Result<RunResult>> {
     seeds
         .par_iter()
         .map(|&seed| {

@@ -102,7 +102,9 @@ impl Soil {
         let s = &cfg.soil;
         let t = &s.terrain;
         let fee = match (&s.fee, s.model) {
-            (Some(f), SoilModel::Fee) => Some((f.resolve()?, f.surcharge, f.rake_offset_deg.to_radians())),
+            (Some(f), SoilModel::Fee) => {
+                Some((f.resolve()?, f.surcharge, f.rake_offset_deg.to_radians()))
+            }
             _ => None,
         };
         Ok(Soil {

@@ -1,5 +1,7 @@
 //! Configuration: presets load and round-trip; every kind of bad input is an error naming its key.
 
+#![allow(clippy::needless_range_loop)]
+
 use excavator_sim::config::Config;
 use excavator_sim::SimError;
 
@@ -19,8 +21,14 @@ fn presets_load_and_round_trip() {
         let c2 = Config::from_toml_str(&t).unwrap();
         assert_eq!(c, c2);
     }
-    assert!(matches!(Config::preset("nope"), Err(SimError::Config { .. })));
-    assert!(matches!(Config::load("/no/such/file.toml"), Err(SimError::Io { .. })));
+    assert!(matches!(
+        Config::preset("nope"),
+        Err(SimError::Config { .. })
+    ));
+    assert!(matches!(
+        Config::load("/no/such/file.toml"),
+        Err(SimError::Io { .. })
+    ));
 }
 
 #[test]
@@ -42,7 +50,10 @@ fn negative_mass_names_key_and_range() {
     match err_of(&t) {
         SimError::Config { key, message } => {
             assert_eq!(key, "links.stick.mass");
-            assert!(message.contains("positive") && message.contains("-270"), "{message}");
+            assert!(
+                message.contains("positive") && message.contains("-270"),
+                "{message}"
+            );
         }
         e => panic!("{e}"),
     }
@@ -72,12 +83,32 @@ fn malformed_toml_is_a_toml_error() {
 fn other_ranges_are_checked() {
     let cases = [
         ("dt = 1.0e-4", "dt = 0.5", "simulation.dt"),
-        ("theta1 = [-65.0, 45.0]", "theta1 = [45.0, -65.0]", "joint_limits_deg.theta1"),
-        ("bulk_modulus = 1.0e9", "bulk_modulus = nan", "hydraulics.bulk_modulus"),
-        ("zeta = [0.944, 0.9973, 1.0]", "zeta = [0.944, -1.0, 1.0]", "hydraulics.servo.zeta[1]"),
-        ("measurement_variance = [1.0e-6, 1.0e-6, 1.0e-6]", "measurement_variance = [1.0e-6, -1.0, 1.0e-6]", "noise.measurement_variance[1]"),
+        (
+            "theta1 = [-65.0, 45.0]",
+            "theta1 = [45.0, -65.0]",
+            "joint_limits_deg.theta1",
+        ),
+        (
+            "bulk_modulus = 1.0e9",
+            "bulk_modulus = nan",
+            "hydraulics.bulk_modulus",
+        ),
+        (
+            "zeta = [0.944, 0.9973, 1.0]",
+            "zeta = [0.944, -1.0, 1.0]",
+            "hydraulics.servo.zeta[1]",
+        ),
+        (
+            "measurement_variance = [1.0e-6, 1.0e-6, 1.0e-6]",
+            "measurement_variance = [1.0e-6, -1.0, 1.0e-6]",
+            "noise.measurement_variance[1]",
+        ),
         ("model = \"servo\"", "model = \"valve\"", "hydraulics.valve"),
-        ("preset = \"stiff_clay\"", "preset = \"mud\"", "soil.fee.preset"),
+        (
+            "preset = \"stiff_clay\"",
+            "preset = \"mud\"",
+            "soil.fee.preset",
+        ),
     ];
     for (from, to, key) in cases {
         let mut t = paper_text();

@@ -1,6 +1,8 @@
 //! Kinematics: round trips, the levelling path's joint and cylinder ranges (boreks2201.md), the four-bar's moment
 //! arm against finite differences and against its pin forces.
 
+#![allow(clippy::needless_range_loop)]
+
 use excavator_sim::config::Config;
 use excavator_sim::kinematics::Kinematics;
 
@@ -42,15 +44,30 @@ fn levelling_path_ranges_match_reference() {
     let (lo, hi, _, _) = ranges(&k, lv.x_end, 4.2, lv.grade_z, phi);
     let expect = [[6.8, 32.1], [-120.2, -29.0], [-77.8, -11.9]];
     for j in 0..3 {
-        assert!((lo[j] - expect[j][0]).abs() < 0.1, "joint {j}: {} vs {}", lo[j], expect[j][0]);
-        assert!((hi[j] - expect[j][1]).abs() < 0.1, "joint {j}: {} vs {}", hi[j], expect[j][1]);
+        assert!(
+            (lo[j] - expect[j][0]).abs() < 0.1,
+            "joint {j}: {} vs {}",
+            lo[j],
+            expect[j][0]
+        );
+        assert!(
+            (hi[j] - expect[j][1]).abs() < 0.1,
+            "joint {j}: {} vs {}",
+            hi[j],
+            expect[j][1]
+        );
     }
     let (lo, hi, llo, lhi) = ranges(&k, lv.x_end, lv.x_start, lv.grade_z, phi);
     let toml_path = [[12.98, 32.13], [-120.18, -45.57], [-67.41, -11.95]];
     for j in 0..3 {
         assert!((lo[j] - toml_path[j][0]).abs() < 0.01 && (hi[j] - toml_path[j][1]).abs() < 0.01);
         let r = k.length_ranges[j];
-        assert!(llo[j] >= r[0] && lhi[j] <= r[1], "cylinder {j}: [{}, {}] not in {r:?}", llo[j], lhi[j]);
+        assert!(
+            llo[j] >= r[0] && lhi[j] <= r[1],
+            "cylinder {j}: [{}, {}] not in {r:?}",
+            llo[j],
+            lhi[j]
+        );
     }
 }
 
@@ -88,7 +105,10 @@ fn cylinder_lengths_monotone_and_within_range_over_joint_limits() {
             q[j] = th;
             let l = k.cylinder_lengths(&q).unwrap()[j];
             let r = k.length_ranges[j];
-            assert!(l > r[0] - 0.02 && l < r[1] + 0.02, "cyl {j} at {th}: {l} vs {r:?}");
+            assert!(
+                l > r[0] - 0.02 && l < r[1] + 0.02,
+                "cyl {j} at {th}: {l} vs {r:?}"
+            );
             if let Some(p) = prev {
                 let s = (l - p).signum();
                 if sign == 0.0 {
@@ -112,8 +132,13 @@ fn moment_arms_match_finite_differences_and_pin_forces() {
         let mut qm = q;
         qp[j] += h;
         qm[j] -= h;
-        let fd = (k.cylinder_lengths(&qp).unwrap()[j] - k.cylinder_lengths(&qm).unwrap()[j]) / (2.0 * h);
-        assert!((fd - pose.moment_arms[j]).abs() < 1e-7, "joint {j}: {fd} vs {}", pose.moment_arms[j]);
+        let fd =
+            (k.cylinder_lengths(&qp).unwrap()[j] - k.cylinder_lengths(&qm).unwrap()[j]) / (2.0 * h);
+        assert!(
+            (fd - pose.moment_arms[j]).abs() < 1e-7,
+            "joint {j}: {fd} vs {}",
+            pose.moment_arms[j]
+        );
     }
     // Bucket: torque about L from the link force at K equals F * dL/dtheta3 (virtual work through the four-bar).
     let s = k.bucket_cylinder(q[2]).unwrap();
@@ -121,8 +146,15 @@ fn moment_arms_match_finite_differences_and_pin_forces() {
     let (on_bucket, on_j, on_g) = k.bucket.pin_forces(&s, f);
     let r = [s.k[0] - k.bucket.l[0], s.k[1] - k.bucket.l[1]];
     let torque = r[0] * on_bucket[1] - r[1] * on_bucket[0];
-    assert!((torque - f * s.dlength).abs() < 1e-6 * f, "{torque} vs {}", f * s.dlength);
-    let sum = [on_bucket[0] + on_j[0] + on_g[0], on_bucket[1] + on_j[1] + on_g[1]];
+    assert!(
+        (torque - f * s.dlength).abs() < 1e-6 * f,
+        "{torque} vs {}",
+        f * s.dlength
+    );
+    let sum = [
+        on_bucket[0] + on_j[0] + on_g[0],
+        on_bucket[1] + on_j[1] + on_g[1],
+    ];
     assert!(sum[0].abs() < 1e-8 * f && sum[1].abs() < 1e-8 * f);
 }
 
@@ -133,7 +165,10 @@ fn unreachable_and_out_of_limits_are_errors() {
     assert!(e.contains("unreachable"), "{e}");
     let e = k.check_limits(&[0.0, 0.0, 0.0]).unwrap_err().to_string();
     assert!(e.contains("theta2"), "{e}");
-    let e = k.joint_angles_from_lengths(&[3.0, 1.2, 1.5]).unwrap_err().to_string();
+    let e = k
+        .joint_angles_from_lengths(&[3.0, 1.2, 1.5])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("boom"), "{e}");
     assert!(k.inverse([f64::NAN, 0.0], 0.0).is_err());
 }

@@ -2,6 +2,8 @@
 //! rapier against the closed-form model), static cylinder forces against gravity over the moment arm, a 60 s hold
 //! with valve hydraulics at the default step, the paper servo's step response.
 
+#![allow(clippy::needless_range_loop)]
+
 use excavator_sim::config::{ArmBackend, Config, SoilModel};
 use excavator_sim::Plant;
 
@@ -53,9 +55,12 @@ fn single_pendulum_small_angle_period() {
             prev = x;
         }
         assert!(crossings.len() >= 2);
-        let measured = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+        let measured =
+            (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
         let err = (measured - period).abs() / period;
-        eprintln!("{backend:?}: pendulum period {measured:.6} s vs {period:.6} s, rel. error {err:.2e}");
+        eprintln!(
+            "{backend:?}: pendulum period {measured:.6} s vs {period:.6} s, rel. error {err:.2e}"
+        );
         assert!(err < 1e-3, "{backend:?}: {measured} vs {period}");
     }
 }
@@ -71,7 +76,9 @@ fn passive_frictionless_arm_conserves_energy() {
         plant.reset(&[-1.0, 0.4, 0.3], None).unwrap();
         let e0 = plant.energy();
         // Energy scale: the swing energy above the hanging rest state.
-        let hang = plant.arm_model().energy(&[-std::f64::consts::FRAC_PI_2, 0.0, 0.0], &[0.0; 3]);
+        let hang = plant
+            .arm_model()
+            .energy(&[-std::f64::consts::FRAC_PI_2, 0.0, 0.0], &[0.0; 3]);
         let hang = hang.min(e0);
         let scale = e0 - hang;
         let mut worst: f64 = 0.0;
@@ -80,7 +87,10 @@ fn passive_frictionless_arm_conserves_energy() {
             worst = worst.max((plant.energy() - e0).abs());
         }
         let drift = worst / scale;
-        eprintln!("{backend:?}: max energy error {worst:.3} J of {scale:.1} J swing energy = {:.4} %", 100.0 * drift);
+        eprintln!(
+            "{backend:?}: max energy error {worst:.3} J of {scale:.1} J swing energy = {:.4} %",
+            100.0 * drift
+        );
         assert!(drift < 1e-3, "{backend:?}: drift {drift}");
         finals.push(plant.q());
     }
@@ -118,8 +128,17 @@ fn static_cylinder_forces_equal_gravity_torque_over_moment_arm() {
     let f = plant.rod_forces();
     for i in 0..3 {
         let expect = g[i] / pose.moment_arms[i];
-        eprintln!("cylinder {i}: force {:.1} N, gravity/arm {:.1} N, q drift {:.2e}", f[i], expect, q[i] - q0[i]);
-        assert!((f[i] - expect).abs() < 0.01 * expect.abs() + 50.0, "cyl {i}: {} vs {expect}", f[i]);
+        eprintln!(
+            "cylinder {i}: force {:.1} N, gravity/arm {:.1} N, q drift {:.2e}",
+            f[i],
+            expect,
+            q[i] - q0[i]
+        );
+        assert!(
+            (f[i] - expect).abs() < 0.01 * expect.abs() + 50.0,
+            "cyl {i}: {} vs {expect}",
+            f[i]
+        );
         assert!((q[i] - q0[i]).abs() < 5e-3);
     }
     // rapier holds still under exactly those torques.
@@ -146,11 +165,17 @@ fn valve_hydraulics_hold_60_s_at_default_step() {
     plant.step(None, n).unwrap();
     let q = plant.q();
     let p = plant.pressures();
-    eprintln!("after 60 s: q - q0 = {:?}, pressures {:?}", [q[0] - q0[0], q[1] - q0[1], q[2] - q0[2]], p);
+    eprintln!(
+        "after 60 s: q - q0 = {:?}, pressures {:?}",
+        [q[0] - q0[0], q[1] - q0[1], q[2] - q0[2]],
+        p
+    );
     for i in 0..3 {
         assert!((q[i] - q0[i]).abs() < 0.02);
     }
-    assert!(p.iter().all(|x| x.is_finite() && *x >= 0.0 && *x <= cfg.hydraulics.relief_pressure));
+    assert!(p
+        .iter()
+        .all(|x| x.is_finite() && *x >= 0.0 && *x <= cfg.hydraulics.relief_pressure));
 }
 
 #[test]
@@ -176,7 +201,10 @@ fn paper_servo_step_response_matches_table1() {
         let w = cfg.hydraulics.servo.as_ref().unwrap().omega_n[j];
         // For zeta = 1, 1 - (1 + w t) e^{-w t} = 0.632 at w t = 2.146.
         let t63 = t63.unwrap();
-        eprintln!("joint {j}: t63 {t63:.5} s (critically damped model {:.5}), peak {peak:.4}", 2.146 / w);
+        eprintln!(
+            "joint {j}: t63 {t63:.5} s (critically damped model {:.5}), peak {peak:.4}",
+            2.146 / w
+        );
         assert!((t63 - 2.146 / w).abs() < 0.15 * 2.146 / w);
         assert!(peak < 1.02);
         assert!((plant.q()[j] - qd[j]).abs() < 2e-4);

@@ -1,6 +1,8 @@
 //! Closed loop: levelling runs with the shipped controllers, determinism (same seed bit-identical, batches
 //! independent of the thread count), and divergence reported as an error with time and state.
 
+#![allow(clippy::needless_range_loop)]
+
 use excavator_sim::config::{ArmBackend, Config};
 use excavator_sim::controller::{Controller, ControllerSpec, Pid, Reference};
 use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
@@ -26,18 +28,62 @@ fn max_tip_error(r: &excavator_sim::RunResult) -> [f64; 2] {
 fn levelling_with_pid_feedforward_and_discrete_lqg() {
     let cfg = short_paper();
     let reference = Reference::levelling(&cfg, 1e-3).unwrap();
-    let models = cfg.paper.as_ref().map(|p| [p.table1.boom, p.table1.stick, p.table1.bucket]);
+    let models = cfg
+        .paper
+        .as_ref()
+        .map(|p| [p.table1.boom, p.table1.stick, p.table1.bucket]);
     let specs = [
-        ("feedforward", ControllerSpec::Feedforward { period: 1e-3, models }),
-        ("pid", ControllerSpec::Pid { period: 1e-3, kp: [1.0; 3], ki: [20.0; 3], kd: [0.0; 3], tau_d: 5e-3, models }),
-        ("discrete lqg", ControllerSpec::PaperLqg { discrete: true, period: 1e-3 }),
+        (
+            "feedforward",
+            ControllerSpec::Feedforward {
+                period: 1e-3,
+                models,
+            },
+        ),
+        (
+            "pid",
+            ControllerSpec::Pid {
+                period: 1e-3,
+                kp: [1.0; 3],
+                ki: [20.0; 3],
+                kd: [0.0; 3],
+                tau_d: 5e-3,
+                models,
+            },
+        ),
+        (
+            "discrete lqg",
+            ControllerSpec::PaperLqg {
+                discrete: true,
+                period: 1e-3,
+            },
+        ),
     ];
     for (name, spec) in specs {
         let mut ctl = spec.build(&cfg).unwrap();
-        let r = run(&cfg, &reference, ctl.as_mut(), &RunOptions { seed: 3, ..Default::default() }).unwrap();
+        let r = run(
+            &cfg,
+            &reference,
+            ctl.as_mut(),
+            &RunOptions {
+                seed: 3,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let e = max_tip_error(&r);
-        let fmax = r.soil_force.iter().map(|f| f[0].hypot(f[1])).fold(0.0, f64::max);
-        eprintln!("{name}: max tip error x {:.4} m, z {:.4} m, max soil force {:.0} N, {} samples", e[0], e[1], fmax, r.len());
+        let fmax = r
+            .soil_force
+            .iter()
+            .map(|f| f[0].hypot(f[1]))
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{name}: max tip error x {:.4} m, z {:.4} m, max soil force {:.0} N, {} samples",
+            e[0],
+            e[1],
+            fmax,
+            r.len()
+        );
         assert_eq!(r.len(), 2001);
         assert!(e[0] < 0.05 && e[1] < 0.05, "{name}: {e:?}");
         assert!(fmax > 5e3, "the tip cuts soil");
@@ -49,7 +95,10 @@ fn same_seed_is_bit_identical_and_batches_ignore_thread_count() {
     let mut cfg = short_paper();
     cfg.levelling.duration = 0.5;
     let reference = Reference::levelling(&cfg, 1e-3).unwrap();
-    let spec = ControllerSpec::PaperLqg { discrete: true, period: 1e-3 };
+    let spec = ControllerSpec::PaperLqg {
+        discrete: true,
+        period: 1e-3,
+    };
     let opts = RunOptions::default();
     let seeds = [1u64, 2, 3, 4];
     let one = run_batch_with_threads(&cfg, &reference, &spec, &seeds, &opts, 1).unwrap();
@@ -66,7 +115,18 @@ fn same_seed_is_bit_identical_and_batches_ignore_thread_count() {
     let mut r = Vec::new();
     for _ in 0..2 {
         let mut ctl = Pid::paper_defaults();
-        r.push(run(&cfg, &reference, &mut ctl, &RunOptions { seed: 9, ..Default::default() }).unwrap());
+        r.push(
+            run(
+                &cfg,
+                &reference,
+                &mut ctl,
+                &RunOptions {
+                    seed: 9,
+                    ..Default::default()
+                },
+            )
+            .unwrap(),
+        );
     }
     assert_eq!(r[0], r[1]);
 }

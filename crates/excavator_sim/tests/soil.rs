@@ -1,6 +1,8 @@
 //! Soil: the paper's force against its formula at a known depth and velocity, the cut leaving the grade behind,
 //! the swept-area cap, and the FEE regression numbers of soil-and-hydraulics.md.
 
+#![allow(clippy::needless_range_loop)]
+
 use excavator_sim::config::{Config, FeeSoil, SoilModel};
 use excavator_sim::soil::{fee, Soil};
 
@@ -19,7 +21,7 @@ fn paper_force_matches_formula_at_known_depth_and_velocity() {
     assert!((f[0] - ft).abs() < 1e-9 * ft, "{f:?} vs {ft}");
     assert!((f[1] - p.psi * ft).abs() < 1e-9 * ft, "{f:?}");
     assert!((ft - 13_597.5).abs() < 1.0); // the paper's 13.6 kN
-    // Moving on along the grade: same depth ahead, the surface behind is cut to the tooth path.
+                                          // Moving on along the grade: same depth ahead, the surface behind is cut to the tooth path.
     let mut x = tip[0];
     for _ in 0..1000 {
         x += v[0] * 1e-3;
@@ -47,7 +49,11 @@ fn swept_area_grows_with_the_cut_and_is_capped() {
         x -= 0.001;
     }
     // 0.1 m of travel at 0.1 m depth: A = 0.01 m^2.
-    assert!((soil.swept_area() - 0.01).abs() < 1e-9, "{}", soil.swept_area());
+    assert!(
+        (soil.swept_area() - 0.01).abs() < 1e-9,
+        "{}",
+        soil.swept_area()
+    );
     let k_s = cfg.soil.swept.as_ref().unwrap().k_s;
     let expect = k_s * cfg.soil.paper.b * 0.01 * (0.2f64 / 0.01).tanh();
     assert!((last[0] - expect).abs() < 1e-6 * expect);
@@ -69,7 +75,13 @@ fn fee_regression_numbers() {
     // Stiff clay at rho = 60 deg: F about 13.4 kN, F_h about 13.8 kN.
     let s = FeeSoil::preset("stiff_clay").unwrap();
     let r = fee(&s, w, d, 60f64.to_radians(), 0.0);
-    eprintln!("stiff clay rho 60: F {:.0} N, F_h {:.0} N, F_v {:.0} N, beta {:.1} deg", r.f, r.f_h, r.f_v, r.beta.to_degrees());
+    eprintln!(
+        "stiff clay rho 60: F {:.0} N, F_h {:.0} N, F_v {:.0} N, beta {:.1} deg",
+        r.f,
+        r.f_h,
+        r.f_v,
+        r.beta.to_degrees()
+    );
     assert!((r.f - 13.4e3).abs() < 0.03 * 13.4e3);
     assert!((r.f_h - 13.8e3).abs() < 0.03 * 13.8e3);
     // k_eq = F/(w d) and F_v/F_h at rho = 45 deg (table of soil-and-hydraulics.md).
