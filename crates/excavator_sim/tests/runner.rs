@@ -174,3 +174,18 @@ fn divergence_is_an_error_with_time_and_state() {
         assert!(matches!(e, SimError::Diverged { .. }), "{e}");
     }
 }
+
+#[test]
+fn realistic_levelling_runs_with_pid() {
+    // The full 10 s pass: faster passes ask for more flow than the 60 L/min pump gives.
+    let cfg = Config::preset("realistic").unwrap();
+    let reference = Reference::levelling(&cfg, 1e-3).unwrap();
+    // Gains for the slower valve loops (6-20 rad/s): small, mostly integral.
+    let mut ctl = Pid::new(1e-3, [0.2; 3], [1.0; 3], [0.0; 3], 5e-3, None);
+    let r = run(&cfg, &reference, &mut ctl, &RunOptions::default()).unwrap();
+    let e = max_tip_error(&r);
+    let pmax = r.pressures.iter().flat_map(|p| p.iter()).fold(0.0f64, |a, &b| a.max(b));
+    eprintln!("realistic: max tip error x {:.4} m, z {:.4} m, max pressure {:.1} MPa", e[0], e[1], pmax / 1e6);
+    assert!(e[0] < 0.15 && e[1] < 0.03, "{e:?}");
+    assert!(pmax <= cfg.hydraulics.relief_pressure);
+}
