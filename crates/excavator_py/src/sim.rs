@@ -1,0 +1,433 @@
+//! Bindings of `excavator_sim`: configuration text in and out, the `Simulator` (the plant stepped from Python) and
+//! the closed-loop runner (whole manoeuvres and seeded batches in Rust, with the GIL released). Conversion and
+//! error mapping only: configuration problems -> `excavator.errors.ConfigError`, divergence ->
+//! `excavator.errors.SimulationError`, malformed input -> `ValueError`.
+
+use excavator_sim as core;
+use excavator_sim::config::JointModel;
+use excavator_sim::controller::{ControllerSpec, LqgKind, Reference};
+use excavator_sim::runner::{RunOptions, RunResult};
+use excavator_sim::{Config, Plant, SimError};
+use lqg_core::lqg::{ContinuousLqg, DiscreteLqg};
+use nalgebra::DMatrix;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// Raise `excavator.errors.<class_name>(message)`, or `fallback` if that module cannot be imported.
+fn python_exception(py: Python<'_>, class_name: &str, message: String, value_error: bool) -> PyErr {
+    let instance = py
+        .import("excavator.errors")
+        .and_then(|module| module.getattr(class_name))
+        .and_then(|class| class.call1((message.clone(),)));
+    match instance {
+        Ok(instance) => PyErr::from_value(instance),
+        Err(_) if value_error => PyValueError::new_err(message),
+        Err(_) => PyRuntimeError::new_err(message),
+    }
+}
+
+fn sim_error(py: Python<'_>, e: SimError) -> PyErr {
+    match e {
+        SimError::Config { .. } | SimError::Toml(_) | SimError::Io { .. } => {
+            python_exception(py, "ConfigError", e.to_string(), true)
+        }
+        SimError::Diverged { .. } => python_exception(py, "SimulationError", e.to_string(), false),
+        SimError::Kinematics(_) | SimError::Shape(_) => PyValueError::new_err(e.to_string()),
+    }
+}
+
+trait IntoPy<T> {
+    fn py_result(self, py: Python<'_>) -> PyResult<T>;
+}
+
+impl<T> IntoPy<T> for core::Result<T> {
+    fn py_result(self, py: Python<'_>) -> PyResult<T> {
+        self.map_err(|e| sim_error(py, e))
+    }
+}
+
+fn arr3(v: &[f64], what: &str) -> PyResult<[f64; 3]> {
+    if v.len() != 3 {
+        return Err(PyValueError::new_err(format!("{what} needs 3 values, got {}", v.len())));
+    }
+    Ok([v[0], v[1], v[2]])
+}
+
+fn rows<'py, const N: usize>(py: Python<'py>, v: &[[f64; N]]) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((v.len(), N), |(i, j)| v[i][j]).into_pyarray(py)
+}
+
+fn rows_in(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Vec<[f64; 3]>> {
+    let view = a.as_array();
+    let (n, m) = view.dim();
+    if m != 3 {
+        return Err(PyValueError::new_err(format!("{what} must have shape (n, 3), got ({n}, {m})")));
+    }
+    Ok((0..n).map(|i| [view[[i, 0]], view[[i, 1]], view[[i, 2]]]).collect())
+}
+
+fn matrix(a: &PyReadonlyArray2<'_, f64>) -> DMatrix<f64> {
+    let view = a.as_array();
+    let (r, c) = view.dim();
+    DMatrix::from_fn(r, c, |i, j| view[[i, j]])
+}
+
+/// The names of the shipped presets.
+#[pyfunction]
+fn preset_names() -> Vec<String> {
+    core::config::PRESET_NAMES.iter().map(|s| s.to_string()).collect()
+}
+
+/// The validated configuration (canonical TOML text) of a preset name or a path to a TOML file.
+#[pyfunction]
+fn load_config(py: Python<'_>, name_or_path: &str) -> PyResult<String> {
+    Config::load(name_or_path).and_then(|c| c.to_toml_string()).py_result(py)
+}
+
+/// Validate TOML text; returns it in canonical form.
+#[pyfunction]
+fn validate_config(py: Python<'_>, toml_text: &str) -> PyResult<String> {
+    Config::from_toml_str(toml_text)
+        .and_then(|c| c.to_toml_string())
+        .py_result(py)
+}
+
+/// The shipped preset's TOML text as written (with its comments).
+#[pyfunction]
+fn preset_text(py: Python<'_>, name: &str) -> PyResult<String> {
+    match name {
+        "paper" => Ok(core::config::PRESET_PAPER.to_string()),
+        "realistic" => Ok(core::config::PRESET_REALISTIC.to_string()),
+        other => Err(sim_error(
+            py,
+            SimError::Config {
+                key: "preset".into(),
+                message: format!("unknown preset `{other}`; allowed: paper, realistic"),
+            },
+        )),
+    }
+}
+
+/// The nonlinear backhoe, stepped from Python.
+#[pyclass(name = "Simulator", module = "excavator._core")]
+pub struct Simulator {
+    plant: Plant,
+}
+
+#[pymethods]
+impl Simulator {
+    #[new]
+    #[pyo3(signature = (config_toml, seed=0, passive=false))]
+    fn new(py: Python<'_>, config_toml: &str, seed: u64, passive: bool) -> PyResult<Self> {
+        let cfg = Config::from_toml_str(config_toml).py_result(py)?;
+        let plant = Plant::new(&cfg, seed, passive).py_result(py)?;
+        Ok(Simulator { plant })
+    }
+
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.plant.dt()
+    }
+    #[getter]
+    fn t(&self) -> f64 {
+        self.plant.t()
+    }
+    #[getter]
+    fn passive(&self) -> bool {
+        self.plant.passive()
+    }
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.plant.q().to_vec().into_pyarray(py)
+    }
+    #[getter]
+    fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.plant.qd().to_vec().into_pyarray(py)
+    }
+
+    /// Put the arm at q (rad), rates qd (default zero); pressures hold the pose; fresh terrain; t = 0.
+    #[pyo3(signature = (q, qd=None))]
+    fn reset(&mut self, py: Python<'_>, q: Vec<f64>, qd: Option<Vec<f64>>) -> PyResult<()> {
+        let q = arr3(&q, "q")?;
+        let qd = qd.map(|v| arr3(&v, "qd")).transpose()?;
+        self.plant.reset(&q, qd.as_ref()).py_result(py)
+    }
+
+    /// Advance n physics steps holding u (desired cylinder lengths, m; default: the last command). The GIL is
+    /// released while stepping.
+    #[pyo3(signature = (u=None, n=1))]
+    fn step(&mut self, py: Python<'_>, u: Option<Vec<f64>>, n: usize) -> PyResult<()> {
+        let u = u.map(|v| arr3(&v, "u")).transpose()?;
+        let plant = &mut self.plant;
+        let r = py.detach(|| plant.step(u.as_ref(), n));
+        r.py_result(py)
+    }
+
+    /// Desired joint angles (rad) -> desired rod lengths through the kinematics, applied from the next step.
+    fn set_joint_command(&mut self, py: Python<'_>, q_des: Vec<f64>) -> PyResult<()> {
+        let q = arr3(&q_des, "q_des")?;
+        self.plant.set_joint_command(&q).py_result(py)
+    }
+
+    /// Noisy joint angles (one sensor sample).
+    fn measure<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.plant.measure().to_vec().into_pyarray(py)
+    }
+
+    /// Tooth tip (x, z), m.
+    fn tip<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.plant.tip().to_vec().into_pyarray(py)
+    }
+
+    fn cylinder_lengths<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self.plant.cylinder_lengths().py_result(py)?.to_vec().into_pyarray(py))
+    }
+
+    /// The applied desired rod lengths, m.
+    fn command<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.plant.command().to_vec().into_pyarray(py)
+    }
+
+    /// (p_A, p_B) of boom, stick, bucket, Pa, as a (3, 2) array.
+    fn pressures<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let p = self.plant.pressures();
+        rows(py, &[[p[0], p[1]], [p[2], p[3]], [p[4], p[5]]])
+    }
+
+    fn rod_forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.plant.rod_forces().to_vec().into_pyarray(py)
+    }
+
+    /// Soil force on the tooth tip (x, z), N.
+    fn soil_force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.plant.soil_force().to_vec().into_pyarray(py)
+    }
+
+    /// Kinetic plus potential energy of the arm, J.
+    fn energy(&self) -> f64 {
+        self.plant.energy()
+    }
+
+    /// Tip (x, z) and bucket angle -> joint angles (elbow-down branch), checked against the limits.
+    fn inverse_kinematics<'py>(&self, py: Python<'py>, x: f64, z: f64, phi: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = self.plant.kinematics().inverse([x, z], phi).py_result(py)?;
+        Ok(q.to_vec().into_pyarray(py))
+    }
+
+    /// Joint angles -> cylinder lengths.
+    fn lengths_of(&self, py: Python<'_>, q: Vec<f64>) -> PyResult<Vec<f64>> {
+        let q = arr3(&q, "q")?;
+        Ok(self.plant.kinematics().cylinder_lengths(&q).py_result(py)?.to_vec())
+    }
+
+    /// Cylinder lengths -> joint angles.
+    fn angles_of(&self, py: Python<'_>, lengths: Vec<f64>) -> PyResult<Vec<f64>> {
+        let l = arr3(&lengths, "lengths")?;
+        Ok(self.plant.kinematics().joint_angles_from_lengths(&l).py_result(py)?.to_vec())
+    }
+
+    /// The arm as URDF text.
+    fn to_urdf(&self) -> String {
+        self.plant.to_urdf()
+    }
+}
+
+fn joint_models(d: &Bound<'_, PyDict>) -> PyResult<Option<[JointModel; 3]>> {
+    let Some(v) = d.get_item("models")? else {
+        return Ok(None);
+    };
+    if v.is_none() {
+        return Ok(None);
+    }
+    let m: Vec<(f64, f64, f64)> = v.extract()?;
+    if m.len() != 3 {
+        return Err(PyValueError::new_err("controller 'models' needs three (m, b, c) tuples"));
+    }
+    Ok(Some([0, 1, 2].map(|i| JointModel {
+        m: m[i].0,
+        b: m[i].1,
+        c: m[i].2,
+    })))
+}
+
+fn item<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+    d.get_item(key)?
+        .ok_or_else(|| PyValueError::new_err(format!("controller needs '{key}'")))
+}
+
+fn get3(d: &Bound<'_, PyDict>, key: &str, default: [f64; 3]) -> PyResult<[f64; 3]> {
+    match d.get_item(key)? {
+        Some(v) => {
+            let x: Vec<f64> = v.extract()?;
+            arr3(&x, key)
+        }
+        None => Ok(default),
+    }
+}
+
+fn get_matrix(d: &Bound<'_, PyDict>, key: &str) -> PyResult<DMatrix<f64>> {
+    let v = d
+        .get_item(key)?
+        .ok_or_else(|| PyValueError::new_err(format!("controller needs matrix '{key}'")))?;
+    let a: PyReadonlyArray2<'_, f64> = v.extract()?;
+    Ok(matrix(&a))
+}
+
+/// Controller description: a dict with "kind" in feedforward | pid | paper_lqg | continuous_lqg | discrete_lqg.
+fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<ControllerSpec> {
+    let kind: String = item(d, "kind")?.extract()?;
+    let period: f64 = item(d, "period")?.extract()?;
+    let lqg = |e: lqg_core::LqgError| PyValueError::new_err(format!("LQG: {e}"));
+    let _ = py;
+    Ok(match kind.as_str() {
+        "feedforward" => ControllerSpec::Feedforward {
+            period,
+            models: joint_models(d)?,
+        },
+        "pid" => ControllerSpec::Pid {
+            period,
+            kp: get3(d, "kp", [1.0; 3])?,
+            ki: get3(d, "ki", [20.0; 3])?,
+            kd: get3(d, "kd", [0.0; 3])?,
+            tau_d: d.get_item("tau_d")?.map(|v| v.extract()).transpose()?.unwrap_or(5e-3),
+            models: joint_models(d)?,
+        },
+        "paper_lqg" => ControllerSpec::PaperLqg {
+            discrete: item(d, "discrete")?.extract()?,
+            period,
+        },
+        "continuous_lqg" => ControllerSpec::Lqg(LqgKind::Continuous(
+            ContinuousLqg::new(
+                &get_matrix(d, "a")?,
+                &get_matrix(d, "b")?,
+                &get_matrix(d, "c")?,
+                &get_matrix(d, "k")?,
+                &get_matrix(d, "l")?,
+                period,
+            )
+            .map_err(lqg)?,
+        )),
+        "discrete_lqg" => ControllerSpec::Lqg(LqgKind::Discrete(
+            DiscreteLqg::new(
+                &get_matrix(d, "ad")?,
+                &get_matrix(d, "bd")?,
+                &get_matrix(d, "c")?,
+                &get_matrix(d, "k")?,
+                &get_matrix(d, "m")?,
+                period,
+            )
+            .map_err(lqg)?,
+        )),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "unknown controller kind '{other}'; allowed: feedforward, pid, paper_lqg, continuous_lqg, discrete_lqg"
+            )))
+        }
+    })
+}
+
+fn result_dict<'py>(py: Python<'py>, seed: u64, r: &RunResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("seed", seed)?;
+    d.set_item("dt", r.dt)?;
+    d.set_item("substeps", r.substeps)?;
+    d.set_item("t", r.t.clone().into_pyarray(py))?;
+    d.set_item("q", rows(py, &r.q))?;
+    d.set_item("q_measured", rows(py, &r.q_measured))?;
+    d.set_item("q_desired", rows(py, &r.q_desired))?;
+    d.set_item("qd", rows(py, &r.qd))?;
+    d.set_item("u", rows(py, &r.u))?;
+    d.set_item("tip", rows(py, &r.tip))?;
+    d.set_item("tip_desired", rows(py, &r.tip_desired))?;
+    d.set_item("cylinder_command", rows(py, &r.cylinder_command))?;
+    d.set_item("cylinder_length", rows(py, &r.cylinder_length))?;
+    d.set_item("pressures", rows(py, &r.pressures))?;
+    d.set_item("rod_force", rows(py, &r.rod_force))?;
+    d.set_item("soil_force", rows(py, &r.soil_force))?;
+    d.set_item("cut_depth", r.cut_depth.clone().into_pyarray(py))?;
+    Ok(d)
+}
+
+/// Closed-loop runs over a reference (t, q, qd, qdd: (n,) and (n, 3) arrays), one per seed, in parallel with the
+/// GIL released. Returns one dict of numpy arrays per seed; a diverged run raises SimulationError (naming its
+/// seed, time and state).
+#[pyfunction]
+#[pyo3(signature = (config_toml, t, q, qd, qdd, controller, seeds, q0=None, passive=false))]
+#[allow(clippy::too_many_arguments)]
+fn run_closed_loop<'py>(
+    py: Python<'py>,
+    config_toml: &str,
+    t: PyReadonlyArray1<'py, f64>,
+    q: PyReadonlyArray2<'py, f64>,
+    qd: PyReadonlyArray2<'py, f64>,
+    qdd: PyReadonlyArray2<'py, f64>,
+    controller: &Bound<'py, PyDict>,
+    seeds: Vec<u64>,
+    q0: Option<Vec<f64>>,
+    passive: bool,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let cfg = Config::from_toml_str(config_toml).py_result(py)?;
+    let reference = Reference::new(
+        t.as_array().to_vec(),
+        rows_in(&q, "q")?,
+        rows_in(&qd, "qd")?,
+        rows_in(&qdd, "qdd")?,
+    )
+    .py_result(py)?;
+    let spec = controller_spec(py, controller)?;
+    let opts = RunOptions {
+        seed: 0,
+        q0: q0.map(|v| arr3(&v, "q0")).transpose()?,
+        passive,
+    };
+    let results = py.detach(|| core::run_batch(&cfg, &reference, &spec, &seeds, &opts));
+    let mut out = Vec::with_capacity(results.len());
+    for (seed, r) in seeds.iter().zip(results) {
+        match r {
+            Ok(r) => out.push(result_dict(py, *seed, &r)?),
+            Err(SimError::Diverged { t, state }) => {
+                return Err(sim_error(
+                    py,
+                    SimError::Diverged {
+                        t,
+                        state: format!("seed {seed}: {state}"),
+                    },
+                ))
+            }
+            Err(e) => return Err(sim_error(py, e)),
+        }
+    }
+    Ok(out)
+}
+
+/// The paper's levelling reference from a configuration, sampled every dt: (t, q, qd, qdd).
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn levelling_reference<'py>(
+    py: Python<'py>,
+    config_toml: &str,
+    dt: f64,
+) -> PyResult<(
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+)> {
+    let cfg = Config::from_toml_str(config_toml).py_result(py)?;
+    let r = Reference::levelling(&cfg, dt).py_result(py)?;
+    Ok((r.t.clone().into_pyarray(py), rows(py, &r.q), rows(py, &r.qd), rows(py, &r.qdd)))
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Simulator>()?;
+    m.add_function(wrap_pyfunction!(preset_names, m)?)?;
+    m.add_function(wrap_pyfunction!(preset_text, m)?)?;
+    m.add_function(wrap_pyfunction!(load_config, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_config, m)?)?;
+    m.add_function(wrap_pyfunction!(run_closed_loop, m)?)?;
+    m.add_function(wrap_pyfunction!(levelling_reference, m)?)?;
+    Ok(())
+}
