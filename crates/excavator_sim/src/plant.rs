@@ -51,7 +51,8 @@ pub struct Plant {
 
 impl Plant {
     /// A plant at the start pose of the levelling pass, at rest, cylinders holding it. `passive`: the cylinders
-    /// exert no force and there is no soil (the free arm under gravity).
+    /// exert no force, there is no soil and no process disturbance (the free arm under gravity); `measure()` stays
+    /// noisy.
     pub fn new(cfg: &Config, seed: u64, passive: bool) -> Result<Self> {
         cfg.validate()?;
         let kin = Kinematics::from_config(cfg)?;
@@ -293,7 +294,8 @@ impl Plant {
             }
         }
         self.arm.step(dt, &tau);
-        if self.noise.has_process() {
+        // The passive arm is the validation case (free arm under gravity): no process disturbance either.
+        if !self.passive && self.noise.has_process() {
             let (dq, dqd) = self.noise.process_increment(dt);
             let q1 = self.arm.q();
             let qd1 = self.arm.qd();
