@@ -26,6 +26,10 @@ fn single_pendulum_small_angle_period() {
         let mut cfg = quiet("paper");
         free_limits(&mut cfg);
         cfg.simulation.backend = backend;
+        // rapier's unoptimised pipeline is slow in debug tests: a coarser step keeps this test short.
+        if backend == ArmBackend::Rapier {
+            cfg.simulation.dt = 5e-4;
+        }
         // Stick and bucket reduced to negligible point masses at their pins: the boom is a physical pendulum.
         for l in [&mut cfg.links.stick, &mut cfg.links.bucket] {
             l.mass = 1e-3;
@@ -72,6 +76,9 @@ fn passive_frictionless_arm_conserves_energy() {
         let mut cfg = quiet("paper");
         free_limits(&mut cfg);
         cfg.simulation.backend = backend;
+        if backend == ArmBackend::Rapier {
+            cfg.simulation.dt = 2.5e-4;
+        }
         let mut plant = Plant::new(&cfg, 0, true).unwrap();
         plant.reset(&[-1.0, 0.4, 0.3], None).unwrap();
         let e0 = plant.energy();
@@ -83,7 +90,7 @@ fn passive_frictionless_arm_conserves_energy() {
         let scale = e0 - hang;
         let mut worst: f64 = 0.0;
         while plant.t() < 5.0 {
-            plant.step(None, 10).unwrap();
+            plant.step(None, 4).unwrap();
             worst = worst.max((plant.energy() - e0).abs());
         }
         let drift = worst / scale;

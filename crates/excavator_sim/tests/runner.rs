@@ -189,3 +189,34 @@ fn realistic_levelling_runs_with_pid() {
     assert!(e[0] < 0.15 && e[1] < 0.03, "{e:?}");
     assert!(pmax <= cfg.hydraulics.relief_pressure);
 }
+
+#[test]
+fn continuous_lqg_adapter_runs_at_the_physics_step() {
+    // The paper's continuous K has poles near -6e4 rad/s: sampled even at the 0.1 ms physics step it is not
+    // stable (boreks2201.md), so the run must end in a bounded state at the joint stops or in an error, never a
+    // panic; the estimator itself is advanced exactly.
+    let mut cfg = short_paper();
+    cfg.levelling.duration = 0.2;
+    let reference = Reference::levelling(&cfg, 1e-4).unwrap();
+    let spec = ControllerSpec::PaperLqg { discrete: false, period: 1e-4 };
+    let mut ctl = spec.build(&cfg).unwrap();
+    assert!((ctl.period() - 1e-4).abs() < 1e-15);
+    match run(&cfg, &reference, ctl.as_mut(), &RunOptions::default()) {
+        Ok(r) => assert!(r.q.iter().all(|q| q.iter().all(|x| x.is_finite()))),
+        Err(e) => assert!(matches!(e, SimError::Diverged { .. }), "{e}"),
+    }
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let cfg = short_paper();
+    let mut plant = excavator_sim::Plant::new(&cfg, 0, false).unwrap();
+    assert!(matches!(plant.reset(&[0.0, 0.0, 0.0], None), Err(SimError::Kinematics(_))));
+    assert!(matches!(plant.reset(&[f64::NAN, -1.0, -0.5], None), Err(SimError::Shape(_))));
+    assert!(matches!(plant.step(Some(&[f64::INFINITY, 1.2, 1.5]), 1), Err(SimError::Shape(_))));
+    // Lengths beyond the stroke are clipped, not an error.
+    plant.step(Some(&[10.0, 1.2, 1.5]), 1).unwrap();
+    assert!(plant.command()[0] <= plant.reachable_lengths()[0][1]);
+    assert!(Reference::new(vec![0.0, 0.0], vec![[0.0; 3]; 2], vec![[0.0; 3]; 2], vec![[0.0; 3]; 2]).is_err());
+    assert!(Reference::new(vec![0.0, 1.0], vec![[0.0; 3]; 3], vec![[0.0; 3]; 2], vec![[0.0; 3]; 2]).is_err());
+}
