@@ -20,7 +20,10 @@ fn main() -> excavator_sim::Result<()> {
             let t0 = Instant::now();
             plant.step(None, n)?;
             let us = t0.elapsed().as_secs_f64() / n as f64 * 1e6;
-            println!("{preset:9} {backend:?}: {us:.3} us per physics step (dt = {} s)", cfg.simulation.dt);
+            println!(
+                "{preset:9} {backend:?}: {us:.3} us per physics step (dt = {} s)",
+                cfg.simulation.dt
+            );
         }
     }
     let cfg = Config::preset("paper")?;
@@ -28,22 +31,38 @@ fn main() -> excavator_sim::Result<()> {
     for backend in [ArmBackend::Analytic, ArmBackend::Rapier] {
         let mut c = cfg.clone();
         c.simulation.backend = backend;
-        let spec = ControllerSpec::PaperLqg { discrete: true, period: 1e-3 };
+        let spec = ControllerSpec::PaperLqg {
+            discrete: true,
+            period: 1e-3,
+        };
         let mut ctl = spec.build(&c)?;
         let t0 = Instant::now();
         let r = run(&c, &reference, ctl.as_mut(), &RunOptions::default())?;
         let s = t0.elapsed().as_secs_f64();
         println!("10 s levelling, discrete LQG at 1 kHz, {backend:?}: {s:.3} s wall, {:.0}x real time, {} samples", 10.0 / s, r.len());
     }
-    let spec = ControllerSpec::PaperLqg { discrete: true, period: 1e-3 };
+    let spec = ControllerSpec::PaperLqg {
+        discrete: true,
+        period: 1e-3,
+    };
     let seeds: Vec<u64> = (0..16).collect();
     let mut times = Vec::new();
     for threads in [1, 2] {
         let t0 = Instant::now();
-        let out = run_batch_with_threads(&cfg, &reference, &spec, &seeds, &RunOptions::default(), threads)?;
+        let out = run_batch_with_threads(
+            &cfg,
+            &reference,
+            &spec,
+            &seeds,
+            &RunOptions::default(),
+            threads,
+        )?;
         let s = t0.elapsed().as_secs_f64();
         assert!(out.iter().all(|r| r.is_ok()));
-        println!("batch of {} runs on {threads} thread(s): {s:.3} s", seeds.len());
+        println!(
+            "batch of {} runs on {threads} thread(s): {s:.3} s",
+            seeds.len()
+        );
         times.push(s);
     }
     println!("speed-up 2 threads / 1 thread: {:.2}x", times[0] / times[1]);

@@ -94,8 +94,8 @@ fn other_ranges_are_checked() {
             "hydraulics.bulk_modulus",
         ),
         (
-            "zeta = [0.944, 0.9973, 1.0]",
-            "zeta = [0.944, -1.0, 1.0]",
+            "zeta = [0.9374, 0.9894, 0.9920]",
+            "zeta = [0.9374, -1.0, 0.9920]",
             "hydraulics.servo.zeta[1]",
         ),
         (

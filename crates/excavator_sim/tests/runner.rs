@@ -184,8 +184,17 @@ fn realistic_levelling_runs_with_pid() {
     let mut ctl = Pid::new(1e-3, [0.2; 3], [1.0; 3], [0.0; 3], 5e-3, None);
     let r = run(&cfg, &reference, &mut ctl, &RunOptions::default()).unwrap();
     let e = max_tip_error(&r);
-    let pmax = r.pressures.iter().flat_map(|p| p.iter()).fold(0.0f64, |a, &b| a.max(b));
-    eprintln!("realistic: max tip error x {:.4} m, z {:.4} m, max pressure {:.1} MPa", e[0], e[1], pmax / 1e6);
+    let pmax = r
+        .pressures
+        .iter()
+        .flat_map(|p| p.iter())
+        .fold(0.0f64, |a, &b| a.max(b));
+    eprintln!(
+        "realistic: max tip error x {:.4} m, z {:.4} m, max pressure {:.1} MPa",
+        e[0],
+        e[1],
+        pmax / 1e6
+    );
     assert!(e[0] < 0.15 && e[1] < 0.03, "{e:?}");
     assert!(pmax <= cfg.hydraulics.relief_pressure);
 }
@@ -198,7 +207,10 @@ fn continuous_lqg_adapter_runs_at_the_physics_step() {
     let mut cfg = short_paper();
     cfg.levelling.duration = 0.2;
     let reference = Reference::levelling(&cfg, 1e-4).unwrap();
-    let spec = ControllerSpec::PaperLqg { discrete: false, period: 1e-4 };
+    let spec = ControllerSpec::PaperLqg {
+        discrete: false,
+        period: 1e-4,
+    };
     let mut ctl = spec.build(&cfg).unwrap();
     assert!((ctl.period() - 1e-4).abs() < 1e-15);
     match run(&cfg, &reference, ctl.as_mut(), &RunOptions::default()) {
@@ -211,12 +223,33 @@ fn continuous_lqg_adapter_runs_at_the_physics_step() {
 fn bad_inputs_are_errors() {
     let cfg = short_paper();
     let mut plant = excavator_sim::Plant::new(&cfg, 0, false).unwrap();
-    assert!(matches!(plant.reset(&[0.0, 0.0, 0.0], None), Err(SimError::Kinematics(_))));
-    assert!(matches!(plant.reset(&[f64::NAN, -1.0, -0.5], None), Err(SimError::Shape(_))));
-    assert!(matches!(plant.step(Some(&[f64::INFINITY, 1.2, 1.5]), 1), Err(SimError::Shape(_))));
+    assert!(matches!(
+        plant.reset(&[0.0, 0.0, 0.0], None),
+        Err(SimError::Kinematics(_))
+    ));
+    assert!(matches!(
+        plant.reset(&[f64::NAN, -1.0, -0.5], None),
+        Err(SimError::Shape(_))
+    ));
+    assert!(matches!(
+        plant.step(Some(&[f64::INFINITY, 1.2, 1.5]), 1),
+        Err(SimError::Shape(_))
+    ));
     // Lengths beyond the stroke are clipped, not an error.
     plant.step(Some(&[10.0, 1.2, 1.5]), 1).unwrap();
     assert!(plant.command()[0] <= plant.reachable_lengths()[0][1]);
-    assert!(Reference::new(vec![0.0, 0.0], vec![[0.0; 3]; 2], vec![[0.0; 3]; 2], vec![[0.0; 3]; 2]).is_err());
-    assert!(Reference::new(vec![0.0, 1.0], vec![[0.0; 3]; 3], vec![[0.0; 3]; 2], vec![[0.0; 3]; 2]).is_err());
+    assert!(Reference::new(
+        vec![0.0, 0.0],
+        vec![[0.0; 3]; 2],
+        vec![[0.0; 3]; 2],
+        vec![[0.0; 3]; 2]
+    )
+    .is_err());
+    assert!(Reference::new(
+        vec![0.0, 1.0],
+        vec![[0.0; 3]; 3],
+        vec![[0.0; 3]; 2],
+        vec![[0.0; 3]; 2]
+    )
+    .is_err());
 }

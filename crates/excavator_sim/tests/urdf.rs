@@ -25,8 +25,13 @@ fn urdf_has_links_joints_limits_and_matching_kinematics() {
     // Tags balance.
     for t in ["robot", "joint", "link", "inertial"] {
         let open = u.matches(&format!("<{t} ")).count() + u.matches(&format!("<{t}>")).count();
-        let self_closed = u.matches(&format!("<{t} name=\"base_link\"/>")).count() + u.matches(&format!("<{t} name=\"tooth_tip\"/>")).count();
-        assert_eq!(open - self_closed, u.matches(&format!("</{t}>")).count(), "{t}");
+        let self_closed = u.matches(&format!("<{t} name=\"base_link\"/>")).count()
+            + u.matches(&format!("<{t} name=\"tooth_tip\"/>")).count();
+        assert_eq!(
+            open - self_closed,
+            u.matches(&format!("</{t}>")).count(),
+            "{t}"
+        );
     }
     let lim = cfg.joint_limits();
     let mut origins = Vec::new();
@@ -37,17 +42,32 @@ fn urdf_has_links_joints_limits_and_matching_kinematics() {
         let hi: f64 = attr(&u, l, "upper").parse().unwrap();
         assert_eq!([lo, hi], lim[i]);
         let o = j + u[j..].find("<origin").unwrap();
-        let xyz: Vec<f64> = attr(&u, o, "xyz").split(' ').map(|x| x.parse().unwrap()).collect();
+        let xyz: Vec<f64> = attr(&u, o, "xyz")
+            .split(' ')
+            .map(|x| x.parse().unwrap())
+            .collect();
         origins.push(xyz[0]);
     }
     let masses: Vec<f64> = u
         .match_indices("<mass ")
         .map(|(k, _)| attr(&u, k, "value").parse().unwrap())
         .collect();
-    assert_eq!(masses, vec![cfg.links.boom.mass, cfg.links.stick.mass, cfg.links.bucket.mass]);
+    assert_eq!(
+        masses,
+        vec![
+            cfg.links.boom.mass,
+            cfg.links.stick.mass,
+            cfg.links.bucket.mass
+        ]
+    );
     let t = u.find("<joint name=\"tip\"").unwrap();
     let o = t + u[t..].find("<origin").unwrap();
-    let tip_x: f64 = attr(&u, o, "xyz").split(' ').next().unwrap().parse().unwrap();
+    let tip_x: f64 = attr(&u, o, "xyz")
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
     // Planar chain of the URDF: rotation about -y by +q turns +x towards +z.
     let q = [0.3, -1.1, -0.6];
     let lengths = [origins[1], origins[2], tip_x];
