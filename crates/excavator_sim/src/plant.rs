@@ -294,6 +294,7 @@ impl Plant {
             }
         }
         self.arm.step(dt, &tau);
+        self.check()?;
         // The passive arm is the validation case (free arm under gravity): no process disturbance either.
         if !self.passive && self.noise.has_process() {
             let (dq, dqd) = self.noise.process_increment(dt);

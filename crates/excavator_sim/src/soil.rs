@@ -240,8 +240,12 @@ pub fn fee(s: &FeeSoil, w: f64, d: f64, rho: f64, q: f64) -> FeeResult {
         let n_a = (1.0 - cot(rho) * cot(beta + s.phi)) / den;
         w * (s.gamma * d * d * n_gamma + s.cohesion * d * n_c + s.adhesion * d * n_a + q * d * n_q)
     };
-    // Golden-section search on (0, pi - phi): F(beta) is unimodal there.
-    let (mut a, mut b) = (1e-3, std::f64::consts::PI - s.phi - 1e-3);
+    // A failure wedge exists only while den > 0, i.e. beta + phi + rho + delta < pi; a tool steeper than that is
+    // treated at the steepest rake that still has one.
+    let pi = std::f64::consts::PI;
+    let rho = rho.min(pi - s.phi - s.delta - 0.05);
+    // Golden-section search on (0, pi - phi - rho - delta), where F(beta) is finite and unimodal.
+    let (mut a, mut b) = (1e-3, pi - s.phi - rho - s.delta - 1e-3);
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut c = b - g * (b - a);
     let mut e = a + g * (b - a);

@@ -217,3 +217,20 @@ fn paper_servo_step_response_matches_table1() {
         assert!((plant.q()[j] - qd[j]).abs() < 2e-4);
     }
 }
+
+#[test]
+fn valve_pressures_stay_bounded_at_a_ten_times_coarser_step() {
+    // The backward-Euler chamber update does not need the step to resolve the oil's stiffness.
+    let mut cfg = Config::preset("realistic").unwrap();
+    cfg.simulation.dt = 1e-3;
+    let mut plant = Plant::new(&cfg, 3, false).unwrap();
+    let q0 = plant.q();
+    plant.step(None, 10_000).unwrap();
+    let p = plant.pressures();
+    assert!(p
+        .iter()
+        .all(|x| x.is_finite() && *x >= 0.0 && *x <= cfg.hydraulics.relief_pressure));
+    for i in 0..3 {
+        assert!((plant.q()[i] - q0[i]).abs() < 0.02);
+    }
+}

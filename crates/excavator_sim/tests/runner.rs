@@ -253,3 +253,24 @@ fn bad_inputs_are_errors() {
     )
     .is_err());
 }
+
+#[test]
+fn swept_and_fee_soil_models_run_in_closed_loop() {
+    use excavator_sim::config::SoilModel;
+    for model in [SoilModel::Swept, SoilModel::Fee] {
+        let mut cfg = short_paper();
+        cfg.soil.model = model;
+        let reference = Reference::levelling(&cfg, 1e-3).unwrap();
+        let mut ctl = Pid::paper_defaults();
+        let r = run(&cfg, &reference, &mut ctl, &RunOptions::default()).unwrap();
+        let fmax = r
+            .soil_force
+            .iter()
+            .map(|f| f[0].hypot(f[1]))
+            .fold(0.0, f64::max);
+        let e = max_tip_error(&r);
+        eprintln!("{model:?}: max soil force {fmax:.0} N, max tip error {e:?}");
+        assert!(fmax > 1e3 && fmax.is_finite());
+        assert!(e[0] < 0.05 && e[1] < 0.05);
+    }
+}
