@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use excavator_sim::config::{ArmBackend, Config};
+use excavator_sim::config::{ArmBackend, Config, SoilModel};
 use excavator_sim::controller::{ControllerSpec, Reference};
 use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
 use excavator_sim::Plant;
@@ -25,6 +25,22 @@ fn main() -> excavator_sim::Result<()> {
                 cfg.simulation.dt
             );
         }
+    }
+    for model in [SoilModel::Swept, SoilModel::Fee] {
+        let mut cfg = Config::preset("paper")?;
+        cfg.soil.model = model;
+        let reference = Reference::levelling(&cfg, 1e-3)?;
+        let mut ctl = ControllerSpec::PaperLqg {
+            discrete: true,
+            period: 1e-3,
+        }
+        .build(&cfg)?;
+        let t0 = Instant::now();
+        run(&cfg, &reference, ctl.as_mut(), &RunOptions::default())?;
+        println!(
+            "10 s levelling with soil model {model:?}: {:.3} s wall",
+            t0.elapsed().as_secs_f64()
+        );
     }
     let cfg = Config::preset("paper")?;
     let reference = Reference::levelling(&cfg, 1e-3)?;

@@ -91,6 +91,8 @@ pub struct Soil {
     capacity: f64,
     fee: Option<(FeeSoil, f64, f64)>,
     swept_area: f64,
+    /// Failure angle of the last FEE evaluation (warm start).
+    fee_beta: Option<f64>,
     last_tip: Option<[f64; 2]>,
     dir: f64,
     depth: f64,
@@ -119,6 +121,7 @@ impl Soil {
             capacity: cfg.machine.bucket_capacity,
             fee,
             swept_area: 0.0,
+            fee_beta: None,
             last_tip: None,
             dir: -1.0,
             depth: 0.0,
@@ -130,6 +133,7 @@ impl Soil {
     pub fn reset(&mut self) {
         self.terrain.reset();
         self.swept_area = 0.0;
+        self.fee_beta = None;
         self.last_tip = None;
         self.dir = -1.0;
         self.depth = 0.0;
@@ -181,7 +185,11 @@ impl Soil {
                         let u = [pin[0] - tip[0], pin[1] - tip[1]];
                         let rho = (u[1].atan2(-self.dir * u[0]) + offset)
                             .clamp(5f64.to_radians(), 90f64.to_radians());
-                        let r = fee(&soil, self.width, h, rho, q);
+                        let r = match self.fee_beta {
+                            Some(b) => fee_near(&soil, self.width, h, rho, q, b),
+                            None => fee(&soil, self.width, h, rho, q),
+                        };
+                        self.fee_beta = Some(r.beta);
                         let sm = (speed / self.smoothing).tanh();
                         f = [-self.dir * r.f_h * sm, -r.f_v * sm];
                     }
@@ -228,6 +236,28 @@ pub struct FeeResult {
 
 /// F = w (gamma d^2 N_gamma + c d N_c + c_a d N_a + q d N_q), minimised over the failure angle beta.
 pub fn fee(s: &FeeSoil, w: f64, d: f64, rho: f64, q: f64) -> FeeResult {
+    fee_search(s, w, d, rho, q, None).0
+}
+
+/// As [`fee`], searching first within +-0.1 rad of `beta_hint` (the previous step's angle: the rake and depth
+/// change little per step, so 25 golden-section iterations there replace 45 over the whole range); the full range
+/// is searched if the minimum sits at the edge of that bracket.
+pub fn fee_near(s: &FeeSoil, w: f64, d: f64, rho: f64, q: f64, beta_hint: f64) -> FeeResult {
+    match fee_search(s, w, d, rho, q, Some((beta_hint - 0.1, beta_hint + 0.1))) {
+        (r, false) => r,
+        _ => fee_search(s, w, d, rho, q, None).0,
+    }
+}
+
+/// The minimisation; the flag is true if a given bracket was empty or its minimum sat at one of its edges.
+fn fee_search(
+    s: &FeeSoil,
+    w: f64,
+    d: f64,
+    rho: f64,
+    q: f64,
+    bracket: Option<(f64, f64)>,
+) -> (FeeResult, bool) {
     let cot = |a: f64| a.cos() / a.sin();
     let eval = |beta: f64| -> f64 {
         let den = (rho + s.delta).cos() + (rho + s.delta).sin() * cot(beta + s.phi);
@@ -245,13 +275,27 @@ pub fn fee(s: &FeeSoil, w: f64, d: f64, rho: f64, q: f64) -> FeeResult {
     let pi = std::f64::consts::PI;
     let rho = rho.min(pi - s.phi - s.delta - 0.05);
     // Golden-section search on (0, pi - phi - rho - delta), where F(beta) is finite and unimodal.
-    let (mut a, mut b) = (1e-3, pi - s.phi - rho - s.delta - 1e-3);
+    let (lo, hi) = (1e-3, pi - s.phi - rho - s.delta - 1e-3);
+    let (mut a, mut b, iterations) = match bracket {
+        Some((x, y)) if x.max(lo) < y.min(hi) => (x.max(lo), y.min(hi), 25),
+        Some(_) => {
+            let none = FeeResult {
+                f: 0.0,
+                f_h: 0.0,
+                f_v: 0.0,
+                beta: 0.0,
+            };
+            return (none, true);
+        }
+        None => (lo, hi, 45),
+    };
+    let (a0, b0) = (a, b);
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut c = b - g * (b - a);
     let mut e = a + g * (b - a);
     let (mut fc, mut fe) = (eval(c), eval(e));
     // 45 iterations shrink the bracket by 0.618^45 ~ 4e-10 of its width.
-    for _ in 0..45 {
+    for _ in 0..iterations {
         if fc < fe {
             b = e;
             e = c;
@@ -269,10 +313,13 @@ pub fn fee(s: &FeeSoil, w: f64, d: f64, rho: f64, q: f64) -> FeeResult {
     let beta = 0.5 * (a + b);
     let f = eval(beta);
     let ca = s.adhesion * d * w;
-    FeeResult {
+    let tol = 1e-4;
+    let at_edge = bracket.is_some() && (beta - a0 < tol || b0 - beta < tol);
+    let r = FeeResult {
         f,
         f_h: f * (rho + s.delta).sin() + ca * cot(rho),
         f_v: f * (rho + s.delta).cos() - ca,
         beta,
-    }
+    };
+    (r, at_edge)
 }

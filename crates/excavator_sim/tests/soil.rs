@@ -103,3 +103,21 @@ fn fee_regression_numbers() {
         assert!((q - ratio).abs() < 0.02, "{name}: {q}");
     }
 }
+
+#[test]
+fn warm_started_fee_matches_the_full_search() {
+    use excavator_sim::soil::fee_near;
+    let s = FeeSoil::preset("firm_clay").unwrap();
+    for rho in [30.0f64, 50.0, 70.0, 88.0] {
+        let full = fee(&s, 0.75, 0.08, rho.to_radians(), 1e3);
+        for hint in [full.beta - 0.05, full.beta + 0.08, 0.3, 1.4] {
+            let near = fee_near(&s, 0.75, 0.08, rho.to_radians(), 1e3, hint);
+            assert!(
+                (near.f - full.f).abs() < 1e-6 * full.f,
+                "rho {rho} hint {hint}: {} vs {}",
+                near.f,
+                full.f
+            );
+        }
+    }
+}
