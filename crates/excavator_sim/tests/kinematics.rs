@@ -172,3 +172,32 @@ fn unreachable_and_out_of_limits_are_errors() {
     assert!(e.contains("boom"), "{e}");
     assert!(k.inverse([f64::NAN, 0.0], 0.0).is_err());
 }
+
+#[test]
+fn levelling_reference_rates_match_finite_differences() {
+    use excavator_sim::controller::Reference;
+    let cfg = Config::preset("paper").unwrap();
+    let dt = 1e-3;
+    let r = Reference::levelling(&cfg, dt).unwrap();
+    let k = kin();
+    for i in (1..r.t.len() - 1).step_by(97) {
+        for j in 0..3 {
+            let fd = (r.q[i + 1][j] - r.q[i - 1][j]) / (2.0 * dt);
+            let fdd = (r.qd[i + 1][j] - r.qd[i - 1][j]) / (2.0 * dt);
+            assert!(
+                (fd - r.qd[i][j]).abs() < 1e-5,
+                "qd {i} {j}: {fd} vs {}",
+                r.qd[i][j]
+            );
+            assert!(
+                (fdd - r.qdd[i][j]).abs() < 1e-4,
+                "qdd {i} {j}: {fdd} vs {}",
+                r.qdd[i][j]
+            );
+        }
+        let (tip, phi) = k.tip(&r.q[i]);
+        assert!((tip[1] - cfg.levelling.grade_z).abs() < 1e-12);
+        assert!((phi - cfg.levelling.phi_deg.to_radians()).abs() < 1e-12);
+    }
+    assert_eq!(r.qd[0], [0.0; 3]);
+}
