@@ -1,0 +1,149 @@
+//! Shared by the hand-rolled benches: the paper's model and an interleaved median timer.
+//!
+//! No criterion: on this 2-core machine shared with concurrent compiles, what matters is that
+//! the variants being compared are timed in the same run, interleaved batch by batch, and
+//! summarised by the median of many batches. `std::time::Instant` + `black_box` does that.
+
+#![allow(dead_code)]
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+
+/// Table 1 of the paper: (m, b, c) per joint (boom, stick, bucket).
+pub const TABLE1: [(f64, f64, f64); 3] = [
+    (1.1285e-4, 0.020057, 1.0),
+    (1.0065e-4, 0.020011, 1.0),
+    (1.0001e-4, 0.020000, 1.0),
+];
+
+/// The paper's continuous model (A, B, C): states [th1, w1, th2, w2, th3, w3].
+pub fn paper_model() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let mut a = DMatrix::zeros(6, 6);
+    let mut b = DMatrix::zeros(6, 3);
+    let mut c = DMatrix::zeros(3, 6);
+    for (j, (m, damping, stiffness)) in TABLE1.iter().enumerate() {
+        a[(2 * j, 2 * j + 1)] = 1.0;
+        a[(2 * j + 1, 2 * j)] = -stiffness / m;
+        a[(2 * j + 1, 2 * j + 1)] = -damping / m;
+        b[(2 * j + 1, j)] = 1.0 / m;
+        c[(j, 2 * j)] = 1.0;
+    }
+    (a, b, c)
+}
+
+pub fn diag(values: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_diagonal(&DVector::from_column_slice(values))
+}
+
+/// Section 4 of the paper: Q, R (regulator) and W, V (estimator).
+pub fn paper_q() -> DMatrix<f64> {
+    diag(&[1.5, 5e-4, 1.5, 5e-4, 2.0, 2e-4])
+}
+pub fn paper_r() -> DMatrix<f64> {
+    diag(&[1e-5; 3])
+}
+pub fn paper_w() -> DMatrix<f64> {
+    diag(&[0.1; 6])
+}
+pub fn paper_v() -> DMatrix<f64> {
+    diag(&[0.02; 3])
+}
+
+/// One benchmarked case: `step(i)` does one unit of work (the timer reports time per unit).
+pub struct Case<'a> {
+    pub name: String,
+    pub step: Box<dyn FnMut(usize) + 'a>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Stats {
+    pub name: String,
+    pub median_ns: f64,
+    pub p10_ns: f64,
+    pub p90_ns: f64,
+    pub per_batch: usize,
+    pub batches: usize,
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let pos = q * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
+/// Time every case in batches of `per_batch` units, round-robin (case 0 batch, case 1 batch,
+/// ..., repeated `batches` times, after `warmup` untimed rounds), and report per-unit medians.
+pub fn interleaved(
+    cases: &mut [Case],
+    per_batch: usize,
+    batches: usize,
+    warmup: usize,
+) -> Vec<Stats> {
+    let mut samples: Vec<Vec<f64>> = vec![Vec::with_capacity(batches); cases.len()];
+    let mut counter = 0usize;
+    for round in 0..warmup + batches {
+        for (k, case) in cases.iter_mut().enumerate() {
+            let start = Instant::now();
+            for _ in 0..per_batch {
+                (case.step)(black_box(counter));
+                counter = counter.wrapping_add(1);
+            }
+            let elapsed = start.elapsed().as_secs_f64() * 1e9 / per_batch as f64;
+            if round >= warmup {
+                samples[k].push(elapsed);
+            }
+        }
+    }
+    cases
+        .iter()
+        .zip(samples)
+        .map(|(case, mut s)| {
+            s.sort_by(f64::total_cmp);
+            Stats {
+                name: case.name.clone(),
+                median_ns: quantile(&s, 0.5),
+                p10_ns: quantile(&s, 0.1),
+                p90_ns: quantile(&s, 0.9),
+                per_batch,
+                batches,
+            }
+        })
+        .collect()
+}
+
+pub fn human(ns: f64) -> String {
+    if ns < 1e3 {
+        format!("{ns:.1} ns")
+    } else if ns < 1e6 {
+        format!("{:.2} us", ns / 1e3)
+    } else {
+        format!("{:.2} ms", ns / 1e6)
+    }
+}
+
+/// Print a markdown table; ratios are to the first case.
+pub fn report(title: &str, stats: &[Stats]) {
+    println!("\n### {title}\n");
+    println!("| case | median | p10 | p90 | ratio to first | batches x units |");
+    println!("|---|---|---|---|---|---|");
+    let base = stats[0].median_ns;
+    for s in stats {
+        println!(
+            "| {} | {} | {} | {} | {:.2} | {} x {} |",
+            s.name,
+            human(s.median_ns),
+            human(s.p10_ns),
+            human(s.p90_ns),
+            s.median_ns / base,
+            s.batches,
+            s.per_batch
+        );
+    }
+}
+
+/// `--quick` (after `cargo bench --bench NAME --`) shrinks the run.
+pub fn quick() -> bool {
+    std::env::args().any(|a| a == "--quick")
+}

@@ -1,0 +1,86 @@
+//! The fixed-size Kalman filter allocates nothing per step: a counting global allocator
+//! (stats_alloc, safe code) sees zero allocations across 1000 predict + update calls on the
+//! paper's model sampled at 1 kHz. The dynamic filter is counted too, to show the counter works.
+//! This file holds a single test so that no other test allocates concurrently.
+
+use std::alloc::System;
+
+use lqg_core::{c2d, FixedKalmanFilter, KalmanFilter};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+const TABLE1: [(f64, f64, f64); 3] = [
+    (1.1285e-4, 0.020057, 1.0),
+    (1.0065e-4, 0.020011, 1.0),
+    (1.0001e-4, 0.020000, 1.0),
+];
+
+fn fixed<const R: usize, const C: usize>(m: &DMatrix<f64>) -> SMatrix<f64, R, C> {
+    SMatrix::<f64, R, C>::from_column_slice(m.as_slice())
+}
+
+#[test]
+fn fixed_kalman_filter_does_not_allocate_per_step() {
+    let mut a = DMatrix::zeros(6, 6);
+    let mut b = DMatrix::zeros(6, 3);
+    let mut c = DMatrix::zeros(3, 6);
+    for (j, (m, damping, stiffness)) in TABLE1.iter().enumerate() {
+        a[(2 * j, 2 * j + 1)] = 1.0;
+        a[(2 * j + 1, 2 * j)] = -stiffness / m;
+        a[(2 * j + 1, 2 * j + 1)] = -damping / m;
+        b[(2 * j + 1, j)] = 1.0 / m;
+        c[(j, 2 * j)] = 1.0;
+    }
+    let (ad, bd) = c2d(&a, &b, 1e-3).unwrap();
+    let w = DMatrix::from_diagonal_element(6, 6, 0.1);
+    let v = DMatrix::from_diagonal_element(3, 3, 0.02);
+    let p0 = DMatrix::from_diagonal_element(6, 6, 1e-2);
+    let mut filter = FixedKalmanFilter::<6, 3, 3>::new(
+        fixed(&ad),
+        fixed(&bd),
+        fixed(&c),
+        fixed(&w),
+        fixed(&v),
+        SVector::zeros(),
+        fixed(&p0),
+    )
+    .unwrap();
+    let inputs: Vec<SVector<f64, 3>> = (0..1000)
+        .map(|i| {
+            let t = i as f64 * 1e-3;
+            SVector::<f64, 3>::new(t.sin(), (2.0 * t).cos(), 0.1)
+        })
+        .collect();
+    let outputs: Vec<SVector<f64, 3>> = inputs.iter().map(|u| u * 0.5).collect();
+
+    let region = Region::new(GLOBAL);
+    let mut ok = true;
+    for (u, y) in inputs.iter().zip(&outputs) {
+        filter.predict(u);
+        ok &= filter.update(y);
+    }
+    let stats = region.change();
+    assert!(ok);
+    assert_eq!(
+        (
+            stats.allocations,
+            stats.reallocations,
+            stats.bytes_allocated
+        ),
+        (0, 0, 0),
+        "FixedKalmanFilter allocated during 1000 predict + update steps: {stats:?}"
+    );
+    assert!(filter.x.iter().all(|v| v.is_finite()));
+
+    // The counter does see allocations: the dynamic filter allocates its temporaries.
+    let mut dynamic = KalmanFilter::new(ad, bd, c, w, v, None, Some(p0)).unwrap();
+    let u = DVector::from_column_slice(inputs[0].as_slice());
+    let y = DVector::from_column_slice(outputs[0].as_slice());
+    let region = Region::new(GLOBAL);
+    dynamic.predict(&u).unwrap();
+    dynamic.update(&y).unwrap();
+    assert!(region.change().allocations > 0);
+}
