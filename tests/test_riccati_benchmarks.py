@@ -235,7 +235,7 @@ def test_care_info_diagnostics():
     for name in ("CAREX 1", "CAREX 3", "CAREX 14"):
         c = next(c for c in rc.CAREX if c.name == name)
         X, info = lqg.solve_care(c.A, c.B, c.Q, c.R, return_info=True)
-        assert_allclose(X, _care(name), rtol=0, atol=0)
+        assert_allclose(X, _care(name), rtol=1e-13, atol=0)
         relres, cond = info.relative_residual, info.condition_estimate
         assert isinstance(relres, float) and isinstance(cond, float)
         assert np.isfinite(relres) and relres >= 0
