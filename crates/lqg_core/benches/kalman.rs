@@ -56,6 +56,35 @@ fn step_regrouped(
     true
 }
 
+/// Prototype B (bench-only): as `step_regrouped`, but the Joseph form expanded,
+/// (I - KC) P (I - KC)' + K V K' = P - K (PC')' - (PC') K' + (K S) K', which is the same matrix
+/// for any K (so it keeps Joseph's insensitivity to errors in K) but is formed as a sum with
+/// cancellation, so it does not keep the factored form's rounding-level guarantee that P stays
+/// positive semidefinite.
+fn step_expanded(
+    f: &mut FixedKalmanFilter<6, 3, 3>,
+    u: &SVector<f64, 3>,
+    y: &SVector<f64, 3>,
+) -> bool {
+    f.x = f.a * f.x + f.b * u;
+    f.p = f.a * f.p * f.a.transpose() + f.w;
+    let pct = f.p * f.c.transpose();
+    let s = f.c * pct + f.v;
+    let minor2 = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
+    if !(s[(0, 0)] > 0.0 && minor2 > 0.0 && s.determinant() > 0.0) {
+        return false;
+    }
+    let Some(s_inv) = s.try_inverse() else {
+        return false;
+    };
+    let k = pct * s_inv;
+    f.x += k * (y - f.c * f.x);
+    let n = k * pct.transpose();
+    let p = f.p - n - n.transpose() + (k * s) * k.transpose();
+    f.p = (p + p.transpose()) * 0.5;
+    true
+}
+
 fn fixed<const R: usize, const C: usize>(m: &DMatrix<f64>) -> SMatrix<f64, R, C> {
     SMatrix::<f64, R, C>::from_column_slice(m.as_slice())
 }
@@ -158,6 +187,18 @@ fn main() {
             .max((lib.x - proto.x).norm() / lib.x.norm().max(1e-300));
     }
     println!("regrouped prototype vs library over 1000 steps: max relative difference of x, P {worst:.1e}");
+    let mut lib = fixed_filter.clone();
+    let mut expanded = fixed_filter.clone();
+    let mut worst: f64 = 0.0;
+    for i in 0..1000 {
+        lib.predict(&u[i % SEQUENCE]);
+        lib.update(&y[i % SEQUENCE]);
+        step_expanded(&mut expanded, &u[i % SEQUENCE], &y[i % SEQUENCE]);
+        worst = worst
+            .max((lib.p - expanded.p).norm() / lib.p.norm())
+            .max((lib.x - expanded.x).norm() / lib.x.norm().max(1e-300));
+    }
+    println!("expanded prototype B vs library over 1000 steps: max relative difference of x, P {worst:.1e}");
     let region = Region::new(GLOBAL);
     for i in 0..1000 {
         black_box(step_regrouped(
@@ -167,12 +208,23 @@ fn main() {
         ));
     }
     assert_eq!(region.change().allocations, 0, "prototype allocated");
+    let region = Region::new(GLOBAL);
+    for i in 0..1000 {
+        black_box(step_expanded(
+            &mut expanded,
+            black_box(&u[i % SEQUENCE]),
+            black_box(&y[i % SEQUENCE]),
+        ));
+    }
+    assert_eq!(region.change().allocations, 0, "prototype B allocated");
 
     // --- Timing, interleaved.
     let (per_batch, batches) = if quick { (2_000, 31) } else { (10_000, 301) };
     let (uf, yf) = (&u, &y);
     let (ud, yd) = (&u_dyn, &y_dyn);
     let proto_ref = &mut proto;
+    let mut proto_b = fixed_filter.clone();
+    let pb = &mut proto_b;
     let mut predict_only = fixed_filter.clone();
     let mut update_only = fixed_filter.clone();
     let (po, uo) = (&mut predict_only, &mut update_only);
@@ -207,6 +259,13 @@ fn main() {
             }),
         },
         Case {
+            name: "prototype B: expanded Joseph form (bench-only code)".into(),
+            step: Box::new(move |i| {
+                let k = i % SEQUENCE;
+                black_box(step_expanded(pb, black_box(&uf[k]), black_box(&yf[k])));
+            }),
+        },
+        Case {
             name: "FixedKalmanFilter predict alone".into(),
             step: Box::new(move |i| {
                 po.predict(black_box(&uf[i % SEQUENCE]));
@@ -236,8 +295,9 @@ fn main() {
         stats[1].median_ns / stats[0].median_ns
     );
     println!(
-        "JSON {{\"bench\":\"kalman\",\"fixed_ns\":{:.2},\"dynamic_ns\":{:.2},\"prototype_ns\":{:.2},\"fixed_allocs_per_1000\":{},\"dynamic_allocs_per_1000\":{}}}",
-        stats[0].median_ns, stats[1].median_ns, stats[2].median_ns, fixed_allocs.allocations, dynamic_allocs.allocations
+        "JSON {{\"bench\":\"kalman\",\"fixed_ns\":{:.2},\"dynamic_ns\":{:.2},\"prototype_ns\":{:.2},\"prototype_b_ns\":{:.2},\"fixed_allocs_per_1000\":{},\"dynamic_allocs_per_1000\":{}}}",
+        stats[0].median_ns, stats[1].median_ns, stats[2].median_ns,
+        stats[3].median_ns, fixed_allocs.allocations, dynamic_allocs.allocations
     );
     black_box(&fixed_filter.x);
 }
