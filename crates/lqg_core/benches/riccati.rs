@@ -35,6 +35,164 @@ fn rotation(n: usize) -> DMatrix<f64> {
     m.qr().q()
 }
 
+// ---------------------------------------------------------------------------------------------
+// Bench-only prototype (not the library's code): the library's algorithm for one decoupled
+// block with two states and one input -- power-of-two balancing of the Hamiltonian, scalar
+// scaling, matrix sign iteration with determinant scaling, least-squares subspace, Newton-
+// Kleinman check -- on stack matrices (nalgebra's fixed sizes: closed-form 4 x 4 inverse and
+// determinant, no heap). It answers "how fast could the paper's `lqr` be on the same method?".
+
+type M2 = nalgebra::Matrix2<f64>;
+type M4 = nalgebra::Matrix4<f64>;
+
+fn balance2(a: &M2, g: &M2, q: &M2) -> [f64; 2] {
+    let mut d = [1.0f64; 2];
+    for _sweep in 0..40 {
+        let mut changed = false;
+        for i in 0..2 {
+            let k = 1 - i;
+            let up = a[(k, i)].abs() * d[i] / d[k] + q[(i, k)].abs() * d[i] * d[k];
+            let down = a[(i, k)].abs() * d[k] / d[i] + g[(i, k)].abs() / (d[i] * d[k]);
+            let up2 = q[(i, i)].abs() * d[i] * d[i];
+            let down2 = g[(i, i)].abs() / (d[i] * d[i]);
+            let (grow, shrink) = (up + up2, down + down2);
+            if grow == 0.0 || shrink == 0.0 || !(grow.is_finite() && shrink.is_finite()) {
+                continue;
+            }
+            let exponent = (0.5 * (shrink / grow).log2()).round();
+            let f = exponent.exp2();
+            let after = up * f + up2 * f * f + down / f + down2 / (f * f);
+            if exponent != 0.0 && after < 0.95 * (grow + shrink) {
+                d[i] *= f;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    d
+}
+
+fn norm1_4(m: &M4) -> f64 {
+    m.column_iter()
+        .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// Stabilising solution X (2 x 2) and gain K (1 x 2) of one two-state, one-input CARE.
+fn care_block_static(
+    a: &M2,
+    b: &nalgebra::Vector2<f64>,
+    q: &M2,
+    r: f64,
+) -> Option<(M2, nalgebra::RowVector2<f64>)> {
+    let g = b * b.transpose() / r;
+    let d = balance2(a, &g, q);
+    let sa = M2::from_fn(|i, j| a[(i, j)] * d[j] / d[i]);
+    let sq = M2::from_fn(|i, j| q[(i, j)] * d[i] * d[j]);
+    let sg = M2::from_fn(|i, j| g[(i, j)] / (d[i] * d[j]));
+    let alpha = (sq.norm() / sg.norm()).sqrt();
+    let (sq, sg) = (sq / alpha, sg * alpha);
+    let mut h = M4::zeros();
+    h.fixed_view_mut::<2, 2>(0, 0).copy_from(&sa);
+    h.fixed_view_mut::<2, 2>(0, 2).copy_from(&(-sg));
+    h.fixed_view_mut::<2, 2>(2, 0).copy_from(&(-sq));
+    h.fixed_view_mut::<2, 2>(2, 2).copy_from(&(-sa.transpose()));
+    let mut z = h;
+    let mut scaling = true;
+    let mut converged = false;
+    for _ in 0..100 {
+        let det = z.determinant();
+        let inverse = z.try_inverse()?;
+        let c = if scaling { det.abs().powf(-0.25) } else { 1.0 };
+        let next = z * (0.5 * c) + inverse * (0.5 / c);
+        let change = norm1_4(&(next - z));
+        let size = norm1_4(&next);
+        z = next;
+        if change <= 1e-2 * size {
+            scaling = false;
+        }
+        if change <= 1e-13 * size {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return None;
+    }
+    let i2 = M2::identity();
+    let mut lhs = nalgebra::Matrix4x2::<f64>::zeros();
+    let mut rhs = nalgebra::Matrix4x2::<f64>::zeros();
+    lhs.fixed_view_mut::<2, 2>(0, 0)
+        .copy_from(&z.fixed_view::<2, 2>(0, 2));
+    lhs.fixed_view_mut::<2, 2>(2, 0)
+        .copy_from(&(z.fixed_view::<2, 2>(2, 2) + i2));
+    rhs.fixed_view_mut::<2, 2>(0, 0)
+        .copy_from(&(-(z.fixed_view::<2, 2>(0, 0) + i2)));
+    rhs.fixed_view_mut::<2, 2>(2, 0)
+        .copy_from(&(-z.fixed_view::<2, 2>(2, 0)));
+    let qr = lhs.qr();
+    let upper: M2 = qr.r();
+    let zs = upper.solve_upper_triangular(&(qr.q().transpose() * rhs))?;
+    let mut zs = (zs + zs.transpose()) * 0.5;
+    // Newton-Kleinman check / refinement (the 2 x 2 Lyapunov equation through its 4 x 4 Kronecker
+    // form, closed-form inverse).
+    for _ in 0..4 {
+        let za = zs * sa;
+        let res = za.transpose() + za - zs * sg * zs + sq;
+        let scale = za.norm() * 2.0 + (zs * sg * zs).norm() + sq.norm();
+        if res.norm() <= f64::EPSILON * scale {
+            break;
+        }
+        let f = sa - sg * zs; // closed loop; solve F' D + D F = -res
+        let ft = f.transpose();
+        let kron = M4::from_fn(|row, col| {
+            let (i, j) = (row % 2, row / 2);
+            let (k, l) = (col % 2, col / 2);
+            (if j == l { ft[(i, k)] } else { 0.0 }) + (if i == k { f[(l, j)] } else { 0.0 })
+        });
+        let rhs = -nalgebra::Vector4::new(res[(0, 0)], res[(1, 0)], res[(0, 1)], res[(1, 1)]);
+        let delta = kron.try_inverse()? * rhs;
+        let dm = M2::new(delta[0], delta[2], delta[1], delta[3]);
+        zs += (dm + dm.transpose()) * 0.5;
+    }
+    let y = M2::from_fn(|i, j| alpha * zs[(i, j)] / (d[i] * d[j]));
+    let k = b.transpose() * y / r;
+    // Closed-loop stability of the 2 x 2 A - B K: trace < 0 and determinant > 0.
+    let closed = a - b * k;
+    if !(closed.trace() < 0.0 && closed.determinant() > 0.0) {
+        return None;
+    }
+    Some((y, k))
+}
+
+/// The paper's `lqr` through the prototype: three blocks, assembled into dynamic outputs as the
+/// library returns them (so the output allocations are counted).
+fn paper_lqr_static(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    let mut x = DMatrix::zeros(6, 6);
+    let mut gain = DMatrix::zeros(3, 6);
+    for j in 0..3 {
+        let s = 2 * j;
+        let ab = M2::new(a[(s, s)], a[(s, s + 1)], a[(s + 1, s)], a[(s + 1, s + 1)]);
+        let bb = nalgebra::Vector2::new(b[(s, j)], b[(s + 1, j)]);
+        let qb = M2::new(q[(s, s)], q[(s, s + 1)], q[(s + 1, s)], q[(s + 1, s + 1)]);
+        let (y, k) = care_block_static(&ab, &bb, &qb, r[(j, j)])?;
+        for i in 0..2 {
+            for l in 0..2 {
+                x[(s + i, s + l)] = y[(i, l)];
+            }
+            gain[(j, s + i)] = k[i];
+        }
+    }
+    Some((gain, x))
+}
+
 fn main() {
     let quick = common::quick();
     let (a, b, c) = paper_model();
@@ -71,6 +229,12 @@ fn main() {
         ),
         Err(e) => println!("lqr rotated (x = T z, T orthogonal): FAILS: {e}"),
     }
+    let (ks, xs) = paper_lqr_static(&a, &b, &q, &r).expect("static prototype");
+    println!(
+        "static-block prototype vs lqg_core::lqr: |K - K_lib| / |K_lib| = {:.1e}, |X - X_lib| / |X_lib| = {:.1e}",
+        (&ks - &k.gain).norm() / k.gain.norm(),
+        (&xs - &k.solution).norm() / k.solution.norm()
+    );
     let mut ac = a.clone();
     ac[(0, 2)] = 1e-6;
     ac[(2, 4)] = 1e-6;
@@ -123,6 +287,12 @@ fn main() {
             name: "dlqr, weakly coupled (dense 6x6 path)".into(),
             step: Box::new(|_| {
                 black_box(dlqr(black_box(&adc), &bd, &q, &r, None).unwrap());
+            }),
+        },
+        Case {
+            name: "prototype: paper lqr on stack 2x2 blocks (bench-only code)".into(),
+            step: Box::new(|_| {
+                black_box(paper_lqr_static(black_box(&a), &b, &q, &r).unwrap());
             }),
         },
         Case {
