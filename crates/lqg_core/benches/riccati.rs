@@ -167,9 +167,89 @@ fn care_block_static(
     Some((y, k))
 }
 
+/// The DARE counterpart (bench-only): the library's structure-preserving doubling (SDA-1) on the
+/// balanced, scaled block, then its Newton-Hewer check (the 2 x 2 Stein equation in Kronecker
+/// form), on stack matrices.
+fn dare_block_static(
+    a: &M2,
+    b: &nalgebra::Vector2<f64>,
+    q: &M2,
+    r: f64,
+) -> Option<(M2, nalgebra::RowVector2<f64>)> {
+    let g = b * b.transpose() / r;
+    let d = balance2(a, &g, q);
+    let sa = M2::from_fn(|i, j| a[(i, j)] * d[j] / d[i]);
+    let sb = nalgebra::Vector2::new(b[0] / d[0], b[1] / d[1]);
+    let sq = M2::from_fn(|i, j| q[(i, j)] * d[i] * d[j]);
+    let sg = M2::from_fn(|i, j| g[(i, j)] / (d[i] * d[j]));
+    let alpha = (sq.norm() / sg.norm()).sqrt();
+    let (sq, sg, sr) = (sq / alpha, sg * alpha, r / alpha);
+    let norm1 = |m: &M2| {
+        m.column_iter()
+            .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    };
+    let sym = |m: M2| (m + m.transpose()) * 0.5;
+    let (mut ak, mut gk, mut hk) = (sa, sg, sq);
+    let mut converged = false;
+    for _ in 0..100 {
+        let w_inv = (M2::identity() + gk * hk).try_inverse()?;
+        let (wa, wg) = (w_inv * ak, w_inv * gk);
+        let h_next = sym(hk + ak.transpose() * hk * wa);
+        let g_next = sym(gk + ak * wg * ak.transpose());
+        let change = norm1(&(h_next - hk));
+        let size = norm1(&h_next);
+        ak *= wa;
+        gk = g_next;
+        hk = h_next;
+        if change <= 1e-14 * size || size == 0.0 {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return None;
+    }
+    let mut z = hk;
+    for _ in 0..4 {
+        let bz = sb.transpose() * z;
+        let middle = sr + (bz * sb)[0];
+        let k = bz * sa / middle;
+        let res = sym(sa.transpose() * z * sa - z - (bz * sa).transpose() * k + sq);
+        let scale = 2.0 * (sa.transpose() * z * sa).norm() + z.norm() + sq.norm();
+        if res.norm() <= f64::EPSILON * scale {
+            break;
+        }
+        let f = sa - sb * k; // solve F' D F - D = -res
+        let ft = f.transpose();
+        let kron = M4::from_fn(|row, col| {
+            let (i, j) = (row % 2, row / 2);
+            let (k, l) = (col % 2, col / 2);
+            (if row == col { 1.0 } else { 0.0 }) - ft[(i, k)] * ft[(j, l)]
+        });
+        let rhs = nalgebra::Vector4::new(res[(0, 0)], res[(1, 0)], res[(0, 1)], res[(1, 1)]);
+        let delta = kron.try_inverse()? * rhs;
+        z += sym(M2::new(delta[0], delta[2], delta[1], delta[3]));
+    }
+    let y = M2::from_fn(|i, j| alpha * z[(i, j)] / (d[i] * d[j]));
+    let by = b.transpose() * y;
+    let k = by * a / (r + (by * b)[0]);
+    // Schur stability of the 2 x 2 closed loop (Jury): |det| < 1 and |trace| < 1 + det.
+    let closed = a - b * k;
+    let (t, det) = (closed.trace(), closed.determinant());
+    if !(det.abs() < 1.0 && t.abs() < 1.0 + det) {
+        return None;
+    }
+    Some((y, k))
+}
+
+type BlockSolver =
+    fn(&M2, &nalgebra::Vector2<f64>, &M2, f64) -> Option<(M2, nalgebra::RowVector2<f64>)>;
+
 /// The paper's `lqr` through the prototype: three blocks, assembled into dynamic outputs as the
 /// library returns them (so the output allocations are counted).
-fn paper_lqr_static(
+fn paper_static(
+    solver: BlockSolver,
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
@@ -182,7 +262,7 @@ fn paper_lqr_static(
         let ab = M2::new(a[(s, s)], a[(s, s + 1)], a[(s + 1, s)], a[(s + 1, s + 1)]);
         let bb = nalgebra::Vector2::new(b[(s, j)], b[(s + 1, j)]);
         let qb = M2::new(q[(s, s)], q[(s, s + 1)], q[(s + 1, s)], q[(s + 1, s + 1)]);
-        let (y, k) = care_block_static(&ab, &bb, &qb, r[(j, j)])?;
+        let (y, k) = solver(&ab, &bb, &qb, r[(j, j)])?;
         for i in 0..2 {
             for l in 0..2 {
                 x[(s + i, s + l)] = y[(i, l)];
@@ -191,6 +271,15 @@ fn paper_lqr_static(
         }
     }
     Some((gain, x))
+}
+
+fn paper_lqr_static(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    paper_static(care_block_static, a, b, q, r)
 }
 
 fn main() {
@@ -234,6 +323,12 @@ fn main() {
         "static-block prototype vs lqg_core::lqr: |K - K_lib| / |K_lib| = {:.1e}, |X - X_lib| / |X_lib| = {:.1e}",
         (&ks - &k.gain).norm() / k.gain.norm(),
         (&xs - &k.solution).norm() / k.solution.norm()
+    );
+    let (kds, xds) = paper_static(dare_block_static, &ad, &bd, &q, &r).expect("static DARE");
+    println!(
+        "static-block DARE prototype vs lqg_core::dlqr: |K - K_lib| / |K_lib| = {:.1e}, |X - X_lib| / |X_lib| = {:.1e}",
+        (&kds - &kd.gain).norm() / kd.gain.norm(),
+        (&xds - &kd.solution).norm() / kd.solution.norm()
     );
     let mut ac = a.clone();
     ac[(0, 2)] = 1e-6;
@@ -293,6 +388,12 @@ fn main() {
             name: "prototype: paper lqr on stack 2x2 blocks (bench-only code)".into(),
             step: Box::new(|_| {
                 black_box(paper_lqr_static(black_box(&a), &b, &q, &r).unwrap());
+            }),
+        },
+        Case {
+            name: "prototype: paper dlqr on stack 2x2 blocks (bench-only code)".into(),
+            step: Box::new(|_| {
+                black_box(paper_static(dare_block_static, black_box(&ad), &bd, &q, &r).unwrap());
             }),
         },
         Case {
