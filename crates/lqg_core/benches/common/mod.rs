@@ -6,6 +6,9 @@
 
 #![allow(dead_code)]
 
+pub mod kalman_setup;
+pub mod riccati_prototypes;
+
 use std::hint::black_box;
 use std::time::Instant;
 
