@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import mp_riccati as mpr  # noqa: E402
 import riccati_cases as rc  # noqa: E402
+import excavator
 from excavator import lqg  # noqa: E402
 
 # SciPy 1.17's relative Frobenius error ||X_scipy - X_ref|| / ||X_ref||, measured on this machine
@@ -78,7 +79,20 @@ CAREX11_EXACT = np.array([[2.0, 1.0], [1.0, 1.0]])
 
 RELRES_TARGET = 1e-10
 
-CAREX_PASSING = [c for c in rc.CAREX if not c.knownfailure]
+# Examples without a *stabilising* solution in floating point, where this package raises
+# RiccatiError by design (docs/design.md, "Benchmarks without a stabilising solution"):
+# CAREX 11: the Hamiltonian has the defective eigenvalues +-i; SciPy returns the almost
+#   stabilising X = [[2, 1], [1, 1]], whose closed loop has eigenvalues +-i.
+# CAREX 20: the Hamiltonian (||H||_1 = 6.6e11) has eigenvalues with |Re| = 0.016, i.e.
+#   2.5e-14 ||H||: on the imaginary axis to working precision (a SciPy known failure too).
+NO_STABILISING_SOLUTION = {"CAREX 11", "CAREX 20"}
+
+CAREX_PASSING = [
+    c for c in rc.CAREX if not c.knownfailure and c.name not in NO_STABILISING_SOLUTION
+]
+KNOWN_FAILURES_SOLVED = [
+    c for c in rc.CAREX_KNOWN_FAILURES if c.name not in NO_STABILISING_SOLUTION
+]
 
 
 def _ids(cases):
@@ -162,7 +176,13 @@ def test_carex_scipy_residual_check(case):
     assert_array_almost_equal(res, np.zeros_like(res), decimal=case.tol)
 
 
-@pytest.mark.parametrize("case", rc.CAREX_KNOWN_FAILURES, ids=_ids(rc.CAREX_KNOWN_FAILURES))
+@pytest.mark.parametrize("name", sorted(NO_STABILISING_SOLUTION))
+def test_carex_without_stabilising_solution_raises(name):
+    with pytest.raises(excavator.RiccatiError, match="imaginary axis"):
+        _care(name)
+
+
+@pytest.mark.parametrize("case", KNOWN_FAILURES_SOLVED, ids=_ids(KNOWN_FAILURES_SOLVED))
 def test_carex_known_failure_relative_residual(case):
     """The examples SciPy cannot solve to its residual tolerance: relative residual <= 1e-10."""
     X = _care(case.name)
@@ -206,9 +226,14 @@ def test_carex_matches_extended_precision(case):
     assert err <= tol, f"{case.name}: relative error {err:.3e} > {tol:.1e}"
 
 
-def test_carex11_almost_stabilising_closed_form():
-    X = _care("CAREX 11")
-    assert rel_diff(X, CAREX11_EXACT) <= 1e-6
+def test_carex11_closed_form_is_not_stabilising():
+    """Why CAREX 11 raises: the collection's exact X solves the equation but leaves A - B K
+    with eigenvalues +-i (checked here independently of the package)."""
+    case = next(c for c in rc.CAREX if c.name == "CAREX 11")
+    A, B, R = _f(case.A), _f(case.B), _f(case.R)
+    K = np.linalg.solve(R, B.T @ CAREX11_EXACT)
+    assert care_relative_residual(case.A, case.B, case.Q, case.R, CAREX11_EXACT) < 1e-15
+    assert_allclose(np.abs(np.linalg.eigvals(A - B @ K).real), 0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("case", rc.GENERALIZED_CARE, ids=_ids(rc.GENERALIZED_CARE))

@@ -1,30 +1,64 @@
 //! The one place where core errors become Python exceptions. The exception classes live in
 //! `excavator.errors` (so that `RiccatiError` can subclass `numpy.linalg.LinAlgError`):
-//! malformed input -> `ValueError`; no stabilising solution -> `RiccatiError`.
+//!
+//! | core error | Python |
+//! |---|---|
+//! | `LqgError::NoStabilizingSolution` | `excavator.RiccatiError` (a `numpy.linalg.LinAlgError`) |
+//! | other `LqgError` (shapes, finiteness, definiteness) | `ValueError` |
+//! | `SimError::Config`, `Toml`, `Io` | `excavator.ConfigError` (a `ValueError`) |
+//! | `SimError::Diverged` | `excavator.SimulationError` (a `RuntimeError`) |
+//! | `SimError::Kinematics`, `Shape` | `ValueError` |
 
+use excavator_sim::SimError;
 use lqg_core::LqgError;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
-/// Raise `excavator.errors.<class_name>(message)`, falling back to `fallback` if the module
-/// cannot be imported (which only a broken installation causes).
-fn python_exception(py: Python<'_>, class_name: &str, message: String) -> PyErr {
+/// `excavator.errors.<class_name>(message)`; if that module cannot be imported (a broken
+/// installation), the built-in base class the package's class derives from.
+fn package_exception(
+    py: Python<'_>,
+    class_name: &str,
+    message: String,
+    is_value_error: bool,
+) -> PyErr {
     let instance = py
         .import("excavator.errors")
         .and_then(|module| module.getattr(class_name))
         .and_then(|class| class.call1((message.clone(),)));
     match instance {
         Ok(instance) => PyErr::from_value(instance),
+        Err(_) if is_value_error => PyValueError::new_err(message),
         Err(_) => PyRuntimeError::new_err(message),
     }
 }
 
-pub fn lqg_error(py: Python<'_>, error: LqgError) -> PyErr {
-    match error {
-        LqgError::NoStabilizingSolution(_) => {
-            python_exception(py, "RiccatiError", error.to_string())
+pub trait ToPyErr {
+    fn to_py_err(self, py: Python<'_>) -> PyErr;
+}
+
+impl ToPyErr for LqgError {
+    fn to_py_err(self, py: Python<'_>) -> PyErr {
+        match self {
+            LqgError::NoStabilizingSolution(_) => {
+                package_exception(py, "RiccatiError", self.to_string(), true)
+            }
+            other => PyValueError::new_err(other.to_string()),
         }
-        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+impl ToPyErr for SimError {
+    fn to_py_err(self, py: Python<'_>) -> PyErr {
+        match self {
+            SimError::Config { .. } | SimError::Toml(_) | SimError::Io { .. } => {
+                package_exception(py, "ConfigError", self.to_string(), true)
+            }
+            SimError::Diverged { .. } => {
+                package_exception(py, "SimulationError", self.to_string(), false)
+            }
+            SimError::Kinematics(_) | SimError::Shape(_) => PyValueError::new_err(self.to_string()),
+        }
     }
 }
 
@@ -33,8 +67,8 @@ pub trait IntoPyResult<T> {
     fn py_result(self, py: Python<'_>) -> PyResult<T>;
 }
 
-impl<T> IntoPyResult<T> for Result<T, LqgError> {
+impl<T, E: ToPyErr> IntoPyResult<T> for Result<T, E> {
     fn py_result(self, py: Python<'_>) -> PyResult<T> {
-        self.map_err(|e| lqg_error(py, e))
+        self.map_err(|e| e.to_py_err(py))
     }
 }

@@ -2,11 +2,14 @@
 
 use pyo3::prelude::*;
 
+mod convert;
 mod errors;
 mod lqg;
+mod sim;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     lqg::register(m)?;
+    sim::register(m)?;
     Ok(())
 }

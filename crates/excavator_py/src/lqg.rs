@@ -3,43 +3,22 @@
 //! new numpy arrays; every check happens in the core.
 
 use lqg_core as core;
-use nalgebra::{Complex, DMatrix, DVector};
-use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use nalgebra::{Complex, DMatrix};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::convert::{matrix, to_numpy, vector, vector_to_numpy, PyMatrix, PyVector};
 use crate::errors::IntoPyResult;
 
 /// Problems of this order or larger release the GIL while they are solved.
 const DETACH_ORDER: usize = 24;
 
 type Matrix<'py> = PyReadonlyArray2<'py, f64>;
-type PyMatrix<'py> = Bound<'py, PyArray2<f64>>;
-type PyVector<'py> = Bound<'py, PyArray1<f64>>;
 type PyComplexVector<'py> = Bound<'py, PyArray1<Complex<f64>>>;
-
-fn matrix(array: &Matrix<'_>) -> DMatrix<f64> {
-    let view = array.as_array();
-    let (rows, cols) = view.dim();
-    DMatrix::from_fn(rows, cols, |i, j| view[[i, j]])
-}
 
 fn optional(array: &Option<Matrix<'_>>) -> Option<DMatrix<f64>> {
     array.as_ref().map(matrix)
-}
-
-fn vector(array: &PyReadonlyArray1<'_, f64>) -> DVector<f64> {
-    let view = array.as_array();
-    DVector::from_iterator(view.len(), view.iter().copied())
-}
-
-fn to_numpy<'py>(py: Python<'py>, m: &DMatrix<f64>) -> PyMatrix<'py> {
-    Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
-}
-
-fn vector_to_numpy<'py>(py: Python<'py>, v: &DVector<f64>) -> PyVector<'py> {
-    v.as_slice().to_vec().into_pyarray(py)
 }
 
 fn eigenvalues_to_numpy<'py>(py: Python<'py>, e: &[Complex<f64>]) -> PyComplexVector<'py> {

@@ -10,81 +10,29 @@ use excavator_sim::runner::{RunOptions, RunResult};
 use excavator_sim::{Config, Plant, SimError};
 use lqg_core::lqg::{ContinuousLqg, DiscreteLqg};
 use nalgebra::DMatrix;
-use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-/// Raise `excavator.errors.<class_name>(message)`, or `fallback` if that module cannot be imported.
-fn python_exception(py: Python<'_>, class_name: &str, message: String, value_error: bool) -> PyErr {
-    let instance = py
-        .import("excavator.errors")
-        .and_then(|module| module.getattr(class_name))
-        .and_then(|class| class.call1((message.clone(),)));
-    match instance {
-        Ok(instance) => PyErr::from_value(instance),
-        Err(_) if value_error => PyValueError::new_err(message),
-        Err(_) => PyRuntimeError::new_err(message),
-    }
-}
-
-fn sim_error(py: Python<'_>, e: SimError) -> PyErr {
-    match e {
-        SimError::Config { .. } | SimError::Toml(_) | SimError::Io { .. } => {
-            python_exception(py, "ConfigError", e.to_string(), true)
-        }
-        SimError::Diverged { .. } => python_exception(py, "SimulationError", e.to_string(), false),
-        SimError::Kinematics(_) | SimError::Shape(_) => PyValueError::new_err(e.to_string()),
-    }
-}
-
-trait IntoPy<T> {
-    fn py_result(self, py: Python<'_>) -> PyResult<T>;
-}
-
-impl<T> IntoPy<T> for core::Result<T> {
-    fn py_result(self, py: Python<'_>) -> PyResult<T> {
-        self.map_err(|e| sim_error(py, e))
-    }
-}
-
-fn arr3(v: &[f64], what: &str) -> PyResult<[f64; 3]> {
-    if v.len() != 3 {
-        return Err(PyValueError::new_err(format!("{what} needs 3 values, got {}", v.len())));
-    }
-    Ok([v[0], v[1], v[2]])
-}
-
-fn rows<'py, const N: usize>(py: Python<'py>, v: &[[f64; N]]) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_fn((v.len(), N), |(i, j)| v[i][j]).into_pyarray(py)
-}
-
-fn rows_in(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Vec<[f64; 3]>> {
-    let view = a.as_array();
-    let (n, m) = view.dim();
-    if m != 3 {
-        return Err(PyValueError::new_err(format!("{what} must have shape (n, 3), got ({n}, {m})")));
-    }
-    Ok((0..n).map(|i| [view[[i, 0]], view[[i, 1]], view[[i, 2]]]).collect())
-}
-
-fn matrix(a: &PyReadonlyArray2<'_, f64>) -> DMatrix<f64> {
-    let view = a.as_array();
-    let (r, c) = view.dim();
-    DMatrix::from_fn(r, c, |i, j| view[[i, j]])
-}
+use crate::convert::{matrix, rows, rows3, three};
+use crate::errors::{IntoPyResult, ToPyErr};
 
 /// The names of the shipped presets.
 #[pyfunction]
 fn preset_names() -> Vec<String> {
-    core::config::PRESET_NAMES.iter().map(|s| s.to_string()).collect()
+    core::config::PRESET_NAMES
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
 }
 
 /// The validated configuration (canonical TOML text) of a preset name or a path to a TOML file.
 #[pyfunction]
 fn load_config(py: Python<'_>, name_or_path: &str) -> PyResult<String> {
-    Config::load(name_or_path).and_then(|c| c.to_toml_string()).py_result(py)
+    Config::load(name_or_path)
+        .and_then(|c| c.to_toml_string())
+        .py_result(py)
 }
 
 /// Validate TOML text; returns it in canonical form.
@@ -95,19 +43,35 @@ fn validate_config(py: Python<'_>, toml_text: &str) -> PyResult<String> {
         .py_result(py)
 }
 
+/// The validated configuration of TOML text as JSON (for Python to read and edit as a dict).
+#[pyfunction]
+fn config_to_json(py: Python<'_>, toml_text: &str) -> PyResult<String> {
+    let cfg = Config::from_toml_str(toml_text).py_result(py)?;
+    serde_json::to_string(&cfg).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// JSON text (a configuration edited as a dict) validated into canonical TOML text.
+#[pyfunction]
+fn config_from_json(py: Python<'_>, json_text: &str) -> PyResult<String> {
+    let cfg: Config = serde_json::from_str(json_text)
+        .map_err(|e| SimError::Toml(format!("invalid configuration: {e}")))
+        .py_result(py)?;
+    cfg.validate()
+        .and_then(|()| cfg.to_toml_string())
+        .py_result(py)
+}
+
 /// The shipped preset's TOML text as written (with its comments).
 #[pyfunction]
 fn preset_text(py: Python<'_>, name: &str) -> PyResult<String> {
     match name {
         "paper" => Ok(core::config::PRESET_PAPER.to_string()),
         "realistic" => Ok(core::config::PRESET_REALISTIC.to_string()),
-        other => Err(sim_error(
-            py,
-            SimError::Config {
-                key: "preset".into(),
-                message: format!("unknown preset `{other}`; allowed: paper, realistic"),
-            },
-        )),
+        other => Err(SimError::Config {
+            key: "preset".into(),
+            message: format!("unknown preset `{other}`; allowed: paper, realistic"),
+        }
+        .to_py_err(py)),
     }
 }
 
@@ -151,8 +115,8 @@ impl Simulator {
     /// Put the arm at q (rad), rates qd (default zero); pressures hold the pose; fresh terrain; t = 0.
     #[pyo3(signature = (q, qd=None))]
     fn reset(&mut self, py: Python<'_>, q: Vec<f64>, qd: Option<Vec<f64>>) -> PyResult<()> {
-        let q = arr3(&q, "q")?;
-        let qd = qd.map(|v| arr3(&v, "qd")).transpose()?;
+        let q = three(&q, "q")?;
+        let qd = qd.map(|v| three(&v, "qd")).transpose()?;
         self.plant.reset(&q, qd.as_ref()).py_result(py)
     }
 
@@ -160,7 +124,7 @@ impl Simulator {
     /// released while stepping.
     #[pyo3(signature = (u=None, n=1))]
     fn step(&mut self, py: Python<'_>, u: Option<Vec<f64>>, n: usize) -> PyResult<()> {
-        let u = u.map(|v| arr3(&v, "u")).transpose()?;
+        let u = u.map(|v| three(&v, "u")).transpose()?;
         let plant = &mut self.plant;
         let r = py.detach(|| plant.step(u.as_ref(), n));
         r.py_result(py)
@@ -168,7 +132,7 @@ impl Simulator {
 
     /// Desired joint angles (rad) -> desired rod lengths through the kinematics, applied from the next step.
     fn set_joint_command(&mut self, py: Python<'_>, q_des: Vec<f64>) -> PyResult<()> {
-        let q = arr3(&q_des, "q_des")?;
+        let q = three(&q_des, "q_des")?;
         self.plant.set_joint_command(&q).py_result(py)
     }
 
@@ -183,7 +147,12 @@ impl Simulator {
     }
 
     fn cylinder_lengths<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(self.plant.cylinder_lengths().py_result(py)?.to_vec().into_pyarray(py))
+        Ok(self
+            .plant
+            .cylinder_lengths()
+            .py_result(py)?
+            .to_vec()
+            .into_pyarray(py))
     }
 
     /// The applied desired rod lengths, m.
@@ -212,21 +181,37 @@ impl Simulator {
     }
 
     /// Tip (x, z) and bucket angle -> joint angles (elbow-down branch), checked against the limits.
-    fn inverse_kinematics<'py>(&self, py: Python<'py>, x: f64, z: f64, phi: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn inverse_kinematics<'py>(
+        &self,
+        py: Python<'py>,
+        x: f64,
+        z: f64,
+        phi: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = self.plant.kinematics().inverse([x, z], phi).py_result(py)?;
         Ok(q.to_vec().into_pyarray(py))
     }
 
     /// Joint angles -> cylinder lengths.
     fn lengths_of(&self, py: Python<'_>, q: Vec<f64>) -> PyResult<Vec<f64>> {
-        let q = arr3(&q, "q")?;
-        Ok(self.plant.kinematics().cylinder_lengths(&q).py_result(py)?.to_vec())
+        let q = three(&q, "q")?;
+        Ok(self
+            .plant
+            .kinematics()
+            .cylinder_lengths(&q)
+            .py_result(py)?
+            .to_vec())
     }
 
     /// Cylinder lengths -> joint angles.
     fn angles_of(&self, py: Python<'_>, lengths: Vec<f64>) -> PyResult<Vec<f64>> {
-        let l = arr3(&lengths, "lengths")?;
-        Ok(self.plant.kinematics().joint_angles_from_lengths(&l).py_result(py)?.to_vec())
+        let l = three(&lengths, "lengths")?;
+        Ok(self
+            .plant
+            .kinematics()
+            .joint_angles_from_lengths(&l)
+            .py_result(py)?
+            .to_vec())
     }
 
     /// The arm as URDF text.
@@ -244,7 +229,9 @@ fn joint_models(d: &Bound<'_, PyDict>) -> PyResult<Option<[JointModel; 3]>> {
     }
     let m: Vec<(f64, f64, f64)> = v.extract()?;
     if m.len() != 3 {
-        return Err(PyValueError::new_err("controller 'models' needs three (m, b, c) tuples"));
+        return Err(PyValueError::new_err(
+            "controller 'models' needs three (m, b, c) tuples",
+        ));
     }
     Ok(Some([0, 1, 2].map(|i| JointModel {
         m: m[i].0,
@@ -262,7 +249,7 @@ fn get3(d: &Bound<'_, PyDict>, key: &str, default: [f64; 3]) -> PyResult<[f64; 3
     match d.get_item(key)? {
         Some(v) => {
             let x: Vec<f64> = v.extract()?;
-            arr3(&x, key)
+            three(&x, key)
         }
         None => Ok(default),
     }
@@ -280,8 +267,7 @@ fn get_matrix(d: &Bound<'_, PyDict>, key: &str) -> PyResult<DMatrix<f64>> {
 fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<ControllerSpec> {
     let kind: String = item(d, "kind")?.extract()?;
     let period: f64 = item(d, "period")?.extract()?;
-    let lqg = |e: lqg_core::LqgError| PyValueError::new_err(format!("LQG: {e}"));
-    let _ = py;
+    let lqg = |e: lqg_core::LqgError| e.to_py_err(py);
     Ok(match kind.as_str() {
         "feedforward" => ControllerSpec::Feedforward {
             period,
@@ -372,15 +358,15 @@ fn run_closed_loop<'py>(
     let cfg = Config::from_toml_str(config_toml).py_result(py)?;
     let reference = Reference::new(
         t.as_array().to_vec(),
-        rows_in(&q, "q")?,
-        rows_in(&qd, "qd")?,
-        rows_in(&qdd, "qdd")?,
+        rows3(&q, "q")?,
+        rows3(&qd, "qd")?,
+        rows3(&qdd, "qdd")?,
     )
     .py_result(py)?;
     let spec = controller_spec(py, controller)?;
     let opts = RunOptions {
         seed: 0,
-        q0: q0.map(|v| arr3(&v, "q0")).transpose()?,
+        q0: q0.map(|v| three(&v, "q0")).transpose()?,
         passive,
     };
     let results = py.detach(|| core::run_batch(&cfg, &reference, &spec, &seeds, &opts));
@@ -389,15 +375,13 @@ fn run_closed_loop<'py>(
         match r {
             Ok(r) => out.push(result_dict(py, *seed, &r)?),
             Err(SimError::Diverged { t, state }) => {
-                return Err(sim_error(
-                    py,
-                    SimError::Diverged {
-                        t,
-                        state: format!("seed {seed}: {state}"),
-                    },
-                ))
+                let error = SimError::Diverged {
+                    t,
+                    state: format!("seed {seed}: {state}"),
+                };
+                return Err(error.to_py_err(py));
             }
-            Err(e) => return Err(sim_error(py, e)),
+            Err(e) => return Err(e.to_py_err(py)),
         }
     }
     Ok(out)
@@ -418,7 +402,12 @@ fn levelling_reference<'py>(
 )> {
     let cfg = Config::from_toml_str(config_toml).py_result(py)?;
     let r = Reference::levelling(&cfg, dt).py_result(py)?;
-    Ok((r.t.clone().into_pyarray(py), rows(py, &r.q), rows(py, &r.qd), rows(py, &r.qdd)))
+    Ok((
+        r.t.clone().into_pyarray(py),
+        rows(py, &r.q),
+        rows(py, &r.qd),
+        rows(py, &r.qdd),
+    ))
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -427,6 +416,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(preset_text, m)?)?;
     m.add_function(wrap_pyfunction!(load_config, m)?)?;
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;
+    m.add_function(wrap_pyfunction!(config_to_json, m)?)?;
+    m.add_function(wrap_pyfunction!(config_from_json, m)?)?;
     m.add_function(wrap_pyfunction!(run_closed_loop, m)?)?;
     m.add_function(wrap_pyfunction!(levelling_reference, m)?)?;
     Ok(())

@@ -39,8 +39,9 @@ fn regulator_problem<'a>(
     n: Option<&'a DMatrix<f64>>,
 ) -> Result<Problem<'a>> {
     let order = validate::square("A", a)?;
-    validate::with_rows("B", b, order)?;
+    let inputs = validate::with_rows("B", b, order)?;
     validate::positive_semidefinite("Q", q, order)?;
+    validate::positive_definite("R", r, inputs)?;
     Ok(Problem {
         a,
         b,

@@ -157,11 +157,18 @@ pub fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotConv
 }
 
 /// Eigenvalues of a square matrix (empty when the Schur iteration fails to converge).
+///
+/// nalgebra's Schur iteration can stall when asked to deflate at the rounding level itself, so
+/// the deflation tolerance is relaxed step by step (each attempt bounded as LAPACK bounds its
+/// QR sweeps: 30 per eigenvalue).
 pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
-    match Schur::try_new(m.clone(), f64::EPSILON, 100_000) {
-        Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
-        None => Vec::new(),
+    let budget = 30 * m.nrows().max(10);
+    for tolerance in [8.0 * f64::EPSILON, 1e-14, 1e-12] {
+        if let Some(schur) = Schur::try_new(m.clone(), tolerance, budget) {
+            return schur.complex_eigenvalues().iter().copied().collect();
+        }
     }
+    Vec::new()
 }
 
 /// Smallest singular value of [A - lambda I, B] relative to its largest (by_columns = true),

@@ -13,8 +13,9 @@ use super::{
     blocks, diagnose, relative_residual, stable_closed_loop, Problem, RiccatiSolution, Roles,
     Scaled, SolveInfo, SolveOptions, Standard, Time,
 };
-use crate::error::{NoSolution, Result};
+use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
+use crate::validate;
 
 const MAX_DOUBLING_STEPS: usize = 100;
 const MAX_NEWTON_STEPS: usize = 8;
@@ -25,11 +26,71 @@ pub fn solve_dare(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
-    problem.validate(roles)?;
+    problem.validate_with(roles, true)?;
+    if validate::positive_definite(roles.r, problem.r, problem.r.nrows()).is_err() {
+        return solve_with_singular_r(problem, roles, options);
+    }
     match blocks::decoupled(problem) {
         Some(blocks) => blocks::solve(Time::Discrete, problem, roles, options, &blocks, dense),
         None => dense(problem, roles, options),
     }
+}
+
+/// R singular (but R + B'XB not): X = Y + g I turns the equation into one for Y with
+/// Q + g (A'A - E'E), S + g A'B and R + g B'B, which is positive definite when B has full column
+/// rank; the gain and the closed loop are unchanged.
+fn solve_with_singular_r(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
+    let n = problem.a.nrows();
+    let btb = problem.b.transpose() * problem.b;
+    let btb_norm = linalg::norm1(&btb);
+    let r_scale = if btb_norm > 0.0 {
+        linalg::norm1(problem.r) / btb_norm
+    } else {
+        0.0
+    };
+    let g = [r_scale, linalg::norm1(problem.q), 1.0]
+        .into_iter()
+        .find(|v| *v > 0.0)
+        .unwrap_or(1.0);
+    let e = problem
+        .e
+        .cloned()
+        .unwrap_or_else(|| DMatrix::identity(n, n));
+    let mut q = problem.q + (problem.a.transpose() * problem.a - e.transpose() * &e) * g;
+    linalg::symmetrize(&mut q);
+    let cross = problem.a.transpose() * problem.b * g;
+    let s = match problem.s {
+        Some(s) => s + cross,
+        None => cross,
+    };
+    let mut r = problem.r + btb * g;
+    linalg::symmetrize(&mut r);
+    if validate::positive_definite(roles.r, &r, r.nrows()).is_err() {
+        return Err(LqgError::InvalidArgument {
+            name: roles.r,
+            message:
+                "is singular in a direction where B'B is too: R + B'XB is singular for every X"
+                    .into(),
+        });
+    }
+    let shifted = Problem {
+        a: problem.a,
+        b: problem.b,
+        q: &q,
+        r: &r,
+        s: Some(&s),
+        e: problem.e,
+    };
+    let mut solution = solve_dare(&shifted, roles, options)?;
+    for i in 0..n {
+        solution.x[(i, i)] += g;
+    }
+    solution.info.relative_residual = relative_residual(Time::Discrete, problem, &solution.x);
+    Ok(solution)
 }
 
 /// The DARE without looking for decoupled blocks (the input is already validated).
@@ -49,18 +110,80 @@ fn dense(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<Ric
         )
     };
     let (mut z, iterations) = doubling(&scaled).map_err(|e| not_converged(e.iterations))?;
-
     let refinement_steps = newton_hewer(&scaled, &mut z);
+    let first = finish(
+        problem,
+        roles,
+        options,
+        &std,
+        &scaled,
+        &z,
+        iterations,
+        refinement_steps,
+    );
+    // Only a solution that came out non-stabilising for no structural reason is retried.
+    let Err(LqgError::NoStabilizingSolution(
+        NoSolution::NotStabilizing { .. } | NoSolution::NotConverged { .. },
+    )) = &first
+    else {
+        return first;
+    };
+    // Doubling converges to a non-stabilising solution when (Q, A) has unobservable unstable
+    // modes (Q = 0 on an unstable mode, for instance). Solve with Q + delta I, whose solution is
+    // stabilising and close, and let Newton's method (which keeps a stabilising gain
+    // stabilising) converge to the solution of the original equation.
+    let delta = 1e-6
+        * linalg::norm1(&scaled.q)
+            .max(linalg::norm1(&scaled.g))
+            .max(1.0);
+    let regularised = Scaled {
+        q: &scaled.q + DMatrix::identity(scaled.q.nrows(), scaled.q.ncols()) * delta,
+        ..scaled.clone()
+    };
+    match doubling(&regularised) {
+        Ok((mut z, more)) => {
+            let steps = newton_hewer(&scaled, &mut z);
+            let second = finish(
+                problem,
+                roles,
+                options,
+                &std,
+                &scaled,
+                &z,
+                iterations + more,
+                refinement_steps + steps,
+            );
+            if second.is_ok() {
+                second
+            } else {
+                first
+            }
+        }
+        Err(_) => first,
+    }
+}
 
-    let y = scaled.unscale(&z);
+/// From the scaled solution to the checked solution of the original problem.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+    std: &Standard,
+    scaled: &Scaled,
+    z: &DMatrix<f64>,
+    iterations: usize,
+    refinement_steps: usize,
+) -> Result<RiccatiSolution> {
+    let y = scaled.unscale(z);
     let k_standard = std.standard_gain(Time::Discrete, &y, roles)?;
-    let closed_loop_eigenvalues = stable_closed_loop(Time::Discrete, &std, &k_standard, roles)?;
+    let closed_loop_eigenvalues = stable_closed_loop(Time::Discrete, std, &k_standard, roles)?;
     let gain = std.original_gain(&k_standard);
     let x = std.original_solution(y);
     let relative_residual = relative_residual(Time::Discrete, problem, &x);
     let condition_estimate = options
         .condition_estimate
-        .then(|| condition_estimate(&std, &k_standard, &x, problem));
+        .then(|| condition_estimate(std, &k_standard, &x, problem));
     Ok(RiccatiSolution {
         x,
         gain,

@@ -97,10 +97,20 @@ impl Problem<'_> {
     /// Shapes, finiteness, symmetry of Q, definiteness of R; Q need not be semidefinite here
     /// (SciPy's `solve_*_are` accept any symmetric Q; `lqr` checks it separately).
     pub fn validate(&self, roles: &Roles) -> Result<(usize, usize)> {
+        self.validate_with(roles, false)
+    }
+
+    /// As `validate`, optionally accepting a singular positive semidefinite R (the DARE only
+    /// needs R + B'XB to be nonsingular).
+    pub fn validate_with(&self, roles: &Roles, semidefinite_r: bool) -> Result<(usize, usize)> {
         let n = validate::square(roles.a, self.a)?;
         let m = validate::with_rows(roles.b, self.b, n)?;
         validate::symmetric(roles.q, self.q, n)?;
-        validate::positive_definite(roles.r, self.r, m)?;
+        if semidefinite_r {
+            validate::positive_semidefinite(roles.r, self.r, m)?;
+        } else {
+            validate::positive_definite(roles.r, self.r, m)?;
+        }
         if let Some(s) = self.s {
             validate::shape(roles.s, s, n, m)?;
         }
@@ -221,6 +231,7 @@ impl Standard {
 
 /// The standard problem scaled for the iteration: A^ = D^-1 A D, B^ = D^-1 B, Q^ = D Q D / alpha,
 /// R^ = R / alpha, whose solution Z gives Y = alpha D^-1 Z D^-1.
+#[derive(Clone)]
 pub(crate) struct Scaled {
     pub a: DMatrix<f64>,
     pub b: DMatrix<f64>,
@@ -361,6 +372,12 @@ pub(crate) fn diagnose(
         Time::Continuous => lambda.re >= -1e-9 * (1.0 + lambda.norm()),
         Time::Discrete => lambda.norm() >= 1.0 - 1e-9,
     };
+    // An unstable mode the input cannot reach rules out a stabilising solution; a mode invisible
+    // in Q only does so on the stability boundary (strictly unstable ones are mirrored).
+    let on_boundary = |lambda: &Complex<f64>| match time {
+        Time::Continuous => lambda.re.abs() <= 1e-9 * (1.0 + lambda.norm()),
+        Time::Discrete => (lambda.norm() - 1.0).abs() <= 1e-9,
+    };
     let open_loop = linalg::eigenvalues(&std.a);
     for lambda in open_loop.iter().filter(|l| marginal(l)) {
         if linalg::pbh_ratio(&std.a, &std.b, *lambda, true) <= RANK_TOLERANCE {
@@ -376,7 +393,7 @@ pub(crate) fn diagnose(
     let q_semidefinite = linalg::smallest_symmetric_eigenvalue(&std.q)
         >= -100.0 * n as f64 * f64::EPSILON * linalg::norm1(&std.q);
     if q_semidefinite {
-        for lambda in open_loop.iter().filter(|l| marginal(l)) {
+        for lambda in open_loop.iter().filter(|l| on_boundary(l)) {
             if linalg::pbh_ratio(&std.a, &std.q, *lambda, false) <= RANK_TOLERANCE {
                 return NoSolution::NotDetectable {
                     q: roles.q,
