@@ -387,6 +387,46 @@ fn run_closed_loop<'py>(
     Ok(out)
 }
 
+/// Every point of the arm at joint angles q (rad), in the world frame (m): a dict of (x, z) pairs
+/// (`o`, `a`, `l`, `tip`, `j`, `k`), `cylinder_pins` (3 x 2 pairs), `phi` (rad) and
+/// `cylinder_lengths` (m).
+#[pyfunction]
+fn arm_pose<'py>(py: Python<'py>, config_toml: &str, q: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = Config::from_toml_str(config_toml).py_result(py)?;
+    let kin = core::kinematics::Kinematics::from_config(&cfg).py_result(py)?;
+    let pose = kin.forward(&three(&q, "q")?).py_result(py)?;
+    let point = |v: [f64; 2]| (v[0], v[1]);
+    let d = PyDict::new(py);
+    d.set_item("o", point(pose.o))?;
+    d.set_item("a", point(pose.a))?;
+    d.set_item("l", point(pose.l))?;
+    d.set_item("tip", point(pose.tip))?;
+    d.set_item("j", point(pose.j))?;
+    d.set_item("k", point(pose.k))?;
+    let pins: Vec<_> = pose
+        .cylinder_pins
+        .iter()
+        .map(|[base, rod]| (point(*base), point(*rod)))
+        .collect();
+    d.set_item("cylinder_pins", pins)?;
+    d.set_item("phi", pose.phi)?;
+    d.set_item("cylinder_lengths", pose.cylinder_lengths.to_vec())?;
+    Ok(d)
+}
+
+/// Tooth-tip positions (n, 2) in m for joint angles q (n, 3) in rad.
+#[pyfunction]
+fn tip_positions<'py>(
+    py: Python<'py>,
+    config_toml: &str,
+    q: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let cfg = Config::from_toml_str(config_toml).py_result(py)?;
+    let kin = core::kinematics::Kinematics::from_config(&cfg).py_result(py)?;
+    let tips: Vec<[f64; 2]> = rows3(&q, "q")?.iter().map(|qk| kin.tip(qk).0).collect();
+    Ok(rows(py, &tips))
+}
+
 /// The paper's levelling reference from a configuration, sampled every dt: (t, q, qd, qdd).
 #[pyfunction]
 #[allow(clippy::type_complexity)]
@@ -420,5 +460,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(config_from_json, m)?)?;
     m.add_function(wrap_pyfunction!(run_closed_loop, m)?)?;
     m.add_function(wrap_pyfunction!(levelling_reference, m)?)?;
+    m.add_function(wrap_pyfunction!(arm_pose, m)?)?;
+    m.add_function(wrap_pyfunction!(tip_positions, m)?)?;
     Ok(())
 }

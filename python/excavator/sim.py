@@ -1,0 +1,259 @@
+"""The nonlinear backhoe (Rust, :mod:`excavator._core`), stepped from Python or run in closed
+loop entirely in Rust.
+
+:class:`Simulator` steps the plant: its input is the desired cylinder rod lengths (m), held for
+``n`` physics steps, as in the paper. :func:`run` runs a whole manoeuvre under a controller
+inside Rust (no Python per step, the GIL released), one run per seed in parallel; the same seed
+gives bit-identical results whatever the thread count.
+
+Controllers (``dict`` specifications built by the functions below): :func:`pid`,
+:func:`feedforward`, :func:`continuous_lqg`, :func:`discrete_lqg`. Each outputs desired joint
+angles (rad), which the plant turns into cylinder commands through its kinematics.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from .config import Config, load
+from .trajectory import Trajectory
+
+Array = NDArray[np.float64]
+
+__all__ = [
+    "RunResult",
+    "Simulator",
+    "continuous_lqg",
+    "discrete_lqg",
+    "feedforward",
+    "pid",
+    "run",
+]
+
+
+def _three(name: str, value: ArrayLike) -> list[float]:
+    array = np.asarray(value, dtype=float).reshape(-1)
+    if array.shape != (3,) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be 3 finite numbers (boom, stick, bucket), got {value!r}")
+    return [float(v) for v in array]
+
+
+class Simulator:
+    """The nonlinear backhoe: multibody arm, hydraulic cylinders, soil, noise.
+
+    Parameters
+    ----------
+    config : Config or str
+        A configuration or a preset name / TOML path (default ``"paper"``).
+    seed : int
+        Seed of the noise generators.
+    passive : bool
+        The cylinders exert no force and there is no soil: the free arm under gravity.
+    """
+
+    def __init__(self, config: Config | str = "paper", *, seed: int = 0, passive: bool = False):
+        self.config = load(config)
+        self._plant = _core.Simulator(self.config.toml, int(seed), bool(passive))
+
+    @property
+    def dt(self) -> float:
+        """Physics step (s)."""
+        return self._plant.dt
+
+    @property
+    def t(self) -> float:
+        """Simulated time (s)."""
+        return self._plant.t
+
+    @property
+    def q(self) -> Array:
+        """True joint angles (rad): boom (absolute), stick and bucket (relative)."""
+        return self._plant.q
+
+    @property
+    def qd(self) -> Array:
+        """True joint rates (rad/s)."""
+        return self._plant.qd
+
+    def reset(self, q: ArrayLike, qd: ArrayLike | None = None) -> None:
+        """Put the arm at ``q`` (rad) with rates ``qd`` (default rest); the hydraulic pressures are
+        initialised to hold that pose."""
+        self._plant.reset(_three("q", q), None if qd is None else _three("qd", qd))
+
+    def step(self, u: ArrayLike | None = None, n: int = 1) -> None:
+        """Advance ``n`` physics steps with the desired cylinder lengths ``u`` (m) held (``None``
+        keeps the last command)."""
+        if n < 1:
+            raise ValueError(f"n must be a positive number of steps, got {n}")
+        self._plant.step(None if u is None else _three("u", u), int(n))
+
+    def set_joint_command(self, q_desired: ArrayLike) -> None:
+        """Command the cylinder lengths that correspond to the desired joint angles (rad)."""
+        self._plant.set_joint_command(_three("q_desired", q_desired))
+
+    def measure(self) -> Array:
+        """Noisy joint angles (rad), from the seeded sensor-noise generator."""
+        return self._plant.measure()
+
+    def tip(self) -> Array:
+        """Tooth tip (x, z) in m."""
+        return self._plant.tip()
+
+    def cylinder_lengths(self) -> Array:
+        """Cylinder pin-to-pin lengths (m)."""
+        return self._plant.cylinder_lengths()
+
+    def pressures(self) -> Array:
+        """Chamber pressures (3, 2): (p_A, p_B) per cylinder, Pa."""
+        return self._plant.pressures()
+
+    def rod_forces(self) -> Array:
+        """Cylinder forces along the rods (N)."""
+        return self._plant.rod_forces()
+
+    def soil_force(self) -> Array:
+        """Soil force on the tooth tip (x, z) in N."""
+        return self._plant.soil_force()
+
+    def energy(self) -> float:
+        """Kinetic plus potential energy of the arm (J)."""
+        return self._plant.energy()
+
+    def inverse_kinematics(self, x: float, z: float, phi: float) -> Array:
+        """Joint angles (rad) putting the tooth tip at (x, z) m with bucket angle ``phi`` (rad)."""
+        return self._plant.inverse_kinematics(float(x), float(z), float(phi))
+
+    def cylinder_lengths_of(self, q: ArrayLike) -> Array:
+        """Cylinder lengths (m) at joint angles ``q`` (rad)."""
+        return np.asarray(self._plant.lengths_of(_three("q", q)))
+
+    def joint_angles_of(self, lengths: ArrayLike) -> Array:
+        """Joint angles (rad) at cylinder lengths (m)."""
+        return np.asarray(self._plant.angles_of(_three("lengths", lengths)))
+
+    def to_urdf(self) -> str:
+        """The arm as URDF (links with masses, centres of mass and inertias; revolute joints with
+        limits), whose joint positions equal this simulator's joint angles."""
+        return self._plant.to_urdf()
+
+
+# --- controllers -------------------------------------------------------------------------------
+
+
+def pid(
+    period: float = 1e-3,
+    kp: ArrayLike = (1.0, 1.0, 1.0),
+    ki: ArrayLike = (20.0, 20.0, 20.0),
+    kd: ArrayLike = (0.0, 0.0, 0.0),
+    tau_d: float = 5e-3,
+    models=None,
+) -> dict:
+    """Per-joint PID on the joint-angle error, output added to the reference angle (or to the
+    model-inverse feedforward if ``models`` = three (m, b, c) tuples is given). Defaults: kp = 1,
+    ki = 20 /s, kd = 0, derivative filter 5 ms, at 1 kHz (crossover near 60 rad/s on the paper's
+    joints, about 75 deg phase margin)."""
+    return {
+        "kind": "pid",
+        "period": float(period),
+        "kp": _three("kp", kp),
+        "ki": _three("ki", ki),
+        "kd": _three("kd", kd),
+        "tau_d": float(tau_d),
+        "models": None if models is None else [tuple(map(float, m)) for m in models],
+    }
+
+
+def feedforward(period: float = 1e-3, models=None) -> dict:
+    """Open loop: the reference angle, or the model inverse ``m q'' + b q' + c q`` per joint."""
+    return {
+        "kind": "feedforward",
+        "period": float(period),
+        "models": None if models is None else [tuple(map(float, m)) for m in models],
+    }
+
+
+def continuous_lqg(A, B, C, K, L, period: float) -> dict:
+    """The paper's continuous LQG (``lqg_core::ContinuousLqg``) advanced every ``period`` s:
+    ``u = u_ff - K (x_hat - x_ref)`` with the exact ZOH step of its estimator."""
+    arrays = {
+        k: np.ascontiguousarray(v, dtype=float)
+        for k, v in zip("abckl", (A, B, C, K, L), strict=True)
+    }
+    return {"kind": "continuous_lqg", "period": float(period), **arrays}
+
+
+def discrete_lqg(Ad, Bd, C, K, M, period: float) -> dict:
+    """The discrete LQG (``lqg_core::DiscreteLqg``): current-estimate Kalman filter with gain
+    ``M`` and regulator ``K`` designed on the ZOH model ``(Ad, Bd)`` at ``period`` s."""
+    arrays = {
+        k: np.ascontiguousarray(v, dtype=float)
+        for k, v in zip(("ad", "bd", "c", "k", "m"), (Ad, Bd, C, K, M), strict=True)
+    }
+    return {"kind": "discrete_lqg", "period": float(period), **arrays}
+
+
+# --- closed-loop runs --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The time series of one closed-loop run, one row per controller sample.
+
+    ``q``, ``q_measured``, ``q_desired``, ``qd`` (N, 3) rad, rad/s; ``u`` (N, 3) controller
+    output (desired joint angles, rad); ``tip``, ``tip_desired`` (N, 2) m; ``cylinder_command``,
+    ``cylinder_length`` (N, 3) m; ``pressures`` (N, 6) Pa; ``rod_force`` (N, 3) N;
+    ``soil_force`` (N, 2) N; ``cut_depth`` (N,) m.
+    """
+
+    seed: int
+    t: Array
+    q: Array
+    q_measured: Array
+    q_desired: Array
+    qd: Array
+    u: Array
+    tip: Array
+    tip_desired: Array
+    cylinder_command: Array
+    cylinder_length: Array
+    pressures: Array
+    rod_force: Array
+    soil_force: Array
+    cut_depth: Array
+
+    def to_npz(self, path) -> None:
+        np.savez_compressed(path, **{k: getattr(self, k) for k in self.__dataclass_fields__})
+
+
+def run(
+    config: Config | str,
+    reference: Trajectory,
+    controller: dict,
+    *,
+    seeds: Sequence[int] = (0,),
+    q0: ArrayLike | None = None,
+    passive: bool = False,
+) -> list[RunResult]:
+    """Run the manoeuvre ``reference`` under ``controller`` once per seed, in parallel in Rust.
+
+    Raises :class:`excavator.SimulationError` (when and in which state) if a run diverges.
+    """
+    cfg = load(config)
+    raw = _core.run_closed_loop(
+        cfg.toml,
+        np.ascontiguousarray(reference.t, dtype=float),
+        np.ascontiguousarray(reference.q, dtype=float),
+        np.ascontiguousarray(reference.qd, dtype=float),
+        np.ascontiguousarray(reference.qdd, dtype=float),
+        controller,
+        [int(s) for s in seeds],
+        None if q0 is None else _three("q0", q0),
+        bool(passive),
+    )
+    fields = RunResult.__dataclass_fields__
+    return [RunResult(**{k: d[k] for k in fields}) for d in raw]
