@@ -1,8 +1,13 @@
 """The ``excavator`` command line.
 
-``excavator design [--json]`` prints the paper's linear model, the gains K and L and the
-closed-loop poles, beside the numbers the paper prints. Bad arguments give one line on stderr
-and exit status 2.
+* ``excavator levelling`` — the paper's study (identification, LQG, levelling pass with soil and
+  noise, PID baselines); prints a table, writes ``metrics.json``, the figures and the time series.
+* ``excavator identify`` — the identification alone.
+* ``excavator design`` — the paper's linear model, the gains K and L and the closed-loop poles,
+  beside the numbers the paper prints.
+
+Bad arguments or a bad configuration give one line on stderr and exit status 2; a simulation
+that diverges gives one line and exit status 1.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import numpy as np
 
 from . import paper
 from .design import continuous_design
-from .errors import ExcavatorError
+from .errors import ConfigError, ExcavatorError, SimulationError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -86,12 +91,145 @@ def _design(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        "--preset", default=None, help="shipped preset: paper (default) or realistic"
+    )
+    group.add_argument("--config", default=None, metavar="FILE", help="a configuration TOML file")
+
+
+def _config_of(args: argparse.Namespace) -> str:
+    from .config import presets
+
+    if args.config is not None:
+        return args.config
+    name = args.preset or "paper"
+    if name not in presets():
+        raise ConfigError(f"unknown preset {name!r}; allowed: {', '.join(presets())}")
+    return name
+
+
+def _cm(value: float) -> str:
+    return f"{100 * value:6.2f} cm"
+
+
+def _levelling(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .study import Progress, levelling_study, write_outputs
+
+    if args.seed < 0:
+        raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
+    progress = Progress(total=10, enabled=None if not args.json else False)
+    result = levelling_study(
+        _config_of(args),
+        seed=args.seed,
+        controller=args.controller,
+        rate=args.rate,
+        use_table1=args.model == "table1",
+        progress=progress,
+    )
+    out = Path(args.out)
+    write_outputs(result, out, gif=args.gif, progress=progress)
+    m = result.metrics
+    if args.json:
+        print(json.dumps(m, indent=2))
+        return 0
+    e = m["levelling_error_m"]
+    pe = m["paper"]["levelling_error_m"]
+    print(
+        f"Levelling study: {m['config']}, controller {m['controller']}, seed {m['seed']}, "
+        f"model {m['model']}"
+    )
+    print(f"{'':28}{'this run':>12}{'paper':>12}")
+    for joint in paper.JOINTS:
+        print(f"  fit {joint:<22}{m['fit_percent'][joint]:>10.2f} %{'~99 %':>12}")
+    print(f"  levelling error x, max|.|{_cm(e['x_max_abs']):>15}{_cm(pe['x_max_abs']):>12}")
+    print(f"  levelling error z, max|.|{_cm(e['z_max_abs']):>15}{_cm(pe['z_max_abs']):>12}")
+    print(f"  levelling error x, RMSE  {_cm(e['x_rmse']):>15}")
+    print(f"  levelling error z, RMSE  {_cm(e['z_rmse']):>15}")
+    for name, label, ref in (
+        ("pid_ideal", "PID, ideal conditions", m["paper"]["pid_ideal_levelling_error_m"]),
+        ("pid", "PID, same disturbances", None),
+    ):
+        b = m["baselines"][name]["levelling_error_m"]
+        ref_x = _cm(ref["x_max_abs"]) if ref else ""
+        ref_z = _cm(ref["z_max_abs"]) if ref else ""
+        print(
+            f"  {label}: x {_cm(b['x_max_abs'])} {ref_x:>10} | z {_cm(b['z_max_abs'])} {ref_z:>10}"
+        )
+    print(f"Wrote {out}/ (metrics.json, figures, timeseries.npz) in {m['wall_time_s']:.1f} s")
+    return 0
+
+
+def _identify(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from . import plotting
+    from .study import identify
+
+    config = _config_of(args)
+    fits = identify(config)
+    from .config import load
+
+    table1 = load(config)["paper"]["table1"] if "paper" in load(config) else None
+    out = {j: {**f.summary(), **({"table1": table1[j]} if table1 else {})} for j, f in fits.items()}
+    if args.out is not None:
+        directory = Path(args.out)
+        directory.mkdir(parents=True, exist_ok=True)
+        (directory / "identification.json").write_text(json.dumps(out, indent=2) + "\n")
+        plotting.save(plotting.identification_figure(fits), directory / "fig2_identification.png")
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"{'joint':<8}{'m':>12}{'b':>11}{'c':>8}{'fit %':>8}   Table 1 (m, b, c)")
+    for j, f in fits.items():
+        ref = (
+            f"({table1[j]['m']:.4e}, {table1[j]['b']:.6f}, {table1[j]['c']:.3f})" if table1 else ""
+        )
+        print(f"{j:<8}{f.m:>12.4e}{f.b:>11.6f}{f.c:>8.4f}{f.fit_percent:>8.2f}   {ref}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="excavator", description="LQG control of a hydraulic excavator")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     design = sub.add_parser("design", help="print the paper's model, K, L and closed-loop poles")
     design.add_argument("--json", action="store_true", help="print JSON instead of a table")
     design.set_defaults(run=_design)
+
+    lev = sub.add_parser("levelling", help="run the paper's levelling study")
+    _add_config_arguments(lev)
+    lev.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    lev.add_argument(
+        "--controller",
+        choices=("lqg", "lqg-discrete", "pid"),
+        default="lqg",
+        help="lqg: the paper's continuous design; lqg-discrete: DARE design at --rate; pid",
+    )
+    lev.add_argument(
+        "--rate",
+        type=float,
+        default=1000.0,
+        help="controller rate in Hz for lqg-discrete and pid (default 1000)",
+    )
+    lev.add_argument(
+        "--model",
+        choices=("identified", "table1"),
+        default="identified",
+        help="linear model for the LQG design (default: identified)",
+    )
+    lev.add_argument("--out", default="out/levelling", help="output directory")
+    lev.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    lev.add_argument("--gif", action="store_true", help="also write an animation of the pass")
+    lev.set_defaults(run=_levelling)
+
+    ident = sub.add_parser("identify", help="identify the joint models on the nonlinear arm")
+    _add_config_arguments(ident)
+    ident.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    ident.add_argument("--out", default=None, help="also write identification.json and Fig. 2")
+    ident.set_defaults(run=_identify)
     return parser
 
 
@@ -99,6 +237,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
+    except SimulationError as error:
+        sys.stderr.write(f"excavator: simulation failed: {error}\n")
+        return 1
     except (ExcavatorError, ValueError, OSError) as error:
         sys.stderr.write(f"excavator: error: {error}\n")
         return 2

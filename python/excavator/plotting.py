@@ -163,3 +163,48 @@ def levelling_error_figure(
     ax_b.legend(fontsize=8)
     fig.suptitle("Fig. 6 - levelling error")
     return fig
+
+
+def save_animation(
+    poses: Sequence[Mapping[str, Sequence[tuple[float, float]]]],
+    path: np.ndarray,
+    tips: np.ndarray,
+    ground_z: float,
+    grade_z: float,
+    out: str | Path,
+    fps: int = 12,
+) -> Path:
+    """An animated GIF of the pass: the arm at each pose, the desired path and the tip's trace."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig, ax = plt.subplots(figsize=(8, 5), constrained_layout=True)
+    x_lo, x_hi = min(-1.0, float(path[:, 0].min()) - 0.5), float(path[:, 0].max()) + 1.0
+    ax.fill_between([x_lo, x_hi], ground_z, ground_z - 0.8, color="#d9c7a7", alpha=0.6, lw=0)
+    ax.axhline(ground_z, color="saddlebrown", lw=1.2)
+    ax.axhline(grade_z, color="saddlebrown", lw=1.0, ls="--")
+    ax.plot(path[:, 0], path[:, 1], color="tab:red", lw=2, label="desired path")
+    (arm,) = ax.plot([], [], "-o", color="tab:blue", lw=3, ms=4, label="arm")
+    bars = [ax.plot([], [], color="tab:blue", lw=1.2, alpha=0.7)[0] for _ in poses[0]["cylinders"]]
+    (trace,) = ax.plot([], [], color="k", lw=1, label="tooth tip")
+    ax.set_aspect("equal")
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(ground_z - 0.8, 2.5)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title("Levelling pass")
+
+    def draw(k: int):
+        links = np.asarray(poses[k]["links"])
+        arm.set_data(links[:, 0], links[:, 1])
+        for bar, (start, end) in zip(bars, poses[k]["cylinders"], strict=True):
+            bar.set_data([start[0], end[0]], [start[1], end[1]])
+        trace.set_data(tips[: k + 1, 0], tips[: k + 1, 1])
+        return [arm, trace, *bars]
+
+    animation = FuncAnimation(fig, draw, frames=len(poses), blit=True)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    animation.save(out, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return out

@@ -152,6 +152,14 @@ pub struct ServoParams {
     pub gravity_compensation: bool,
     /// Clip the rod force at relief pressure times the bore (push) or annulus (pull) area.
     pub force_limit: bool,
+    /// rad/s per joint: bandwidth of the servo's rejection of external (soil) loads; 0 = none. A valve-controlled
+    /// cylinder under position control is flow-controlled: it holds its position under a static load (its spool
+    /// closes whatever the pressure), so the idealised servo estimates the external joint torque through a
+    /// first-order lag of this bandwidth and adds it to its force. A pure-stiffness servo (0) would instead
+    /// deflect by load / (inertia omega_n^2), which no hydraulic position servo does at steady state. Unloaded
+    /// (step tests) the response is unchanged.
+    #[serde(default)]
+    pub load_rejection: [f64; 3],
 }
 
 /// Valve-controlled cylinders (per cylinder arrays: boom, stick, bucket).
@@ -577,6 +585,13 @@ impl Config {
                         1e-3,
                         10.0,
                     )?;
+                    let w = s.load_rejection[i];
+                    if !(w.is_finite() && (0.0..=1e4).contains(&w)) {
+                        return Err(SimError::config(
+                            format!("hydraulics.servo.load_rejection[{i}]"),
+                            format!("must be in [0, 1e4] rad/s (0 = none), got {w}"),
+                        ));
+                    }
                 }
             }
             HydraulicsModel::Valve => {

@@ -46,6 +46,8 @@ pub struct ActuatorContext<'a> {
     pub y: &'a [f64; 3],
     pub y_des: &'a [f64; 3],
     pub y_dot: &'a [f64; 3],
+    /// External joint torques (soil), N m, of the previous step.
+    pub external: &'a [f64; 3],
 }
 
 /// The valve model's per-cylinder state.
@@ -74,6 +76,8 @@ pub struct Hydraulics {
     force: [f64; 3],
     /// Last spool openings (valve model), normalised.
     spool: [f64; 3],
+    /// The servo's estimate of the external joint torques, N m.
+    load_estimate: [f64; 3],
 }
 
 impl Hydraulics {
@@ -108,6 +112,7 @@ impl Hydraulics {
             }; 3],
             force: [0.0; 3],
             spool: [0.0; 3],
+            load_estimate: [0.0; 3],
         };
         match hy.model {
             HydraulicsModel::Servo if hy.servo.is_none() => Err(SimError::config(
@@ -157,6 +162,7 @@ impl Hydraulics {
             self.force[i] = f[i];
         }
         self.spool = [0.0; 3];
+        self.load_estimate = [0.0; 3];
     }
 
     /// Chamber pressures (p_A, p_B) per cylinder, Pa. The servo model reports the pressures that would carry its
@@ -195,7 +201,16 @@ impl Hydraulics {
     /// Advance the actuator states by `dt` and return the rod forces for this step (N). `passive` gives zero force.
     pub fn step(&mut self, dt: f64, ctx: &ActuatorContext) -> [f64; 3] {
         self.force = match self.model {
-            HydraulicsModel::Servo => self.servo_force(ctx),
+            HydraulicsModel::Servo => {
+                if let Some(s) = &self.servo {
+                    // Exact first-order lag: stable at any step.
+                    for i in 0..3 {
+                        let follow = 1.0 - (-s.load_rejection[i] * dt).exp();
+                        self.load_estimate[i] += follow * (ctx.external[i] - self.load_estimate[i]);
+                    }
+                }
+                self.servo_force(ctx)
+            }
             HydraulicsModel::Valve => self.valve_step(dt, ctx),
         };
         self.force
@@ -216,6 +231,8 @@ impl Hydraulics {
             if s.gravity_compensation {
                 tau += ctx.gravity[i];
             }
+            // The estimate of the external torque (which acts on the arm with its own sign) is cancelled.
+            tau -= self.load_estimate[i];
             let r = ctx.moment_arms[i];
             f[i] = if r.abs() > 1e-9 { tau / r } else { 0.0 };
             if s.force_limit {

@@ -47,6 +47,8 @@ pub struct Plant {
     q_des: [f64; 3],
     /// Reachable cylinder-length interval over the joint limits.
     reach: [[f64; 2]; 3],
+    /// Joint torques of the soil force at the last step, N m.
+    soil_torque: [f64; 3],
 }
 
 impl Plant {
@@ -85,6 +87,7 @@ impl Plant {
             command: [0.0; 3],
             q_des: [0.0; 3],
             reach,
+            soil_torque: [0.0; 3],
         };
         let lv = &cfg.levelling;
         let q0 = plant
@@ -199,6 +202,7 @@ impl Plant {
         self.command = len;
         self.q_des = *q;
         self.soil.reset();
+        self.soil_torque = [0.0; 3];
         self.t = 0.0;
         Ok(())
     }
@@ -273,6 +277,7 @@ impl Plant {
                 y: &y,
                 y_des: &self.command,
                 y_dot: &y_dot,
+                external: &self.soil_torque,
             };
             let f = self.hyd.step(dt, &ctx);
             for i in 0..3 {
@@ -287,10 +292,9 @@ impl Plant {
             ];
             let pin = self.model.joint_positions(&q)[2];
             let fs = self.soil.step(tip, vel, pin);
-            if fs != [0.0; 2] {
-                for j in 0..3 {
-                    tau[j] += jac[0][j] * fs[0] + jac[1][j] * fs[1];
-                }
+            for j in 0..3 {
+                self.soil_torque[j] = jac[0][j] * fs[0] + jac[1][j] * fs[1];
+                tau[j] += self.soil_torque[j];
             }
         }
         self.arm.step(dt, &tau);

@@ -1,0 +1,355 @@
+"""The paper's study end to end: identification, LQG design, the levelling pass on the nonlinear
+arm with soil and noise, the PID baselines, metrics and figures.
+
+Everything numerical runs in Rust (plant, controllers, Riccati solvers); this module orchestrates.
+
+Pipeline (:func:`levelling_study`):
+
+1. :func:`identify` — step tests of each joint on the nonlinear plant (one joint's desired angle
+   stepped, the others held; noise and soil off, as for a model identification on the
+   simulator), fitted to ``1/(m s^2 + b s + c)``.
+2. :func:`design` — the paper's LQG on that model (or on Table 1): K from the CARE with the
+   weights Q, R of the configuration's ``[paper.design]``, L from the filter Riccati equation with
+   its W, V. ``lqg`` is the continuous design, simulated with the controller running at the
+   physics step ``continuous_dt`` (1e-5 s by default: the regulator's poles reach -7e4 rad/s);
+   ``lqg-discrete`` is the DARE design on the zero-order-hold model at ``rate`` Hz.
+3. The levelling pass under the chosen controller with the configuration's soil and noise, a
+   per-joint PID under ideal conditions (no noise, no soil) and the same PID under the same
+   disturbances.
+4. Metrics (:mod:`excavator.metrics`) and figures (:mod:`excavator.plotting`).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import lqg, paper, plotting, sim, trajectory
+from .config import Config, load
+from .design import arm_model
+from .identification import JointFit, fit_second_order
+from .metrics import fit_percent, levelling_error
+
+CONTROLLERS = ("lqg", "lqg-discrete", "pid")
+
+
+class Progress:
+    """A one-line progress bar on stderr, shown only on a terminal."""
+
+    def __init__(self, total: int, enabled: bool | None = None):
+        self.total = total
+        self.done = 0
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.start = time.perf_counter()
+
+    def step(self, label: str) -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        width = 30
+        filled = int(width * self.done / self.total)
+        elapsed = time.perf_counter() - self.start
+        bar = "#" * filled + "-" * (width - filled)
+        sys.stderr.write(f"\r[{bar}] {self.done}/{self.total} {label:<32} {elapsed:5.1f} s")
+        if self.done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _quiet(cfg: Config) -> Config:
+    """The configuration without noise and without soil (ideal conditions)."""
+    return cfg.replace({"noise": {"enabled": False}, "soil": {"model": "none"}})
+
+
+def identify(
+    config: Config | str = "paper",
+    *,
+    step_deg: float = 1.0,
+    duration: float = 0.3,
+    settle: float = 0.01,
+    on_joint: Callable[[str], None] | None = None,
+) -> dict[str, JointFit]:
+    """Step-test identification of ``1/(m s^2 + b s + c)`` per joint on the nonlinear plant.
+
+    From the start pose of the levelling pass, at rest and held, the desired angle of one joint
+    steps by ``step_deg`` after ``settle`` s while the others are held; the actual angle is
+    sampled at the physics step for ``duration`` s. Noise and soil are switched off.
+    """
+    cfg = _quiet(load(config))
+    q0 = trajectory.levelling(cfg, dt=cfg["levelling"]["duration"] / 10).q[0]
+    step = np.radians(step_deg)
+    fits: dict[str, JointFit] = {}
+    for i, joint in enumerate(paper.JOINTS):
+        plant = sim.Simulator(cfg, seed=0)
+        plant.reset(q0)
+        plant.set_joint_command(q0)
+        n = int(round(duration / plant.dt))
+        t = np.arange(n) * plant.dt
+        u = np.where(t >= settle, step, 0.0)
+        y = np.empty(n)
+        command = q0.copy()
+        for k in range(n):
+            y[k] = plant.q[i] - q0[i]
+            if u[k] != 0.0 and command[i] == q0[i]:
+                command[i] = q0[i] + step
+                plant.set_joint_command(command)
+            plant.step()
+        # y[k] is the angle at t[k]; u[k] is held over [t[k], t[k+1]]: the ZOH model's alignment.
+        fits[joint] = fit_second_order(t, u, y)
+        if on_joint is not None:
+            on_joint(joint)
+    return fits
+
+
+@dataclass(frozen=True)
+class Design:
+    """The LQG design used by a study: model, weights, continuous gains and (if asked) the
+    discrete design."""
+
+    source: str
+    models: dict[str, tuple[float, float, float]]
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    L: np.ndarray
+    regulator_poles: np.ndarray
+    estimator_poles: np.ndarray
+    discrete: dict = field(default_factory=dict)
+
+
+def design(
+    config: Config | str,
+    models: dict[str, tuple[float, float, float]] | None = None,
+    *,
+    rate: float | None = None,
+) -> Design:
+    """The paper's LQG from ``models`` (``{joint: (m, b, c)}``; Table 1 of the configuration if
+    omitted) and the configuration's ``[paper.design]`` weights. With ``rate`` (Hz), also the
+    discrete design: ZOH model, K from the DARE (Q, R per sample), the filter gain M from the
+    discrete Kalman filter with W discretised by Van Loan's method and V per sample."""
+    cfg = load(config)
+    if "paper" not in cfg:
+        raise ValueError("the configuration has no [paper] section with the design weights")
+    p = cfg["paper"]
+    source = "identified" if models is not None else "table1"
+    if models is None:
+        models = {
+            j: (p["table1"][j]["m"], p["table1"][j]["b"], p["table1"][j]["c"]) for j in paper.JOINTS
+        }
+    A, B, C = arm_model(models)
+    d = p["design"]
+    Q, R = np.diag(d["Q_diag"]), np.diag(d["R_diag"])
+    W, V = np.diag(d["W_diag"]), np.diag(d["V_diag"])
+    K, _, reg_poles = lqg.lqr(A, B, Q, R)
+    L, _, est_poles = lqg.lqe(A, np.eye(6), C, W, V)
+    discrete = {}
+    if rate is not None:
+        if not (np.isfinite(rate) and rate > 0):
+            raise ValueError(f"rate must be a positive number of Hz, got {rate}")
+        dt = 1.0 / rate
+        Ad, Bd = lqg.c2d(A, B, dt)
+        Kd, _, d_reg = lqg.dlqr(Ad, Bd, Q, R)
+        Wd = lqg.c2d_noise(A, W, dt)
+        M, _, d_est = lqg.dlqe(Ad, np.eye(6), C, Wd, V)
+        sampled = np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K)))
+        discrete = {
+            "rate_hz": rate,
+            "Ad": Ad,
+            "Bd": Bd,
+            "K": Kd,
+            "M": M,
+            "regulator_spectral_radius": float(np.max(np.abs(d_reg))),
+            "estimator_spectral_radius": float(np.max(np.abs(d_est))),
+            "continuous_K_sampled_spectral_radius": float(sampled),
+        }
+    return Design(source, dict(models), A, B, C, K, L, reg_poles, est_poles, discrete)
+
+
+def _joint_fits(run: sim.RunResult) -> dict[str, float]:
+    return {
+        j: float(fit_percent(run.q_desired[:, i], run.q[:, i])) for i, j in enumerate(paper.JOINTS)
+    }
+
+
+def _summary(run: sim.RunResult) -> dict:
+    _, stats = levelling_error(run.tip, run.tip_desired)
+    return {"fit_percent": _joint_fits(run), "levelling_error_m": stats.as_dict()}
+
+
+@dataclass
+class StudyResult:
+    metrics: dict
+    fits: dict[str, JointFit]
+    design: Design
+    reference: trajectory.Trajectory
+    runs: dict[str, sim.RunResult]
+    config: Config
+
+
+def levelling_study(
+    config: Config | str = "paper",
+    *,
+    seed: int = 0,
+    controller: str = "lqg",
+    rate: float = 1000.0,
+    continuous_dt: float = 1e-5,
+    use_table1: bool = False,
+    progress: Progress | None = None,
+) -> StudyResult:
+    """Run the whole study; see the module documentation. Returns metrics (the content of
+    ``metrics.json``), the identification, the design, the reference and the runs."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    started = time.perf_counter()
+    cfg = load(config)
+    tick = progress.step if progress is not None else (lambda label: None)
+
+    fits = identify(cfg, on_joint=lambda j: tick(f"identified {j}"))
+    models = None if use_table1 else {j: (f.m, f.b, f.c) for j, f in fits.items()}
+    des = design(cfg, models, rate=rate)
+    tick("designed LQG")
+
+    quiet = _quiet(cfg)
+    reference = trajectory.levelling(cfg, dt=1.0 / rate)
+    runs: dict[str, sim.RunResult] = {}
+    if controller == "lqg":
+        fine = cfg.replace({"simulation": {"dt": continuous_dt}})
+        spec = sim.continuous_lqg(des.A, des.B, des.C, des.K, des.L, period=continuous_dt)
+        fine_reference = trajectory.levelling(cfg, dt=continuous_dt * 10)
+        fine_run = sim.run(fine, fine_reference, spec, seeds=[seed])[0]
+        # Recorded at every controller sample (1e5 per second): keep the reference rate.
+        keep = max(1, int(round(1.0 / (rate * continuous_dt))))
+        runs["main"] = sim.RunResult(
+            **{
+                k: (v[::keep] if isinstance(v, np.ndarray) else v)
+                for k, v in ((k, getattr(fine_run, k)) for k in fine_run.__dataclass_fields__)
+            }
+        )
+    elif controller == "lqg-discrete":
+        d = des.discrete
+        spec = sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=1.0 / rate)
+        runs["main"] = sim.run(cfg, reference, spec, seeds=[seed])[0]
+    else:
+        runs["main"] = sim.run(cfg, reference, sim.pid(period=1.0 / rate), seeds=[seed])[0]
+    tick(f"levelling pass ({controller})")
+    runs["pid_ideal"] = sim.run(quiet, reference, sim.pid(period=1.0 / rate), seeds=[seed])[0]
+    tick("PID, ideal conditions")
+    runs["pid"] = sim.run(cfg, reference, sim.pid(period=1.0 / rate), seeds=[seed])[0]
+    tick("PID, with disturbances")
+
+    main = _summary(runs["main"])
+    table1 = cfg["paper"]["table1"]
+    identification = {}
+    for j, f in fits.items():
+        ref = table1[j]
+        identification[j] = {
+            **f.summary(),
+            "table1": ref,
+            "relative_deviation": {k: (getattr(f, k) - ref[k]) / ref[k] for k in "mbc"},
+        }
+    preset = config if isinstance(config, str) and config in ("paper", "realistic") else None
+    metrics = {
+        "preset": preset,
+        "config": cfg.source,
+        "seed": seed,
+        "controller": controller,
+        "model": des.source,
+        "fit_percent": main["fit_percent"],
+        "levelling_error_m": main["levelling_error_m"],
+        "baselines": {"pid_ideal": _summary(runs["pid_ideal"]), "pid": _summary(runs["pid"])},
+        "paper": paper.RESULTS,
+        "identification": identification,
+        "design": {
+            "K": des.K.tolist(),
+            "L": des.L.tolist(),
+            "regulator_poles": [[float(p.real), float(p.imag)] for p in des.regulator_poles],
+            "estimator_poles": [[float(p.real), float(p.imag)] for p in des.estimator_poles],
+            "discrete": {
+                k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                for k, v in des.discrete.items()
+                if k in ("rate_hz", "K", "M") or k.endswith("radius")
+            },
+        },
+        "controller_rate_hz": (1.0 / continuous_dt) if controller == "lqg" else rate,
+        "wall_time_s": 0.0,
+    }
+    metrics["wall_time_s"] = time.perf_counter() - started
+    return StudyResult(metrics, fits, des, reference, runs, cfg)
+
+
+def _pose_segments(cfg: Config, q) -> dict:
+    p = trajectory.arm_pose(cfg, q)
+    (g, h) = p["cylinder_pins"][2]
+    return {
+        "links": [p["o"], p["a"], p["l"], p["tip"]],
+        "cylinders": [*p["cylinder_pins"], (p["j"], h), (h, p["k"])],
+    }
+
+
+def write_outputs(
+    result: StudyResult, out: Path, *, gif: bool = False, progress=None
+) -> list[Path]:
+    """metrics.json, the four figures, the time series (NPZ) and, on request, an animation."""
+    tick = progress.step if progress is not None else (lambda label: None)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = result.config
+    written = [out / "metrics.json"]
+    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
+    written.append(
+        plotting.save(plotting.identification_figure(result.fits), out / "fig2_identification.png")
+    )
+    lv = cfg["levelling"]
+    poses = [
+        _pose_segments(cfg, result.reference.q[0]),
+        _pose_segments(cfg, result.reference.q[-1]),
+    ]
+    written.append(
+        plotting.save(
+            plotting.path_figure(result.reference.tip, poses, lv["ground_z"], lv["grade_z"]),
+            out / "fig4_path.png",
+        )
+    )
+    main = result.runs["main"]
+    written.append(
+        plotting.save(
+            plotting.joints_figure(main.t, main.q_desired, main.q, main.q_measured),
+            out / "fig5_joints.png",
+        )
+    )
+    bounds = result.metrics["paper"]["levelling_error_m"]
+    written.append(
+        plotting.save(
+            plotting.levelling_error_figure(
+                main.t, main.tip, main.tip_desired, (bounds["x_max_abs"], bounds["z_max_abs"])
+            ),
+            out / "fig6_levelling_error.png",
+        )
+    )
+    tick("figures")
+    series = {}
+    for name, run in result.runs.items():
+        for key in run.__dataclass_fields__:
+            series[f"{name}/{key}"] = getattr(run, key)
+    np.savez_compressed(out / "timeseries.npz", **series)
+    written.append(out / "timeseries.npz")
+    if gif:
+        frames = np.linspace(0, len(main.t) - 1, 60).astype(int)
+        poses = [_pose_segments(cfg, main.q[k]) for k in frames]
+        written.append(
+            plotting.save_animation(
+                poses,
+                result.reference.tip,
+                main.tip[frames],
+                lv["ground_z"],
+                lv["grade_z"],
+                out / "levelling.gif",
+            )
+        )
+    return written
