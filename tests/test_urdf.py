@@ -1,0 +1,264 @@
+"""Simulator.to_urdf: the exported arm, read back with xml.etree and loaded in MuJoCo.
+
+Oracles: the preset's numbers (joint limits in radians, masses, centres of mass, inertias,
+link lengths), a numpy model of the planar arm written here (frames, centres of mass, gravity
+torques, mass matrix from the kinetic energy), and MuJoCo's own multibody dynamics for a short
+passive motion compared with ``Simulator(passive=True)``.
+
+MuJoCo loads the URDF unmodified. Only for the tooth-tip check a ``<mujoco><compiler
+fusestatic="false"/></mujoco>`` element is inserted, so that MuJoCo keeps the massless
+``tooth_tip`` body (it otherwise fuses fixed-joint children into their parent).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from excavator import config, sim
+
+try:
+    import mujoco
+except ImportError:  # pragma: no cover - mujoco is in the test extra
+    mujoco = None
+
+needs_mujoco = pytest.mark.skipif(mujoco is None, reason="mujoco not installed")
+
+LINKS = ("boom", "stick", "bucket")
+JOINTS = ("theta1", "theta2", "theta3")
+POSES = [np.radians(p) for p in ([20.0, -80.0, -40.0], [0.0, -60.0, 10.0], [30.0, -110.0, -60.0])]
+
+
+def rot(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s], [s, c]])
+
+
+class ArmOracle:
+    def __init__(self, cfg: config.Config):
+        links = cfg["links"]
+        self.length = np.array([links[n]["length"] for n in LINKS])
+        self.mass = np.array([links[n]["mass"] for n in LINKS])
+        self.com = np.array([links[n]["com"] for n in LINKS])
+        self.inertia = np.array([links[n]["inertia_com"] for n in LINKS])
+        self.g = cfg["simulation"]["gravity"]
+
+    def frames(self, q):
+        angles = np.cumsum(q)
+        origins = [np.zeros(2)]
+        for i in range(2):
+            origins.append(origins[-1] + rot(angles[i]) @ np.array([self.length[i], 0.0]))
+        return np.array(origins), angles
+
+    def coms(self, q):
+        o, a = self.frames(q)
+        return np.array([o[i] + rot(a[i]) @ self.com[i] for i in range(3)])
+
+    def tip(self, q):
+        o, a = self.frames(q)
+        return o[2] + rot(a[2]) @ np.array([self.length[2], 0.0])
+
+    def gravity_torque(self, q):
+        o, _ = self.frames(q)
+        c = self.coms(q)
+        return np.array(
+            [
+                self.g * sum(self.mass[i] * (c[i, 0] - o[j, 0]) for i in range(j, 3))
+                for j in range(3)
+            ]
+        )
+
+    def mass_matrix(self, q):
+        o, _ = self.frames(q)
+        c = self.coms(q)
+        M = np.zeros((3, 3))
+        for i in range(3):
+            jac = np.zeros((2, 3))
+            for j in range(i + 1):
+                r = c[i] - o[j]
+                jac[:, j] = [-r[1], r[0]]
+            w = np.zeros(3)
+            w[: i + 1] = 1.0
+            M += self.mass[i] * jac.T @ jac + self.inertia[i] * np.outer(w, w)
+        return M
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return config.load("paper").replace({"noise": {"enabled": False}})
+
+
+@pytest.fixture(scope="module")
+def urdf(cfg):
+    return sim.Simulator(cfg, passive=True).to_urdf()
+
+
+@pytest.fixture(scope="module")
+def root(urdf):
+    return ET.fromstring(urdf)
+
+
+# --- the XML itself ------------------------------------------------------------------------------
+
+
+def test_parses_as_urdf(root):
+    assert root.tag == "robot"
+    names = [link.get("name") for link in root.findall("link")]
+    for name in LINKS:
+        assert name in names
+
+
+def test_three_revolute_joints_in_a_chain(root, cfg):
+    revolute = [j for j in root.findall("joint") if j.get("type") == "revolute"]
+    assert [j.get("name") for j in revolute] == list(JOINTS)
+    chain = [(j.find("parent").get("link"), j.find("child").get("link")) for j in revolute]
+    assert (
+        chain[0][1] == "boom" and chain[1] == ("boom", "stick") and chain[2] == ("stick", "bucket")
+    )
+    # all other joints are fixed (the tooth tip)
+    others = [j for j in root.findall("joint") if j.get("type") != "revolute"]
+    assert all(j.get("type") == "fixed" for j in others)
+
+
+def test_joint_limits_equal_the_preset_in_radians(root, cfg):
+    limits = cfg["joint_limits_deg"]
+    for joint in root.findall("joint"):
+        name = joint.get("name")
+        if name not in JOINTS:
+            continue
+        lim = joint.find("limit")
+        lo, hi = np.radians(limits[name])
+        assert float(lim.get("lower")) == pytest.approx(lo, abs=1e-12), name
+        assert float(lim.get("upper")) == pytest.approx(hi, abs=1e-12), name
+
+
+def test_joint_origins_and_axes(root, cfg):
+    joints = {j.get("name"): j for j in root.findall("joint")}
+    lengths = [0.0, cfg["links"]["boom"]["length"], cfg["links"]["stick"]["length"]]
+    for name, x in zip(JOINTS, lengths, strict=True):
+        xyz = [float(v) for v in joints[name].find("origin").get("xyz").split()]
+        assert np.allclose(xyz, [x, 0.0, 0.0]), name
+        axis = [float(v) for v in joints[name].find("axis").get("xyz").split()]
+        # (0, -1, 0): a positive angle turns +x towards +z, as in the simulator
+        assert np.allclose(axis, [0.0, -1.0, 0.0]), name
+    tip = [j for j in joints.values() if j.get("type") == "fixed"]
+    assert len(tip) == 1
+    xyz = [float(v) for v in tip[0].find("origin").get("xyz").split()]
+    assert np.allclose(xyz, [cfg["links"]["bucket"]["length"], 0.0, 0.0])
+
+
+def test_link_inertials_equal_the_preset(root, cfg):
+    links = {link.get("name"): link for link in root.findall("link")}
+    for name in LINKS:
+        inertial = links[name].find("inertial")
+        ref = cfg["links"][name]
+        assert float(inertial.find("mass").get("value")) == ref["mass"], name
+        xyz = [float(v) for v in inertial.find("origin").get("xyz").split()]
+        # link-frame (x, z) of the plane -> URDF (x, 0, z)
+        assert np.allclose(xyz, [ref["com"][0], 0.0, ref["com"][1]], atol=1e-12), name
+        inertia = inertial.find("inertia")
+        # the plane's normal is y: iyy is the planar moment about the centre of mass
+        assert float(inertia.get("iyy")) == pytest.approx(ref["inertia_com"]), name
+        ixx, iyy, izz = (float(inertia.get(k)) for k in ("ixx", "iyy", "izz"))
+        assert ixx > 0 and izz > 0 and ixx + izz >= iyy  # physically valid
+        for k in ("ixy", "ixz", "iyz"):
+            assert float(inertia.get(k)) == 0.0
+
+
+# --- MuJoCo --------------------------------------------------------------------------------------
+
+
+def full_mass_matrix(model, data) -> np.ndarray:
+    M = np.zeros((model.nv, model.nv))
+    try:
+        mujoco.mj_fullM(model, data, M)  # MuJoCo >= 4
+    except TypeError:
+        mujoco.mj_fullM(model, M, data.qM)
+    return M
+
+
+@pytest.fixture(scope="module")
+def mj(urdf):
+    if mujoco is None:
+        pytest.skip("mujoco not installed")
+    model = mujoco.MjModel.from_xml_string(urdf)
+    return model
+
+
+def test_mujoco_loads_the_urdf(mj, cfg):
+    assert (mj.nq, mj.nv, mj.njnt) == (3, 3, 3)
+    assert [mj.joint(i).name for i in range(3)] == list(JOINTS)
+    assert np.allclose(
+        [mj.body(n).mass[0] for n in LINKS], [cfg["links"][n]["mass"] for n in LINKS]
+    )
+    assert np.allclose(
+        mj.jnt_range, np.radians([cfg["joint_limits_deg"][n] for n in JOINTS]), atol=1e-12
+    )
+    assert np.allclose(mj.opt.gravity, [0.0, 0.0, -cfg["simulation"]["gravity"]])
+    assert np.all(mj.dof_damping == 0.0) and np.all(mj.dof_armature == 0.0)
+
+
+@pytest.mark.parametrize("k", range(len(POSES)))
+def test_mujoco_kinematics_and_gravity_match_numpy(mj, cfg, k):
+    arm = ArmOracle(cfg)
+    q = POSES[k]
+    data = mujoco.MjData(mj)
+    data.qpos[:] = q
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(mj, data)
+    origins, _ = arm.frames(q)
+    ids = [mj.body(n).id for n in LINKS]
+    assert np.allclose(data.xpos[ids][:, [0, 2]], origins, atol=1e-12)
+    assert np.allclose(data.xpos[ids][:, 1], 0.0, atol=1e-12)
+    assert np.allclose(data.xipos[ids][:, [0, 2]], arm.coms(q), atol=1e-12)
+    # at zero velocity the bias force is the gravity torque dV/dq
+    assert np.allclose(data.qfrc_bias, arm.gravity_torque(q), rtol=1e-10, atol=1e-8)
+    assert np.allclose(full_mass_matrix(mj, data), arm.mass_matrix(q), rtol=1e-10, atol=1e-8)
+
+
+@needs_mujoco
+def test_mujoco_tooth_tip_matches_simulator(urdf, cfg):
+    keep_tip = urdf.replace(
+        '<robot name="backhoe">',
+        '<robot name="backhoe"><mujoco><compiler fusestatic="false"/></mujoco>',
+    )
+    assert keep_tip != urdf
+    model = mujoco.MjModel.from_xml_string(keep_tip)
+    data = mujoco.MjData(model)
+    s = sim.Simulator(cfg, passive=True)
+    for q in POSES:
+        s.reset(q)
+        data.qpos[:] = q
+        mujoco.mj_forward(model, data)
+        tip = data.xpos[model.body("tooth_tip").id]
+        assert np.allclose(tip[[0, 2]], s.tip(), atol=1e-12)
+        assert np.allclose(tip[[0, 2]], ArmOracle(cfg).tip(q), atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["rapier", "analytic"])
+@pytest.mark.parametrize(
+    "q0", [(10.0, -70.0, -30.0), (25.0, -100.0, -20.0)], ids=["pose-a", "pose-b"]
+)
+def test_short_passive_motion_matches_mujoco(mj, cfg, backend, q0):
+    """0.2 s of free fall at the simulator's step, away from the joint stops. Measured: rapier
+    9.5e-6 rad, analytic 1e-16 rad (both semi-implicit Euler at 0.1 ms)."""
+    c = cfg.replace({"simulation": {"backend": backend}})
+    s = sim.Simulator(c, passive=True)
+    q0 = np.radians(q0)
+    s.reset(q0)
+    model = mujoco.MjModel.from_xml_string(s.to_urdf())
+    model.opt.timestep = s.dt
+    data = mujoco.MjData(model)
+    data.qpos[:] = q0
+    worst = 0.0
+    lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
+    for _ in range(20):
+        s.step(n=100)
+        mujoco.mj_step(model, data, nstep=100)
+        assert np.all(data.qpos > lo + 1e-3) and np.all(data.qpos < hi - 1e-3), "hit a stop"
+        worst = max(worst, np.max(np.abs(s.q - data.qpos)))
+    assert s.t == pytest.approx(0.2, abs=1e-12)
+    assert np.max(np.abs(s.q - q0)) > np.radians(2.0)  # it moved
+    assert worst < 1e-3, f"max joint-angle difference {worst:.2e} rad"
+    assert np.allclose(s.qd, data.qvel, atol=1e-3)  # measured 1.7e-4 rad/s (rapier)
