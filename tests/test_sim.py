@@ -8,6 +8,10 @@ pendulum period (complete elliptic integral), and plain sample statistics for th
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import excavator
 import numpy as np
 import pytest
@@ -338,6 +342,25 @@ def test_paper_soil_force_along_the_levelling_pass(paper):
     assert np.all(off[0].soil_force == 0.0)
 
 
+@pytest.mark.parametrize(
+    ("preset", "q_tol", "len_tol"), [("paper", 1e-9, 1e-9), ("realistic", 2e-3, 5e-4)]
+)
+def test_cylinder_command_drives_the_arm_to_that_pose(preset, q_tol, len_tol):
+    """The input is the desired rod lengths: lengths computed here (numpy four-bar and pins) for a
+    target pose bring the arm there. Measured after 2 s: 9e-15 rad (servo), 0.6 mrad and 0.16 mm
+    (valve: Coulomb friction leaves a small dead band)."""
+    cfg = config.load(preset).replace(QUIET)
+    arm = ArmOracle(cfg)
+    s = sim.Simulator(cfg)
+    target = s.q + np.radians([3.0, -4.0, 5.0])
+    u = arm.cylinder_lengths(target)
+    s.step(u, n=20000)
+    assert np.max(np.abs(s.q - target)) < q_tol
+    assert np.max(np.abs(s.cylinder_lengths() - u)) < len_tol
+    # a command beyond the stroke is clipped to the end stop, not an error
+    s.step([10.0, 0.1, 1.5], n=10)
+
+
 # --- statics: cylinder forces against gravity ----------------------------------------------------
 
 
@@ -422,6 +445,30 @@ def test_run_batch_equals_single_runs_bit_for_bit(preset):
     for name, cols in [("q", 3), ("tip", 2), ("pressures", 6), ("rod_force", 3)]:
         assert getattr(r, name).shape == (n, cols), name
     assert np.array_equal(r.q_desired, ref.q)
+
+
+def test_batch_results_do_not_depend_on_the_thread_count(tmp_path):
+    """The same seeded batch on 1 and on 2 rayon threads (fresh interpreters), bit for bit."""
+    code = (
+        "import sys, numpy as np\n"
+        "from excavator import sim, config, trajectory\n"
+        "cfg = config.load('paper')\n"
+        "r = trajectory.levelling(cfg, dt=1e-3)\n"
+        "r = trajectory.Trajectory(t=r.t[:501], q=r.q[:501], qd=r.qd[:501], qdd=r.qdd[:501],"
+        " tip=r.tip[:501])\n"
+        "runs = sim.run(cfg, r, sim.pid(), seeds=[1, 2, 3, 4, 5])\n"
+        "np.savez(sys.argv[1], **{f'{x.seed}_{k}': getattr(x, k) for x in runs"
+        " for k in ('q', 'q_measured', 'u', 'pressures')})\n"
+    )
+    out = {}
+    for threads in ("1", "2"):
+        path = tmp_path / f"threads{threads}.npz"
+        env = dict(os.environ, RAYON_NUM_THREADS=threads)
+        subprocess.run([sys.executable, "-c", code, str(path)], env=env, check=True, timeout=120)
+        out[threads] = np.load(path)
+    assert len(out["1"].files) == 20
+    for key in out["1"].files:
+        assert np.array_equal(out["1"][key], out["2"][key]), key
 
 
 def test_noise_free_runs_do_not_depend_on_seed(paper):
@@ -549,6 +596,74 @@ def test_run_bad_inputs(paper):
         sim.run(paper, two_cols, sim.pid())
     with pytest.raises(ValueError, match="kp"):
         sim.pid(kp=[1.0, 2.0])
+
+
+def _bad_reference(paper, edit):
+    ref = short_levelling(paper, 0.1)
+    q = edit(ref.q.copy())
+    return trajectory.Trajectory(t=ref.t, q=q, qd=ref.qd, qdd=ref.qdd, tip=ref.tip)
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda c: sim.run(c, _bad_reference(c, lambda q: q * np.nan), sim.pid()),
+        lambda c: sim.run(c, _bad_reference(c, lambda q: q + 5.0), sim.pid()),
+        lambda c: sim.run(c, short_levelling(c, 0.1), {**sim.pid(), "kp": [np.nan] * 3}),
+        lambda c: sim.run(c, short_levelling(c, 0.1), sim.pid(period=np.nan)),
+        lambda c: sim.run(c, short_levelling(c, 0.1), sim.feedforward(models=[(1.0, 2.0, 3.0)])),
+        lambda c: sim.run(
+            c,
+            short_levelling(c, 0.1),
+            sim.discrete_lqg(
+                np.full((6, 6), np.nan),
+                np.zeros((6, 3)),
+                np.zeros((3, 6)),
+                np.zeros((3, 6)),
+                np.zeros((6, 3)),
+                1e-3,
+            ),
+        ),
+        lambda c: trajectory.arm_pose(c, [np.nan, 0.0, 0.0]),
+        lambda c: trajectory.cylinder_lengths(c, np.full((2, 3), np.nan)),
+        lambda c: trajectory.levelling(c, dt=100.0),
+    ],
+    ids=[
+        "nan-reference",
+        "reference-beyond-limits",
+        "nan-gain",
+        "nan-period",
+        "models-not-three",
+        "nan-lqg-matrix",
+        "nan-pose",
+        "nan-lengths",
+        "dt-longer-than-path",
+    ],
+)
+def test_malformed_input_is_a_value_error_not_a_panic(paper, call):
+    # a Rust panic would surface as pyo3's PanicException (a BaseException): not caught here
+    with pytest.raises(ValueError):
+        call(paper)
+
+
+def test_extreme_but_finite_input_is_handled(paper):
+    s = sim.Simulator(paper)
+    s.step([1e300, 1e300, 1e300], n=10)  # clipped to the strokes
+    assert np.all(np.isfinite(s.q))
+    with pytest.raises(excavator.SimulationError):  # 1e10 rad/s: diverges at once, says so
+        s.reset(s.q, [1e10, 0.0, 0.0])
+        s.step(n=1)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG (minor): a negative or too large seed raises OverflowError ('can't convert "
+    "negative int to unsigned', 'int too big to convert') instead of a ValueError naming seed",
+)
+@pytest.mark.parametrize("seed", [-1, 2**64], ids=["negative", "too-large"])
+def test_bad_seed_is_a_value_error_naming_it(paper, seed):
+    with pytest.raises(ValueError, match="seed"):
+        sim.Simulator(paper, seed=seed)
 
 
 # --- divergence ----------------------------------------------------------------------------------
