@@ -7,7 +7,6 @@ import subprocess
 import sys
 
 import pytest
-
 from excavator import cli
 
 
@@ -42,3 +41,145 @@ def test_bad_arguments_exit_2(argv):
     with pytest.raises(SystemExit) as info:
         cli.main(argv)
     assert info.value.code == 2
+
+
+# --- levelling and identify -------------------------------------------------------------------
+
+PAPER_TABLE1 = {
+    "boom": (1.1285e-4, 0.020057, 1.0),
+    "stick": (1.0065e-4, 0.020011, 1.0),
+    "bucket": (1.0001e-4, 0.020000, 1.0),
+}
+
+
+@pytest.fixture(scope="module")
+def levelling_out(tmp_path_factory):
+    """One run of the README's main job (default preset and controller), shared by the tests."""
+    out = tmp_path_factory.mktemp("levelling")
+    result = subprocess.run(
+        [sys.executable, "-m", "excavator.cli", "levelling", "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr
+    return out, json.loads(result.stdout)
+
+
+def test_levelling_writes_metrics_figures_and_series(levelling_out):
+    out, printed = levelling_out
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics == printed
+    for name in (
+        "fig2_identification.png",
+        "fig4_path.png",
+        "fig5_joints.png",
+        "fig6_levelling_error.png",
+        "timeseries.npz",
+    ):
+        assert (out / name).stat().st_size > 1000, name
+    for key in (
+        "preset",
+        "seed",
+        "controller",
+        "fit_percent",
+        "levelling_error_m",
+        "baselines",
+        "paper",
+        "wall_time_s",
+    ):
+        assert key in metrics
+    assert metrics["preset"] == "paper" and metrics["controller"] == "lqg"
+    assert set(metrics["fit_percent"]) == {"boom", "stick", "bucket"}
+    assert set(metrics["levelling_error_m"]) == {"x_max_abs", "z_max_abs", "x_rmse", "z_rmse"}
+    assert set(metrics["baselines"]) == {"pid_ideal", "pid"}
+
+
+def test_levelling_meets_the_papers_accuracy(levelling_out):
+    """Issue 4's done criterion on the default preset: fit >= 99 % per joint, levelling error
+    within 4 cm (x) and 1.5 cm (z)."""
+    _, m = levelling_out
+    assert all(f >= 99.0 for f in m["fit_percent"].values()), m["fit_percent"]
+    assert m["levelling_error_m"]["x_max_abs"] <= 0.04
+    assert m["levelling_error_m"]["z_max_abs"] <= 0.015
+    # The RMSE cannot exceed the maximum.
+    e = m["levelling_error_m"]
+    assert e["x_rmse"] <= e["x_max_abs"] and e["z_rmse"] <= e["z_max_abs"]
+
+
+def test_levelling_series_reproduce_the_metrics(levelling_out):
+    """The stored time series give the reported numbers (metric definitions recomputed here)."""
+    import numpy as np
+
+    out, m = levelling_out
+    with np.load(out / "timeseries.npz") as series:
+        e = series["main/tip"] - series["main/tip_desired"]
+        q, qd = series["main/q"], series["main/q_desired"]
+    assert np.max(np.abs(e[:, 0])) == pytest.approx(m["levelling_error_m"]["x_max_abs"])
+    assert np.sqrt(np.mean(e[:, 1] ** 2)) == pytest.approx(m["levelling_error_m"]["z_rmse"])
+    fit = 100 * (
+        1 - np.linalg.norm(qd[:, 2] - q[:, 2]) / np.linalg.norm(qd[:, 2] - qd[:, 2].mean())
+    )
+    assert fit == pytest.approx(m["fit_percent"]["bucket"])
+
+
+def test_identify_json_matches_table1_within_the_issue_bounds(capsys):
+    assert cli.main(["identify", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for joint, (m, b, c) in PAPER_TABLE1.items():
+        fit = out[joint]
+        assert abs(fit["m"] - m) <= 0.15 * m
+        assert abs(fit["b"] - b) <= 0.15 * b
+        assert abs(fit["c"] - c) <= 0.05 * c
+        assert fit["fit_percent"] > 99.0
+        assert {"m_se", "b_se", "c_se"} <= set(fit)
+
+
+def test_discrete_lqg_study_runs(tmp_path, capsys):
+    assert cli.main(["levelling", "--controller", "lqg-discrete", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "lqg-discrete" in text and "levelling error" in text
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["design"]["discrete"]["regulator_spectral_radius"] < 1.0
+    assert metrics["design"]["discrete"]["continuous_K_sampled_spectral_radius"] > 1.0
+
+
+def _run_cli(*argv):
+    return subprocess.run(
+        [sys.executable, "-m", "excavator.cli", *argv], capture_output=True, text=True, timeout=300
+    )
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["levelling", "--preset", "bogus"], "bogus"),
+        (["levelling", "--config", "/nonexistent/machine.toml"], "machine.toml"),
+        (["levelling", "--seed", "-1"], "seed"),
+        (["levelling", "--controller", "mpc"], "controller"),
+        (["levelling", "--rate", "-5", "--controller", "lqg-discrete"], "rate"),
+        (["identify", "--preset", "nope"], "nope"),
+    ],
+)
+def test_bad_arguments_give_one_line_and_status_2(argv, fragment):
+    result = _run_cli(*argv)
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0], result.stderr
+
+
+def test_bad_configuration_file_gives_one_line_and_status_2(tmp_path):
+    from excavator import config
+
+    text = config.load("paper").toml.replace("mass = 480.0", "mass = -480.0", 1)
+    assert "mass = -480.0" in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    result = _run_cli("identify", "--config", str(bad))
+    assert result.returncode == 2
+    assert "links.boom.mass" in result.stderr and "Traceback" not in result.stderr
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[links\nmass = ")
+    result = _run_cli("identify", "--config", str(broken))
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1

@@ -227,11 +227,6 @@ def test_replace_rejects_non_finite_and_wrong_types(overrides):
         config.load("paper").replace(overrides)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: Config.replace sends overrides through JSON; NaN/inf become invalid JSON and the "
-    "ConfigError says only 'expected value at line 1 column N', not the key",
-)
 @pytest.mark.parametrize(
     ("overrides", "key"),
     [
@@ -246,12 +241,6 @@ def test_replace_non_finite_names_the_key(overrides, key):
     assert key in str(info.value), str(info.value)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a wrong type or list length through Config.replace gives serde's message with a "
-    'position in the internal JSON (\'invalid type: string "heavy", expected f64 at line 1 '
-    "column 179', 'trailing characters at line 1 column 198'), not the key",
-)
 @pytest.mark.parametrize(
     ("overrides", "key"),
     [
@@ -296,19 +285,11 @@ def test_bad_file_values_name_the_key(tmp_path, case):
     assert key in str(info.value), str(info.value)
 
 
-SERDE_KEY_BUG = pytest.mark.xfail(
-    strict=True,
-    reason="BUG (regression in the working tree, not at 74cc630): Config::from_toml_str renders "
-    "toml errors on one line ('line 24, column 8: invalid type: string \"heavy\", expected f64') "
-    "and drops toml's source snippet, which was the only place the key appeared",
-)
-
-
 @pytest.mark.parametrize(
     ("old", "new", "key"),
     [
-        pytest.param("mass = 480.0", 'mass = "heavy"', "mass", marks=SERDE_KEY_BUG, id="type"),
-        pytest.param("com = [1.25, 0.10]", "com = [1.25]", "com", marks=SERDE_KEY_BUG, id="short"),
+        pytest.param("mass = 480.0", 'mass = "heavy"', "mass", id="type"),
+        pytest.param("com = [1.25, 0.10]", "com = [1.25]", "com", id="short"),
     ],
 )
 def test_bad_file_types_name_the_key(tmp_path, old, new, key):

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import signal
-
 from excavator.identification import fit_second_order, simulate_joint_model
 from excavator.metrics import fit_percent
+from scipy import signal
 
 
 def _step(t, amplitude=0.05, at=0.01):

@@ -27,9 +27,9 @@ from numpy.testing import assert_allclose, assert_array_almost_equal
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import excavator
 import mp_riccati as mpr  # noqa: E402
 import riccati_cases as rc  # noqa: E402
-import excavator
 from excavator import lqg  # noqa: E402
 
 # SciPy 1.17's relative Frobenius error ||X_scipy - X_ref|| / ||X_ref||, measured on this machine
@@ -83,9 +83,7 @@ RELRES_TARGET = 1e-10
 # RiccatiError by design (docs/design.md, "Benchmarks without a stabilising solution"):
 # CAREX 11: the Hamiltonian has the defective eigenvalues +-i; SciPy returns the almost
 #   stabilising X = [[2, 1], [1, 1]], whose closed loop has eigenvalues +-i.
-# CAREX 20: the Hamiltonian (||H||_1 = 6.6e11) has eigenvalues with |Re| = 0.016, i.e.
-#   2.5e-14 ||H||: on the imaginary axis to working precision (a SciPy known failure too).
-NO_STABILISING_SOLUTION = {"CAREX 11", "CAREX 20"}
+NO_STABILISING_SOLUTION = {"CAREX 11"}
 
 CAREX_PASSING = [
     c for c in rc.CAREX if not c.knownfailure and c.name not in NO_STABILISING_SOLUTION

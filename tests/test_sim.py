@@ -546,11 +546,6 @@ def test_step_count_must_be_positive(plant, n):
     assert plant.t == t
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG (minor): step(n=2.5) is silently truncated to 2 steps by int(n) instead of "
-    "being rejected",
-)
 def test_non_integer_step_count_is_rejected(plant):
     with pytest.raises((TypeError, ValueError)):
         plant.step(n=2.5)
@@ -655,11 +650,6 @@ def test_extreme_but_finite_input_is_handled(paper):
         s.step(n=1)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG (minor): a negative or too large seed raises OverflowError ('can't convert "
-    "negative int to unsigned', 'int too big to convert') instead of a ValueError naming seed",
-)
 @pytest.mark.parametrize("seed", [-1, 2**64], ids=["negative", "too-large"])
 def test_bad_seed_is_a_value_error_naming_it(paper, seed):
     with pytest.raises(ValueError, match="seed"):

@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from . import _core
+from .errors import ConfigError
 
 __all__ = ["Config", "load", "presets"]
 
@@ -28,6 +30,18 @@ __all__ = ["Config", "load", "presets"]
 def presets() -> tuple[str, ...]:
     """The names of the shipped presets."""
     return tuple(_core.preset_names())
+
+
+def _check_finite(value: Any, key: str) -> None:
+    """JSON, which carries overrides to the core, has no NaN or infinity: refuse them here."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"configuration error at `{key}`: must be a finite number, got {value}")
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            _check_finite(v, f"{key}.{k}" if key else str(k))
+    elif isinstance(value, list | tuple):
+        for i, v in enumerate(value):
+            _check_finite(v, f"{key}[{i}]")
 
 
 def _merge(base: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
@@ -74,6 +88,7 @@ class Config:
 
         Raises :class:`excavator.ConfigError` if the result is invalid.
         """
+        _check_finite(overrides, "")
         merged = _merge(self._data, overrides)
         text = _core.config_from_json(json.dumps(merged))
         return Config(text, source=f"{self.source} (modified)")

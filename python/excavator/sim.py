@@ -13,6 +13,7 @@ angles (rad), which the plant turns into cylinder commands through its kinematic
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -34,6 +35,12 @@ __all__ = [
     "pid",
     "run",
 ]
+
+
+def _seed(seed) -> int:
+    if not isinstance(seed, numbers.Integral) or isinstance(seed, bool) or not 0 <= seed < 2**64:
+        raise ValueError(f"seed must be an integer in [0, 2**64), got {seed!r}")
+    return int(seed)
 
 
 def _three(name: str, value: ArrayLike) -> list[float]:
@@ -58,7 +65,7 @@ class Simulator:
 
     def __init__(self, config: Config | str = "paper", *, seed: int = 0, passive: bool = False):
         self.config = load(config)
-        self._plant = _core.Simulator(self.config.toml, int(seed), bool(passive))
+        self._plant = _core.Simulator(self.config.toml, _seed(seed), bool(passive))
 
     @property
     def dt(self) -> float:
@@ -88,8 +95,8 @@ class Simulator:
     def step(self, u: ArrayLike | None = None, n: int = 1) -> None:
         """Advance ``n`` physics steps with the desired cylinder lengths ``u`` (m) held (``None``
         keeps the last command)."""
-        if n < 1:
-            raise ValueError(f"n must be a positive number of steps, got {n}")
+        if not isinstance(n, numbers.Integral) or isinstance(n, bool) or n < 1:
+            raise ValueError(f"n must be a positive whole number of steps, got {n!r}")
         self._plant.step(None if u is None else _three("u", u), int(n))
 
     def set_joint_command(self, q_desired: ArrayLike) -> None:
@@ -251,7 +258,7 @@ def run(
         np.ascontiguousarray(reference.qd, dtype=float),
         np.ascontiguousarray(reference.qdd, dtype=float),
         controller,
-        [int(s) for s in seeds],
+        [_seed(s) for s in seeds],
         None if q0 is None else _three("q0", q0),
         bool(passive),
     )

@@ -53,8 +53,12 @@ fn config_to_json(py: Python<'_>, toml_text: &str) -> PyResult<String> {
 /// JSON text (a configuration edited as a dict) validated into canonical TOML text.
 #[pyfunction]
 fn config_from_json(py: Python<'_>, json_text: &str) -> PyResult<String> {
-    let cfg: Config = serde_json::from_str(json_text)
-        .map_err(|e| SimError::Toml(format!("invalid configuration: {e}")))
+    let mut deserializer = serde_json::Deserializer::from_str(json_text);
+    let cfg: Config = serde_path_to_error::deserialize(&mut deserializer)
+        .map_err(|e| SimError::Config {
+            key: e.path().to_string(),
+            message: e.inner().to_string(),
+        })
         .py_result(py)?;
     cfg.validate()
         .and_then(|()| cfg.to_toml_string())

@@ -457,7 +457,7 @@ impl Config {
 
     /// Parse and validate a TOML document.
     pub fn from_toml_str(text: &str) -> Result<Config> {
-        let cfg: Config = toml::from_str(text).map_err(|e| SimError::Toml(e.to_string()))?;
+        let cfg: Config = toml::from_str(text).map_err(|e| SimError::Toml(one_line(text, &e)))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -782,6 +782,22 @@ impl Config {
 }
 
 /// Finite and in [lo, hi].
+/// A TOML error on one line: "line L, column C: message" (toml's own rendering spans several lines).
+fn one_line(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+            let column = before.len() - line_start + 1;
+            let source = text[line_start..].lines().next().unwrap_or("").trim();
+            format!("line {line}, column {column}: {message} (in `{source}`)")
+        }
+        None => message,
+    }
+}
+
 fn range(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
     if !v.is_finite() || v < lo || v > hi {
         return Err(SimError::config(

@@ -72,6 +72,7 @@ pub fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), NotConverg
     let n = h.nrows() as f64;
     let mut z = h.clone();
     let mut scaling = true;
+    let mut previous_change = f64::INFINITY;
     for iteration in 1..=MAX_SIGN_ITERATIONS {
         let Some((inverse, log_det)) = inverse_and_log_det(&z) else {
             return Err(NotConverged {
@@ -86,12 +87,15 @@ pub fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), NotConverg
         if change <= 1e-2 * size {
             scaling = false;
         }
-        if change <= 1e-13 * size {
+        // Converged, or stagnating at the level the conditioning allows (Newton's refinement
+        // of the Riccati solution takes it from there).
+        if change <= 1e-13 * size || (change <= 1e-7 * size && change >= 0.5 * previous_change) {
             return Ok((z, iteration));
         }
         if !size.is_finite() {
             break;
         }
+        previous_change = change;
     }
     Err(NotConverged {
         iterations: MAX_SIGN_ITERATIONS,
@@ -106,6 +110,7 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotC
     let mut fk = f.clone();
     let mut ck = c.clone();
     let mut scaling = true;
+    let mut previous_change = f64::INFINITY;
     for iteration in 1..=MAX_SIGN_ITERATIONS {
         let Some((inverse, log_det)) = inverse_and_log_det(&fk) else {
             return Err(NotConverged {
@@ -123,10 +128,11 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotC
         if change <= 1e-2 * size {
             scaling = false;
         }
-        if change <= 1e-13 * size {
+        if change <= 1e-13 * size || (change <= 1e-10 * size && change >= 0.5 * previous_change) {
             // F has converged to -I: the fixed point of the C recursion is reached too.
             return Ok(ck * 0.5);
         }
+        previous_change = change;
     }
     Err(NotConverged {
         iterations: MAX_SIGN_ITERATIONS,

@@ -217,3 +217,26 @@ fn malformed_input_names_the_argument() {
         "{err}"
     );
 }
+
+#[test]
+fn paper_model_in_rotated_coordinates() {
+    // x = T z with T orthogonal couples every state: the dense path must give K_z = K T, with
+    // no false "no solution". Diagonal balancing cannot undo a rotation, so this is the solver's
+    // hard case: measured 1.3e-6 (Drake 4.7e-7, SciPy 1.9e-9; docs/design.md).
+    let (a, b, _) = paper_model();
+    let q = diag(&[1.5, 5e-4, 1.5, 5e-4, 2.0, 2e-4]);
+    let r = diag(&[1e-5; 3]);
+    let k = lqr(&a, &b, &q, &r, None).unwrap().gain;
+    let seed = DMatrix::from_fn(6, 6, |i, j| {
+        ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 9.0 } else { 0.0 }
+    });
+    let t = seed.qr().q();
+    let tt = t.transpose();
+    let rotated = lqr(&(&tt * &a * &t), &(&tt * &b), &(&tt * &q * &t), &r, None).unwrap();
+    let expected = &k * &t;
+    let error = (&rotated.gain - &expected).norm() / expected.norm();
+    assert!(
+        error < 1e-5,
+        "relative error of K in rotated coordinates: {error:e}"
+    );
+}

@@ -93,7 +93,9 @@ fn select(m: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
     DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
 }
 
-type DenseSolver = fn(&Problem, &Roles, &SolveOptions) -> Result<RiccatiSolution>;
+/// A dense solver; its last argument says whether to compute the residual (the blocks skip it:
+/// the assembled solution's residual is computed once).
+type DenseSolver = fn(&Problem, &Roles, &SolveOptions, bool) -> Result<RiccatiSolution>;
 
 /// Solve each block with `dense` and assemble the block-diagonal solution.
 pub(crate) fn solve(
@@ -128,7 +130,7 @@ pub(crate) fn solve(
             s: cross.as_ref(),
             e: e.as_ref(),
         };
-        let solution = dense(&sub, roles, options)?;
+        let solution = dense(&sub, roles, options, false)?;
         for (i, &si) in s.iter().enumerate() {
             for (j, &sj) in s.iter().enumerate() {
                 x[(si, sj)] = solution.x[(i, j)];

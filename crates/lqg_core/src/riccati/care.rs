@@ -27,12 +27,17 @@ pub fn solve_care(
     problem.validate(roles)?;
     match blocks::decoupled(problem) {
         Some(blocks) => blocks::solve(Time::Continuous, problem, roles, options, &blocks, dense),
-        None => dense(problem, roles, options),
+        None => dense(problem, roles, options, true),
     }
 }
 
 /// The CARE without looking for decoupled blocks (the input is already validated).
-fn dense(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
+fn dense(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+    with_residual: bool,
+) -> Result<RiccatiSolution> {
     let std = Standard::new(problem, roles)?;
     let scaled = Scaled::new(&std);
     let n = scaled.a.nrows();
@@ -96,7 +101,11 @@ fn dense(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<Ric
     let closed_loop_eigenvalues = stable_closed_loop(Time::Continuous, &std, &k_standard, roles)?;
     let gain = std.original_gain(&k_standard);
     let x = std.original_solution(y);
-    let relative_residual = relative_residual(Time::Continuous, problem, &x);
+    let relative_residual = if with_residual {
+        relative_residual(Time::Continuous, problem, &x)
+    } else {
+        f64::NAN
+    };
     let condition_estimate = options
         .condition_estimate
         .then(|| condition_estimate(&std, &k_standard, &x, problem));

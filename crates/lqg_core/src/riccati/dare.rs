@@ -32,7 +32,7 @@ pub fn solve_dare(
     }
     match blocks::decoupled(problem) {
         Some(blocks) => blocks::solve(Time::Discrete, problem, roles, options, &blocks, dense),
-        None => dense(problem, roles, options),
+        None => dense(problem, roles, options, true),
     }
 }
 
@@ -94,7 +94,12 @@ fn solve_with_singular_r(
 }
 
 /// The DARE without looking for decoupled blocks (the input is already validated).
-fn dense(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
+fn dense(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+    with_residual: bool,
+) -> Result<RiccatiSolution> {
     let std = Standard::new(problem, roles)?;
     let scaled = Scaled::new(&std);
 
@@ -120,6 +125,7 @@ fn dense(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<Ric
         &z,
         iterations,
         refinement_steps,
+        with_residual,
     );
     // Only a solution that came out non-stabilising for no structural reason is retried.
     let Err(LqgError::NoStabilizingSolution(
@@ -152,6 +158,7 @@ fn dense(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<Ric
                 &z,
                 iterations + more,
                 refinement_steps + steps,
+                with_residual,
             );
             if second.is_ok() {
                 second
@@ -174,13 +181,18 @@ fn finish(
     z: &DMatrix<f64>,
     iterations: usize,
     refinement_steps: usize,
+    with_residual: bool,
 ) -> Result<RiccatiSolution> {
     let y = scaled.unscale(z);
     let k_standard = std.standard_gain(Time::Discrete, &y, roles)?;
     let closed_loop_eigenvalues = stable_closed_loop(Time::Discrete, std, &k_standard, roles)?;
     let gain = std.original_gain(&k_standard);
     let x = std.original_solution(y);
-    let relative_residual = relative_residual(Time::Discrete, problem, &x);
+    let relative_residual = if with_residual {
+        relative_residual(Time::Discrete, problem, &x)
+    } else {
+        f64::NAN
+    };
     let condition_estimate = options
         .condition_estimate
         .then(|| condition_estimate(std, &k_standard, &x, problem));

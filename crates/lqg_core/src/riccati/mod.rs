@@ -413,10 +413,12 @@ pub(crate) fn diagnose(
             h.view_mut((0, n), (n, n)).copy_from(&(-&g));
             h.view_mut((n, 0), (n, n)).copy_from(&(-&std.q));
             h.view_mut((n, n), (n, n)).copy_from(&(-std.a.transpose()));
+            // Relative to the eigenvalue's own size (a defective pair on the axis moves by
+            // sqrt(eps)), with a floor at the rounding level of H.
             let scale = linalg::norm1(&h).max(f64::MIN_POSITIVE);
             if let Some(l) = linalg::eigenvalues(&h)
                 .into_iter()
-                .find(|l| l.re.abs() <= 1e-8 * scale)
+                .find(|l| l.re.abs() <= 1e-7 * l.norm() + 1e-13 * scale)
             {
                 return NoSolution::ImaginaryAxis { re: l.re, im: l.im }.into();
             }
