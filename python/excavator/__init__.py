@@ -1,7 +1,12 @@
 """excavator: LQG control of hydraulic excavators.
 
-Subpackages: :mod:`excavator.lqg` (Riccati solvers, LQR/LQI/Kalman gains, discretisation,
-Kalman filters). The numerics live in the compiled Rust core :mod:`excavator._core`.
+Modules: :mod:`excavator.lqg` (Riccati solvers, LQR / LQI / Kalman gains, discretisation,
+Kalman filters), :mod:`excavator.config` (presets and validated TOML configurations),
+:mod:`excavator.sim` (the nonlinear backhoe, controllers, closed-loop runs),
+:mod:`excavator.trajectory` (the levelling pass), :mod:`excavator.identification`,
+:mod:`excavator.metrics`, :mod:`excavator.plotting`, :mod:`excavator.study` (the paper's study)
+and the ``excavator`` command line. The numerics live in the compiled Rust core
+:mod:`excavator._core`.
 """
 
 from __future__ import annotations
