@@ -68,7 +68,10 @@ pub fn with_rows(name: &'static str, m: &DMatrix<f64>, rows: usize) -> Result<us
 pub fn symmetric(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
     shape(name, m, n, n)?;
     let norm = crate::linalg::norm1(m);
-    let asymmetry = crate::linalg::norm1(&(m - m.transpose()));
+    // ||M - M'||_1 without forming M - M'.
+    let asymmetry = (0..n)
+        .map(|j| (0..n).map(|i| (m[(i, j)] - m[(j, i)]).abs()).sum::<f64>())
+        .fold(0.0, f64::max);
     if asymmetry > SYMMETRY_TOLERANCE * norm {
         let (mut row, mut col, mut difference) = (0, 0, 0.0_f64);
         for j in 0..n {

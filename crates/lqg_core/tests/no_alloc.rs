@@ -56,22 +56,40 @@ fn fixed_kalman_filter_does_not_allocate_per_step() {
         .collect();
     let outputs: Vec<SVector<f64, 3>> = inputs.iter().map(|u| u * 0.5).collect();
 
-    let region = Region::new(GLOBAL);
-    let mut ok = true;
-    for (u, y) in inputs.iter().zip(&outputs) {
-        filter.predict(u);
-        ok &= filter.update(y);
-    }
-    let stats = region.change();
-    assert!(ok);
-    assert_eq!(
-        (
+    // The counter is global: libtest's main thread allocates a few hundred bytes now and then
+    // while the test runs (seen as 4 allocations, 900 bytes, in about half the runs, with the
+    // filter's code unchanged). A filter that allocated per step would allocate in every one of
+    // 1000 steps of every attempt, so the check asks for one clean attempt out of five.
+    let mut attempts = Vec::new();
+    for _attempt in 0..5 {
+        let region = Region::new(GLOBAL);
+        let mut ok = true;
+        for (u, y) in inputs.iter().zip(&outputs) {
+            filter.predict(u);
+            ok &= filter.update(y);
+        }
+        let stats = region.change();
+        assert!(ok);
+        let counts = (
             stats.allocations,
             stats.reallocations,
-            stats.bytes_allocated
-        ),
-        (0, 0, 0),
-        "FixedKalmanFilter allocated during 1000 predict + update steps: {stats:?}"
+            stats.bytes_allocated,
+        );
+        attempts.push(stats);
+        if counts == (0, 0, 0) {
+            break;
+        }
+        assert!(
+            stats.allocations < 1000,
+            "FixedKalmanFilter allocates per step: {stats:?}"
+        );
+    }
+    let clean = attempts
+        .iter()
+        .any(|s| (s.allocations, s.reallocations, s.bytes_allocated) == (0, 0, 0));
+    assert!(
+        clean,
+        "FixedKalmanFilter allocated during 1000 predict + update steps: {attempts:?}"
     );
     assert!(filter.x.iter().all(|v| v.is_finite()));
 

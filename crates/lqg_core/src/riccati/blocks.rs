@@ -8,7 +8,9 @@
 
 use nalgebra::DMatrix;
 
-use super::{relative_residual, Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions, Time};
+use super::{
+    relative_residual, small, Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions, Time,
+};
 use crate::error::Result;
 
 pub(crate) struct Block {
@@ -114,8 +116,24 @@ pub(crate) fn solve(
     let mut iterations = 0;
     let mut refinement_steps = 0;
     let mut condition: Option<f64> = None;
+    // The residual's terms while every block is solved on the small path (the residual is
+    // block diagonal); with any dense block, the assembled solution's residual is computed.
+    let mut residual_terms = Some(small::ResidualTerms::default());
     for block in blocks {
         let (s, u) = (&block.states, &block.inputs);
+        // Blocks of at most two states and inputs: the stack-matrix path; any failure there
+        // falls through to the dense solver, whose diagnostics then name the cause.
+        if let Some(counts) =
+            small::solve(time, p, options, s, u, &mut x, &mut gain, &mut eigenvalues)
+        {
+            iterations = iterations.max(counts.iterations);
+            refinement_steps = refinement_steps.max(counts.refinement_steps);
+            if let Some(terms) = &mut residual_terms {
+                terms.add(&counts.residual);
+            }
+            continue;
+        }
+        residual_terms = None;
         let a = select(p.a, s, s);
         let b = select(p.b, s, u);
         let q = select(p.q, s, s);
@@ -148,7 +166,10 @@ pub(crate) fn solve(
     }
     Ok(RiccatiSolution {
         info: SolveInfo {
-            relative_residual: relative_residual(time, p, &x),
+            relative_residual: match residual_terms {
+                Some(terms) => terms.relative(),
+                None => relative_residual(time, p, &x),
+            },
             condition_estimate: condition,
             iterations,
             refinement_steps,

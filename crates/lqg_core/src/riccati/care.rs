@@ -10,8 +10,8 @@
 use nalgebra::DMatrix;
 
 use super::{
-    blocks, diagnose, relative_residual, stable_closed_loop, Problem, RiccatiSolution, Roles,
-    Scaled, SolveInfo, SolveOptions, Standard, Time,
+    blocks, diagnose, relative_residual, small, stable_closed_loop, Problem, RiccatiSolution,
+    Roles, Scaled, SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{NoSolution, Result};
 use crate::linalg;
@@ -27,12 +27,15 @@ pub fn solve_care(
     problem.validate(roles)?;
     match blocks::decoupled(problem) {
         Some(blocks) => blocks::solve(Time::Continuous, problem, roles, options, &blocks, dense),
-        None => dense(problem, roles, options, true),
+        None => match small::solve_whole(Time::Continuous, problem, options) {
+            Some(solution) => Ok(solution),
+            None => dense(problem, roles, options, true),
+        },
     }
 }
 
 /// The CARE without looking for decoupled blocks (the input is already validated).
-fn dense(
+pub(super) fn dense(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,

@@ -10,8 +10,8 @@
 use nalgebra::DMatrix;
 
 use super::{
-    blocks, diagnose, relative_residual, stable_closed_loop, Problem, RiccatiSolution, Roles,
-    Scaled, SolveInfo, SolveOptions, Standard, Time,
+    blocks, diagnose, relative_residual, small, stable_closed_loop, Problem, RiccatiSolution,
+    Roles, Scaled, SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
@@ -32,7 +32,10 @@ pub fn solve_dare(
     }
     match blocks::decoupled(problem) {
         Some(blocks) => blocks::solve(Time::Discrete, problem, roles, options, &blocks, dense),
-        None => dense(problem, roles, options, true),
+        None => match small::solve_whole(Time::Discrete, problem, options) {
+            Some(solution) => Ok(solution),
+            None => dense(problem, roles, options, true),
+        },
     }
 }
 
@@ -94,7 +97,7 @@ fn solve_with_singular_r(
 }
 
 /// The DARE without looking for decoupled blocks (the input is already validated).
-fn dense(
+pub(super) fn dense(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,

@@ -13,6 +13,7 @@
 mod blocks;
 mod care;
 mod dare;
+mod small;
 
 pub use care::solve_care;
 pub use dare::solve_dare;
@@ -118,6 +119,37 @@ impl Problem<'_> {
             validate::shape(roles.e, e, n, n)?;
         }
         Ok((n, m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::balancing_factor;
+
+    #[test]
+    fn balancing_factor_matches_log2_round_exp2() {
+        let mut ratio = 1e-310_f64;
+        let mut state: u64 = 7;
+        while ratio < 1e305 {
+            for candidate in [ratio, ratio.next_up(), ratio.next_down()] {
+                let expected = (0.5 * candidate.log2()).round();
+                let (exponent, factor) = balancing_factor(candidate).unwrap();
+                assert_eq!(exponent as f64, expected, "ratio {candidate:e}");
+                assert_eq!(factor, expected.exp2(), "ratio {candidate:e}");
+            }
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ratio *= 1.0 + (state >> 11) as f64 / (1u64 << 53) as f64;
+        }
+        for k in -1074..1024 {
+            let candidate = (k as f64).exp2();
+            let expected = (0.5 * candidate.log2()).round();
+            assert_eq!(balancing_factor(candidate).unwrap().0 as f64, expected);
+        }
+        for bad in [0.0, f64::INFINITY, f64::NAN, -1.0] {
+            assert!(balancing_factor(bad).is_none());
+        }
     }
 }
 
@@ -299,14 +331,14 @@ fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> DVector<f64>
             if grow == 0.0 || shrink == 0.0 || !(grow.is_finite() && shrink.is_finite()) {
                 continue;
             }
-            let exponent = (0.5 * (shrink / grow).log2()).round();
-            let f = exponent.exp2();
+            let Some((exponent, f)) = balancing_factor(shrink / grow) else {
+                continue;
+            };
             let norm_after = up * f + up2 * f * f + down / f + down2 / (f * f);
             // As LAPACK's gebal: move only when it shrinks the pair's norm by 5 %, which
             // guarantees termination.
-            if exponent != 0.0 && norm_after < 0.95 * (grow + shrink) {
-                let factor = f;
-                d[i] *= factor;
+            if exponent != 0 && norm_after < 0.95 * (grow + shrink) {
+                d[i] *= f;
                 changed = true;
             }
         }
@@ -315,6 +347,38 @@ fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> DVector<f64>
         }
     }
     d
+}
+
+/// The balancing step's exponent `round(0.5 * log2(ratio))` (halves rounded away from zero) and
+/// `2^exponent`, from the binary exponent of `ratio` by integer arithmetic (exact, and without
+/// the cost of `log2` and `exp2`); `None` for a zero, infinite or NaN ratio (no move).
+pub(crate) fn balancing_factor(ratio: f64) -> Option<(i32, f64)> {
+    if !(ratio > 0.0 && ratio.is_finite()) {
+        return None;
+    }
+    let (bits, bias) = if ratio >= f64::MIN_POSITIVE {
+        (ratio.to_bits(), 0)
+    } else {
+        ((ratio * 2f64.powi(64)).to_bits(), -64)
+    };
+    // floor(log2(ratio)), and whether ratio is a power of two.
+    let floor_log2 = ((bits >> 52) & 0x7ff) as i32 - 1023 + bias;
+    let power_of_two = bits & ((1u64 << 52) - 1) == 0;
+    // 0.5 log2(ratio) lies in [floor_log2 / 2, (floor_log2 + 1) / 2).
+    let exponent = if floor_log2 % 2 == 0 {
+        floor_log2 / 2
+    } else {
+        let upper = (floor_log2 + 1) / 2;
+        // Exactly upper - 1/2 when ratio is a power of two: rounded away from zero.
+        if power_of_two && upper <= 0 {
+            upper - 1
+        } else {
+            upper
+        }
+    };
+    // |exponent| <= 537: 2^exponent is a normal number.
+    let factor = f64::from_bits(((exponent + 1023) as u64) << 52);
+    Some((exponent, factor))
 }
 
 /// Relative residual of the original equation, and its terms' norms.
