@@ -183,3 +183,12 @@ def test_bad_configuration_file_gives_one_line_and_status_2(tmp_path):
     broken.write_text("[links\nmass = ")
     result = _run_cli("identify", "--config", str(broken))
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_gif_on_request(tmp_path):
+    assert (
+        cli.main(["levelling", "--controller", "pid", "--gif", "--json", "--out", str(tmp_path)])
+        == 0
+    )
+    gif = (tmp_path / "levelling.gif").read_bytes()
+    assert gif[:6] in (b"GIF87a", b"GIF89a") and len(gif) > 10_000

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 
 import numpy as np
 
@@ -121,7 +122,9 @@ def _levelling(args: argparse.Namespace) -> int:
 
     if args.seed < 0:
         raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
-    progress = Progress(total=10, enabled=None if not args.json else False)
+    started = time.perf_counter()
+    # 3 joints identified, the design, 3 runs, the figures.
+    progress = Progress(total=8, enabled=None if not args.json else False)
     result = levelling_study(
         _config_of(args),
         seed=args.seed,
@@ -159,7 +162,8 @@ def _levelling(args: argparse.Namespace) -> int:
         print(
             f"  {label}: x {_cm(b['x_max_abs'])} {ref_x:>10} | z {_cm(b['z_max_abs'])} {ref_z:>10}"
         )
-    print(f"Wrote {out}/ (metrics.json, figures, timeseries.npz) in {m['wall_time_s']:.1f} s")
+    elapsed = time.perf_counter() - started
+    print(f"Wrote {out}/ (metrics.json, figures, timeseries.npz) in {elapsed:.1f} s")
     return 0
 
 
