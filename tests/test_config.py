@@ -301,11 +301,6 @@ def test_bad_file_types_name_the_key(tmp_path, old, new, key):
     assert key in message, message
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: in a TOML file an array longer than its fixed length is silently truncated "
-    "(com = [1.25, 0.10, 7.0] loads as [1.25, 0.1]; theta1 = [-65, 45, 99] as [-65, 45])",
-)
 @pytest.mark.parametrize(
     ("old", "new", "key"),
     [

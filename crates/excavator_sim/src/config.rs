@@ -60,6 +60,7 @@ pub struct Link {
     /// kg
     pub mass: f64,
     /// m, centre of mass in the link frame
+    #[serde(deserialize_with = "fixed")]
     pub com: [f64; 2],
     /// kg m^2 about the centre of mass, axis normal to the plane
     pub inertia_com: f64,
@@ -68,8 +69,11 @@ pub struct Link {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointLimitsDeg {
+    #[serde(deserialize_with = "fixed")]
     pub theta1: [f64; 2],
+    #[serde(deserialize_with = "fixed")]
     pub theta2: [f64; 2],
+    #[serde(deserialize_with = "fixed")]
     pub theta3: [f64; 2],
 }
 
@@ -85,13 +89,16 @@ pub struct Cylinders {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Cylinder {
+    #[serde(deserialize_with = "fixed")]
     pub base: [f64; 2],
+    #[serde(deserialize_with = "fixed")]
     pub rod: [f64; 2],
     /// m, piston diameter
     pub bore: f64,
     /// m
     pub rod_diameter: f64,
     /// m, pin to pin, [min, max]
+    #[serde(deserialize_with = "fixed")]
     pub length_range: [f64; 2],
 }
 
@@ -100,15 +107,19 @@ pub struct Cylinder {
 #[serde(deny_unknown_fields)]
 pub struct BucketCylinder {
     /// G, in stick
+    #[serde(deserialize_with = "fixed")]
     pub base: [f64; 2],
     /// J, in stick
+    #[serde(deserialize_with = "fixed")]
     pub rocker_pivot: [f64; 2],
     pub rocker_length: f64,
     pub link_length: f64,
     /// K, in bucket
+    #[serde(deserialize_with = "fixed")]
     pub bucket_pin: [f64; 2],
     pub bore: f64,
     pub rod_diameter: f64,
+    #[serde(deserialize_with = "fixed")]
     pub length_range: [f64; 2],
 }
 
@@ -145,8 +156,10 @@ pub struct Hydraulics {
 #[serde(deny_unknown_fields)]
 pub struct ServoParams {
     /// rad/s, per joint (boom, stick, bucket)
+    #[serde(deserialize_with = "fixed")]
     pub omega_n: [f64; 3],
     /// per joint
+    #[serde(deserialize_with = "fixed")]
     pub zeta: [f64; 3],
     /// Add the gravity load of the current pose to the servo force, so the static error is zero (DC gain c = 1).
     pub gravity_compensation: bool,
@@ -159,6 +172,7 @@ pub struct ServoParams {
     /// deflect by load / (inertia omega_n^2), which no hydraulic position servo does at steady state. Unloaded
     /// (step tests) the response is unchanged.
     #[serde(default)]
+    #[serde(deserialize_with = "fixed")]
     pub load_rejection: [f64; 3],
 }
 
@@ -167,16 +181,21 @@ pub struct ServoParams {
 #[serde(deny_unknown_fields)]
 pub struct ValveParams {
     /// m^3/s through one metering edge at full spool stroke and `valve_dp_nominal`
+    #[serde(deserialize_with = "fixed")]
     pub valve_flow_nominal: [f64; 3],
     /// Pa
     pub valve_dp_nominal: f64,
     /// 1/m: normalised spool opening per metre of rod-length error (x_v = kp (y_d - y), saturated at +-1)
+    #[serde(deserialize_with = "fixed")]
     pub kp: [f64; 3],
     /// m^3, oil volume of each chamber at its end of stroke (hoses included)
+    #[serde(deserialize_with = "fixed")]
     pub dead_volume: [f64; 3],
     /// N s/m
+    #[serde(deserialize_with = "fixed")]
     pub viscous_friction: [f64; 3],
     /// N
+    #[serde(deserialize_with = "fixed")]
     pub coulomb_friction: [f64; 3],
     /// m^3/(s Pa), internal leakage across the piston
     pub leakage: f64,
@@ -187,6 +206,7 @@ pub struct ValveParams {
     /// 1/Pa: dynamic (high-passed) load-pressure feedback into the spool command, x_v -= k (p_L - lowpass(p_L)).
     /// The valve-cylinder resonance (about 30 rad/s on the boom) has almost no damping of its own; this is the
     /// classic way (Merritt ch. 7) to damp it without a leak that would waste pump flow or let the load drift.
+    #[serde(deserialize_with = "fixed")]
     pub pressure_feedback: [f64; 3],
     /// s: time constant of the high-pass of the pressure feedback (the static load passes unaffected)
     pub pressure_feedback_tau: f64,
@@ -407,8 +427,10 @@ pub struct Noise {
     pub enabled: bool,
     /// Power spectral densities of white process noise added to the state derivative: rad^2/s on the angle rows,
     /// rad^2/s^3 on the rate rows. Integrated as Wiener increments (variance psd * dt per physics step).
+    #[serde(deserialize_with = "fixed")]
     pub process_psd: [f64; 6],
     /// rad^2: variance of the sensor noise of each joint-angle sample
+    #[serde(deserialize_with = "fixed")]
     pub measurement_variance: [f64; 3],
 }
 
@@ -431,6 +453,7 @@ pub struct Simulation {
     pub gravity: f64,
     pub backend: ArmBackend,
     /// N m s/rad, viscous damping in each revolute joint (0 = frictionless)
+    #[serde(deserialize_with = "fixed")]
     pub joint_damping: [f64; 3],
     /// Pa: a chamber pressure above this is reported as a divergence
     pub max_pressure: f64,
@@ -782,6 +805,16 @@ impl Config {
 }
 
 /// Finite and in [lo, hi].
+/// A fixed-length array that refuses extra elements (through toml, serde's arrays ignore them).
+fn fixed<'de, D: serde::Deserializer<'de>, const N: usize>(
+    d: D,
+) -> std::result::Result<[f64; N], D::Error> {
+    let values: Vec<f64> = Vec::deserialize(d)?;
+    <[f64; N]>::try_from(values.as_slice()).map_err(|_| {
+        serde::de::Error::invalid_length(values.len(), &format!("an array of {N} numbers").as_str())
+    })
+}
+
 /// A TOML error on one line: "line L, column C: message" (toml's own rendering spans several lines).
 fn one_line(text: &str, e: &toml::de::Error) -> String {
     let message = e.message().trim().replace('\n', " ");
