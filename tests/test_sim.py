@@ -198,16 +198,7 @@ def test_passive_frictionless_arm_conserves_energy(paper, oracle, backend, q0):
     "backend",
     [
         "rapier",
-        pytest.param(
-            "analytic",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="BUG: backend 'analytic' clips a joint at its stop by zeroing only that "
-                "joint's rate (no constraint impulse on the others): the passive arm falling onto "
-                "its stops gains tens of kJ (69 kJ from q=(0.3,-1.2,-0.8) in 2 s); rapier loses "
-                "energy as an inelastic stop should",
-            ),
-        ),
+        "analytic",
     ],
 )
 def test_joint_stops_never_add_energy(paper, oracle, backend):

@@ -1,0 +1,202 @@
+//! Benchmark of the simulator in Rust (no Python): one physics step of the full active plant (arm + servo
+//! hydraulics + soil + noise) at the levelling start pose, tooth tip 0.1 m in the soil, for both arm backends, and a
+//! 10 s closed-loop levelling run (discrete LQG at 1 kHz, PID at 1 kHz) for both backends. The things compared are
+//! timed interleaved (round-robin, order rotated each round) and reduced to medians over rounds, because the
+//! machine is shared. `benchmarks/sim.py` runs the same cases from Python and against MuJoCo.
+//!
+//! Run with `cargo run --release -p excavator_sim --example sim_bench` (`-- --quick` for a smoke run,
+//! `-- --only step rapier 100000` to run one case once, e.g. under callgrind).
+
+use std::time::Instant;
+
+use excavator_sim::config::{ArmBackend, Config};
+use excavator_sim::controller::{ControllerSpec, Reference};
+use excavator_sim::runner::{run, RunOptions};
+use excavator_sim::Plant;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn quartiles(v: &[f64]) -> (f64, f64) {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let q = |p: f64| s[((s.len() - 1) as f64 * p).round() as usize];
+    (q(0.25), q(0.75))
+}
+
+fn config(backend: ArmBackend) -> excavator_sim::Result<Config> {
+    let mut cfg = Config::preset("paper")?;
+    cfg.simulation.backend = backend;
+    Ok(cfg)
+}
+
+fn pid() -> ControllerSpec {
+    // The Python defaults of `excavator.sim.pid()`.
+    ControllerSpec::Pid {
+        period: 1e-3,
+        kp: [1.0; 3],
+        ki: [20.0; 3],
+        kd: [0.0; 3],
+        tau_d: 5e-3,
+        models: None,
+    }
+}
+
+/// Seconds per physics step over `n` steps from the levelling start pose (fresh plant state each call).
+fn time_steps(plant: &mut Plant, q0: &[f64; 3], n: usize) -> excavator_sim::Result<f64> {
+    plant.reset(q0, None)?;
+    let t0 = Instant::now();
+    plant.step(None, n)?;
+    Ok(t0.elapsed().as_secs_f64() / n as f64)
+}
+
+fn time_run(
+    cfg: &Config,
+    reference: &Reference,
+    spec: &ControllerSpec,
+) -> excavator_sim::Result<f64> {
+    let mut ctl = spec.build(cfg)?;
+    let t0 = Instant::now();
+    let r = run(cfg, reference, ctl.as_mut(), &RunOptions::default())?;
+    let s = t0.elapsed().as_secs_f64();
+    assert_eq!(r.len(), 10_001);
+    Ok(s)
+}
+
+fn main() -> excavator_sim::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let backends = [
+        ("rapier", ArmBackend::Rapier),
+        ("analytic", ArmBackend::Analytic),
+    ];
+
+    if let Some(i) = args.iter().position(|a| a == "--only") {
+        // One case, once: `--only step rapier|analytic N` or `--only run rapier|analytic lqg|pid`.
+        let what = args.get(i + 1).map(String::as_str).unwrap_or("step");
+        let b = args.get(i + 2).map(String::as_str).unwrap_or("rapier");
+        let backend = if b == "analytic" {
+            ArmBackend::Analytic
+        } else {
+            ArmBackend::Rapier
+        };
+        let cfg = config(backend)?;
+        if what == "step" {
+            let n: usize = args
+                .get(i + 3)
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(100_000);
+            let mut plant = Plant::new(&cfg, 0, false)?;
+            let q0 = plant.q();
+            let s = time_steps(&mut plant, &q0, n)?;
+            println!("step {b}: {:.3} us per step over {n} steps", s * 1e6);
+        } else {
+            let reference = Reference::levelling(&cfg, 1e-3)?;
+            let spec = if args.get(i + 3).map(String::as_str) == Some("pid") {
+                pid()
+            } else {
+                ControllerSpec::PaperLqg {
+                    discrete: true,
+                    period: 1e-3,
+                }
+            };
+            let s = time_run(&cfg, &reference, &spec)?;
+            println!("run {b}: {s:.4} s wall, {:.0}x real time", 10.0 / s);
+        }
+        return Ok(());
+    }
+
+    // 1. One physics step of the full plant, both backends interleaved.
+    let n = 10_000;
+    let rounds = if quick { 5 } else { 41 };
+    let mut plants = Vec::new();
+    for (name, b) in backends {
+        let cfg = config(b)?;
+        let plant = Plant::new(&cfg, 0, false)?;
+        let q0 = plant.q();
+        let tip = plant.tip();
+        println!(
+            "{name}: start pose q = [{:.4}, {:.4}, {:.4}] rad, tip = ({:.3}, {:.3}) m, ground z = {}",
+            q0[0], q0[1], q0[2], tip[0], tip[1], cfg.soil.terrain.ground_z
+        );
+        plants.push((name, plant, q0, Vec::new()));
+    }
+    for (_, plant, q0, _) in plants.iter_mut() {
+        time_steps(plant, q0, n)?; // warm-up
+    }
+    for r in 0..rounds {
+        let k = plants.len();
+        for j in 0..k {
+            let (_, plant, q0, times) = &mut plants[(r + j) % k];
+            times.push(time_steps(plant, q0, n)?);
+        }
+    }
+    println!("\none physics step, full active plant ({rounds} rounds of {n} steps, median [IQR]):");
+    let mut med = Vec::new();
+    for (name, _, _, times) in plants.iter_mut() {
+        let (a, b) = quartiles(times);
+        let m = median(times);
+        med.push(m);
+        println!(
+            "  {name:9} {:.3} us  [{:.3}, {:.3}]",
+            m * 1e6,
+            a * 1e6,
+            b * 1e6
+        );
+    }
+    println!("  rapier / analytic = {:.2}x", med[0] / med[1]);
+
+    // 2. A 10 s levelling run, discrete LQG and PID at 1 kHz, physics dt 1e-4, both backends interleaved.
+    let mut cases = Vec::new();
+    for (name, b) in backends {
+        let cfg = config(b)?;
+        let reference = Reference::levelling(&cfg, 1e-3)?;
+        for (cname, spec) in [
+            (
+                "lqg-discrete",
+                ControllerSpec::PaperLqg {
+                    discrete: true,
+                    period: 1e-3,
+                },
+            ),
+            ("pid", pid()),
+        ] {
+            cases.push((
+                format!("{name} {cname}"),
+                cfg.clone(),
+                reference.clone(),
+                spec,
+                Vec::new(),
+            ));
+        }
+    }
+    let rounds = if quick { 1 } else { 7 };
+    for r in 0..rounds {
+        let k = cases.len();
+        for j in 0..k {
+            let (_, cfg, reference, spec, times) = &mut cases[(r + j) % k];
+            times.push(time_run(cfg, reference, spec)?);
+        }
+    }
+    println!("\n10 s levelling run, 1 kHz controller, dt = 1e-4 s, one thread ({rounds} rounds, median [IQR]):");
+    for (name, _, _, _, times) in cases.iter_mut() {
+        let (a, b) = quartiles(times);
+        let m = median(times);
+        println!(
+            "  {name:22} {:.4} s  [{:.4}, {:.4}]  {:.0}x real time  ({:.3} us per physics step incl. controller)",
+            m,
+            a,
+            b,
+            10.0 / m,
+            m / 100_000.0 * 1e6
+        );
+    }
+    Ok(())
+}
