@@ -101,6 +101,17 @@ fn main() {
             }),
         },
     ];
+    // `-- --only N COUNT`: run case N COUNT times and nothing else (for callgrind / perf).
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--only") {
+        let case: usize = args[i + 1].parse().expect("--only CASE COUNT");
+        let count: usize = args[i + 2].parse().expect("--only CASE COUNT");
+        for step in 0..count {
+            (cases[case].step)(step);
+        }
+        println!("ran {} x {count}", cases[case].name);
+        return;
+    }
     let stats = interleaved(&mut cases, per_batch, batches, 3);
     drop(cases);
     report(

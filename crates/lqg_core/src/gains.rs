@@ -42,6 +42,9 @@ fn regulator_problem<'a>(
     let inputs = validate::with_rows("B", b, order)?;
     validate::positive_semidefinite("Q", q, order)?;
     validate::positive_definite("R", r, inputs)?;
+    if let Some(n) = n {
+        validate::shape("N", n, order, inputs)?;
+    }
     Ok(Problem {
         a,
         b,
@@ -61,7 +64,8 @@ pub fn lqr(
     n: Option<&DMatrix<f64>>,
 ) -> Result<Gain> {
     let p = regulator_problem(a, b, q, r, n)?;
-    Ok(riccati::solve_care(&p, &Roles::REGULATOR, &SolveOptions::default())?.into())
+    // Everything `solve_care` checks is checked (R positive definite included).
+    Ok(riccati::solve_care_validated(&p, &Roles::REGULATOR, &SolveOptions::default())?.into())
 }
 
 /// Discrete LQR: minimises sum of x'Qx + u'Ru + 2x'Nu for x+ = Ax + Bu; u = -Kx.
@@ -73,7 +77,8 @@ pub fn dlqr(
     n: Option<&DMatrix<f64>>,
 ) -> Result<Gain> {
     let p = regulator_problem(a, b, q, r, n)?;
-    Ok(riccati::solve_dare(&p, &Roles::REGULATOR, &SolveOptions::default())?.into())
+    // Everything `solve_dare` checks is checked, and R is positive definite.
+    Ok(riccati::solve_dare_validated(&p, &Roles::REGULATOR, &SolveOptions::default())?.into())
 }
 
 /// The dual (filter) problem's data: A', C', G W G', V, G N.

@@ -185,10 +185,21 @@ impl<const N: usize, const M: usize, const P: usize> FixedKalmanFilter<N, M, P> 
         })
     }
 
+    /// Time update: x <- A x + B u, P <- A P A' + W (one triangle computed, the other mirrored).
     #[inline]
     pub fn predict(&mut self, u: &SVector<f64, M>) {
         self.x = self.a * self.x + self.b * u;
-        self.p = self.a * self.p * self.a.transpose() + self.w;
+        let ap = self.a * self.p;
+        for j in 0..N {
+            for i in j..N {
+                let mut value = self.w[(i, j)];
+                for l in 0..N {
+                    value += ap[(i, l)] * self.a[(j, l)];
+                }
+                self.p[(i, j)] = value;
+                self.p[(j, i)] = value;
+            }
+        }
     }
 
     /// Measurement update; returns false (and leaves the state alone) if C P C' + V has lost
@@ -196,8 +207,8 @@ impl<const N: usize, const M: usize, const P: usize> FixedKalmanFilter<N, M, P> 
     ///
     /// Joseph's form `P <- (I - K C) P (I - K C)' + K V K'`, evaluated without forming `I - K C`:
     /// `M = (I - K C) P = P - K (P C')'` and `M (I - K C)' = M - (M C') K'` with
-    /// `M C' = P C' - K (C P C')'` (products with a 3-wide inner or outer dimension only), then
-    /// symmetrised. The gain `K = P C' S^-1` uses the inverse of
+    /// `M C' = P C' - K (C P C')'` (products with a 3-wide inner or outer dimension only); one
+    /// triangle of the result is computed and mirrored, so P stays exactly symmetric. The gain `K = P C' S^-1` uses the inverse of
     /// the small innovation covariance `S = C P C' + V` (closed form for up to three outputs,
     /// a Cholesky factorisation beyond); an error in K only enters Joseph's form to second order.
     #[inline]
@@ -209,11 +220,24 @@ impl<const N: usize, const M: usize, const P: usize> FixedKalmanFilter<N, M, P> 
         };
         let k = pct * s_inverse;
         self.x += k * (y - self.c * self.x);
-        let m = self.p - k * pct.transpose();
         // M C' = P C' - K (C P C')', without the product of M and C'.
         let mct = pct - k * cpct.transpose();
-        let p = m - mct * k.transpose() + k * (self.v * k.transpose());
-        self.p = (p + p.transpose()) * 0.5;
+        let vkt = self.v * k.transpose();
+        // The lower triangle of M - (M C') K' + K (V K') with M = P - K (P C')', entry by entry
+        // (the result is symmetric: the upper triangle is mirrored).
+        for j in 0..N {
+            for i in j..N {
+                let mut m_ij = self.p[(i, j)];
+                let mut correction = 0.0;
+                for l in 0..P {
+                    m_ij -= k[(i, l)] * pct[(j, l)];
+                    correction += k[(i, l)] * vkt[(l, j)] - mct[(i, l)] * k[(j, l)];
+                }
+                let value = m_ij + correction;
+                self.p[(i, j)] = value;
+                self.p[(j, i)] = value;
+            }
+        }
         true
     }
 }

@@ -37,24 +37,30 @@ pub fn smallest_symmetric_eigenvalue(m: &DMatrix<f64>) -> f64 {
 /// Inverse and log |det| of a square matrix, or `None` when it is singular to working precision.
 pub fn inverse_and_log_det(m: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64)> {
     let lu = m.clone().lu();
-    let u = lu.u();
-    let mut log_det = 0.0;
-    let mut largest = 0.0_f64;
-    for i in 0..u.nrows() {
-        largest = largest.max(u[(i, i)].abs());
-    }
-    for i in 0..u.nrows() {
-        let d = u[(i, i)].abs();
-        if d <= largest * f64::EPSILON * u.nrows() as f64 || !d.is_finite() {
-            return None;
-        }
-        log_det += d.ln();
-    }
+    // The pivots, read in the packed factorisation (no copy of U).
+    let packed = lu.lu_internal();
+    let log_det = pivot_log_det(packed.nrows(), |i| packed[(i, i)])?;
     let inverse = lu.try_inverse()?;
     inverse
         .iter()
         .all(|v| v.is_finite())
         .then_some((inverse, log_det))
+}
+
+/// log |det| from the n pivots of an LU factorisation, or `None` if a pivot is not finite or
+/// is below `n eps` times the largest (singular to working precision).
+pub fn pivot_log_det(n: usize, pivot: impl Fn(usize) -> f64) -> Option<f64> {
+    let largest = (0..n).map(|i| pivot(i).abs()).fold(0.0, f64::max);
+    let floor = largest * f64::EPSILON * n as f64;
+    for i in 0..n {
+        let d = pivot(i).abs();
+        if d <= floor || !d.is_finite() {
+            return None;
+        }
+    }
+    // The sum of the logarithms, as before: the sign iteration's scaling is sensitive to its
+    // last bits on ill-conditioned problems (CAREX 14 loses four digits with ln of the product).
+    Some((0..n).map(|i| pivot(i).abs().ln()).sum())
 }
 
 /// Outcome of an iteration that can fail without a structural explanation.

@@ -92,8 +92,35 @@ pub fn symmetric(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
     Ok(())
 }
 
+/// The diagonal of a matrix whose off-diagonal entries are all zero, else `None`.
+fn diagonal(m: &DMatrix<f64>) -> Option<impl Iterator<Item = f64> + Clone + '_> {
+    let n = m.nrows();
+    for j in 0..n {
+        for i in 0..n {
+            if i != j && m[(i, j)] != 0.0 {
+                return None;
+            }
+        }
+    }
+    Some((0..n).map(move |i| m[(i, i)]))
+}
+
 pub fn positive_definite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
     symmetric(name, m, n)?;
+    // A diagonal matrix: its Cholesky factor is the square root of the diagonal, so the same
+    // test as below without the factorisation.
+    if let Some(d) = diagonal(m) {
+        let scale = d.clone().fold(0.0_f64, |s, v| s.max(v.abs()));
+        let pivots_ok = d.clone().all(|v| {
+            let l = v.sqrt();
+            v > 0.0 && l * l > n as f64 * f64::EPSILON * scale
+        });
+        return if pivots_ok {
+            Ok(())
+        } else {
+            Err(LqgError::NotPositiveDefinite { name })
+        };
+    }
     // Cholesky alone accepts matrices that are singular to working precision: also require
     // every pivot to stand clear of the rounding level.
     let scale = crate::linalg::norm1(m);
@@ -109,6 +136,22 @@ pub fn positive_definite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Resu
 
 pub fn positive_semidefinite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
     symmetric(name, m, n)?;
+    // A diagonal matrix: Cholesky succeeds exactly when every entry is positive, and otherwise
+    // its smallest eigenvalue is its smallest entry.
+    if let Some(d) = diagonal(m) {
+        if d.clone().all(|v| v > 0.0) {
+            return Ok(());
+        }
+        let smallest = d.clone().fold(f64::INFINITY, f64::min);
+        let scale = d.fold(0.0_f64, |s, v| s.max(v.abs()));
+        if smallest < -100.0 * n as f64 * f64::EPSILON * scale {
+            return Err(LqgError::NotPositiveSemidefinite {
+                name,
+                min_eigenvalue: smallest,
+            });
+        }
+        return Ok(());
+    }
     if m.clone().cholesky().is_some() {
         return Ok(());
     }
@@ -131,4 +174,52 @@ pub fn positive_scalar(name: &'static str, value: f64) -> Result<()> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::DMatrix;
+
+    use super::{positive_definite, positive_semidefinite};
+    use crate::error::LqgError;
+
+    /// The diagonal fast paths give what the factorisation and eigenvalue tests give (the
+    /// off-diagonal 1e-300 entries below send the same matrices down the general path).
+    #[test]
+    fn diagonal_fast_paths_agree_with_the_general_tests() {
+        let cases: [&[f64]; 6] = [
+            &[1.0, 2.0, 3.0],
+            &[1.0, 0.0, 3.0],
+            &[1.0, -1e-30, 3.0],
+            &[1.0, -1.0, 3.0],
+            &[1.0, 1e-17, 3.0],
+            &[1e-5, 1e-5, 1e-5],
+        ];
+        for d in cases {
+            let diagonal = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(d));
+            let mut general = diagonal.clone();
+            general[(0, 2)] = 1e-300;
+            general[(2, 0)] = 1e-300;
+            let kind = |r: crate::error::Result<()>| match r {
+                Ok(()) => "ok".to_string(),
+                Err(LqgError::NotPositiveSemidefinite { min_eigenvalue, .. }) => {
+                    format!("psd {min_eigenvalue:e}")
+                }
+                Err(e) => format!("{e}"),
+            };
+            assert_eq!(
+                kind(positive_definite("R", &diagonal, 3)),
+                kind(positive_definite("R", &general, 3)),
+                "{d:?}"
+            );
+            assert_eq!(
+                kind(positive_semidefinite("Q", &diagonal, 3)),
+                kind(positive_semidefinite("Q", &general, 3)),
+                "{d:?}"
+            );
+        }
+        let zero = DMatrix::zeros(3, 3);
+        assert!(positive_semidefinite("Q", &zero, 3).is_ok());
+        assert!(positive_definite("R", &zero, 3).is_err());
+    }
 }

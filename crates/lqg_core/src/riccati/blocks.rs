@@ -63,8 +63,8 @@ pub(crate) fn decoupled(p: &Problem) -> Option<Vec<Block>> {
             }
         }
     }
-    let mut roots: Vec<usize> = Vec::new();
-    let mut blocks: Vec<Block> = Vec::new();
+    let mut roots: Vec<usize> = Vec::with_capacity(n);
+    let mut blocks: Vec<Block> = Vec::with_capacity(n);
     for node in 0..n + m {
         let root = find(&mut parent, node);
         let index = match roots.iter().position(|&r| r == root) {
@@ -72,8 +72,8 @@ pub(crate) fn decoupled(p: &Problem) -> Option<Vec<Block>> {
             None => {
                 roots.push(root);
                 blocks.push(Block {
-                    states: Vec::new(),
-                    inputs: Vec::new(),
+                    states: Vec::with_capacity(n),
+                    inputs: Vec::with_capacity(m),
                 });
                 blocks.len() - 1
             }

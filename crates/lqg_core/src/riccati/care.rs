@@ -25,6 +25,15 @@ pub fn solve_care(
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
     problem.validate(roles)?;
+    solve_validated(problem, roles, options)
+}
+
+/// `solve_care` for a problem whose data already passed `Problem::validate`.
+pub(crate) fn solve_validated(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
     match blocks::decoupled(problem) {
         Some(blocks) => blocks::solve(Time::Continuous, problem, roles, options, &blocks, dense),
         None => match small::solve_whole(Time::Continuous, problem, options) {

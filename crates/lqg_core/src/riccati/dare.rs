@@ -30,6 +30,16 @@ pub fn solve_dare(
     if validate::positive_definite(roles.r, problem.r, problem.r.nrows()).is_err() {
         return solve_with_singular_r(problem, roles, options);
     }
+    solve_validated(problem, roles, options)
+}
+
+/// `solve_dare` for a problem whose data already passed `Problem::validate` (R positive
+/// definite).
+pub(crate) fn solve_validated(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
     match blocks::decoupled(problem) {
         Some(blocks) => blocks::solve(Time::Discrete, problem, roles, options, &blocks, dense),
         None => match small::solve_whole(Time::Discrete, problem, options) {

@@ -16,7 +16,9 @@ mod dare;
 mod small;
 
 pub use care::solve_care;
+pub(crate) use care::solve_validated as solve_care_validated;
 pub use dare::solve_dare;
+pub(crate) use dare::solve_validated as solve_dare_validated;
 
 use nalgebra::{Complex, DMatrix, DVector};
 

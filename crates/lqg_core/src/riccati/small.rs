@@ -324,23 +324,94 @@ fn balance<const N: usize>(a: &M<N, N>, g: &M<N, N>, q: &M<N, N>) -> [f64; N] {
     d
 }
 
-/// `linalg::inverse_and_log_det` on a stack matrix.
-fn inverse_and_log_det<const S: usize>(m: &M<S, S>) -> Option<(M<S, S>, f64)>
-where
-    Const<S>: DimMin<Const<S>, Output = Const<S>>,
-{
-    let lu = m.lu();
-    let u = lu.u();
-    let largest = (0..S).map(|i| u[(i, i)].abs()).fold(0.0, f64::max);
-    let mut log_det = 0.0;
-    for i in 0..S {
-        let d = u[(i, i)].abs();
-        if d <= largest * f64::EPSILON * S as f64 || !d.is_finite() {
-            return None;
+/// LU factorisation with partial pivoting of a stack matrix, the same arithmetic as nalgebra's
+/// `LU` (first largest pivot, multipliers by the reciprocal pivot, the same substitutions), in
+/// straight loops over the fixed size; `None` on an exactly zero pivot (where nalgebra's solves
+/// fail).
+struct SmallLu<const S: usize> {
+    /// Row-major packed factors (unit lower L below the diagonal, U on and above it).
+    lu: [[f64; S]; S],
+    swaps: [usize; S],
+}
+
+impl<const S: usize> SmallLu<S> {
+    fn new(m: M<S, S>) -> Option<Self> {
+        let mut a = [[0.0; S]; S];
+        for (r, row) in a.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = m[(r, c)];
+            }
         }
-        log_det += d.ln();
+        let mut swaps = [0; S];
+        for i in 0..S {
+            let mut piv = i;
+            let mut best = a[i][i].abs();
+            for (r, row) in a.iter().enumerate().skip(i + 1) {
+                let v = row[i].abs();
+                if v > best {
+                    best = v;
+                    piv = r;
+                }
+            }
+            swaps[i] = piv;
+            let diag = a[piv][i];
+            if diag == 0.0 {
+                return None;
+            }
+            a.swap(i, piv);
+            let inv_diag = 1.0 / diag;
+            let pivot_row = a[i];
+            for row in a.iter_mut().skip(i + 1) {
+                let l = row[i] * inv_diag;
+                row[i] = l;
+                for c in i + 1..S {
+                    row[c] += -pivot_row[c] * l;
+                }
+            }
+        }
+        Some(SmallLu { lu: a, swaps })
     }
-    let inverse = lu.try_inverse()?;
+
+    fn pivot(&self, i: usize) -> f64 {
+        self.lu[i][i]
+    }
+
+    fn solve<const C: usize>(&self, b: &M<S, C>) -> M<S, C> {
+        let mut out = M::<S, C>::zeros();
+        for k in 0..C {
+            let mut x = [0.0; S];
+            for (i, v) in x.iter_mut().enumerate() {
+                *v = b[(i, k)];
+            }
+            for (i, &piv) in self.swaps.iter().enumerate() {
+                x.swap(i, piv);
+            }
+            for i in 0..S {
+                let coeff = x[i];
+                for (xr, row) in x[i + 1..].iter_mut().zip(&self.lu[i + 1..]) {
+                    *xr += -coeff * row[i];
+                }
+            }
+            for i in (0..S).rev() {
+                let coeff = x[i] / self.lu[i][i];
+                x[i] = coeff;
+                for (xr, row) in x[..i].iter_mut().zip(&self.lu[..i]) {
+                    *xr += -coeff * row[i];
+                }
+            }
+            for (i, v) in x.iter().enumerate() {
+                out[(i, k)] = *v;
+            }
+        }
+        out
+    }
+}
+
+/// `linalg::inverse_and_log_det` on a stack matrix.
+fn inverse_and_log_det<const S: usize>(m: &M<S, S>) -> Option<(M<S, S>, f64)> {
+    let lu = SmallLu::new(*m)?;
+    let log_det = crate::linalg::pivot_log_det(S, |i| lu.pivot(i))?;
+    let inverse = lu.solve(&M::<S, S>::identity());
     inverse
         .iter()
         .all(|v| v.is_finite())
@@ -444,7 +515,7 @@ where
     });
     let sign = if stein { 1.0 } else { -1.0 };
     let rhs = nalgebra::SVector::<f64, NN>::from_iterator(c.iter().map(|v| sign * v));
-    let delta = kron.lu().solve(&rhs)?;
+    let delta = SmallLu::new(kron)?.solve(&rhs);
     if !delta.iter().all(|v| v.is_finite()) {
         return None;
     }
@@ -496,10 +567,8 @@ where
     let identity = M::<N, N>::identity();
     let (mut a, mut g, mut h) = (s.a, s.g, s.q);
     for iteration in 1..=MAX_DOUBLING_STEPS {
-        let lu = (identity + g * h).lu();
-        let (Some(wa), Some(wg)) = (lu.solve(&a), lu.solve(&g)) else {
-            return None;
-        };
+        let lu = SmallLu::new(identity + g * h)?;
+        let (wa, wg) = (lu.solve(&a), lu.solve(&g));
         let mut h_next = h + a.transpose() * h * wa;
         let mut g_next = g + a * wg * a.transpose();
         symmetrize(&mut h_next);
