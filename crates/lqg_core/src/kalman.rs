@@ -208,9 +208,10 @@ impl<const N: usize, const M: usize, const P: usize> FixedKalmanFilter<N, M, P> 
     /// Joseph's form `P <- (I - K C) P (I - K C)' + K V K'`, evaluated without forming `I - K C`:
     /// `M = (I - K C) P = P - K (P C')'` and `M (I - K C)' = M - (M C') K'` with
     /// `M C' = P C' - K (C P C')'` (products with a 3-wide inner or outer dimension only); one
-    /// triangle of the result is computed and mirrored, so P stays exactly symmetric. The gain `K = P C' S^-1` uses the inverse of
-    /// the small innovation covariance `S = C P C' + V` (closed form for up to three outputs,
-    /// a Cholesky factorisation beyond); an error in K only enters Joseph's form to second order.
+    /// triangle of the result is computed and mirrored, so P stays exactly symmetric. The gain
+    /// `K = P C' S^-1` uses the inverse of the small innovation covariance `S = C P C' + V`
+    /// (closed form for up to three outputs, a Cholesky factorisation beyond); an error in K
+    /// only enters Joseph's form to second order.
     #[inline]
     pub fn update(&mut self, y: &SVector<f64, P>) -> bool {
         let pct = self.p * self.c.transpose();

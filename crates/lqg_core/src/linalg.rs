@@ -34,12 +34,13 @@ pub fn smallest_symmetric_eigenvalue(m: &DMatrix<f64>) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Inverse and log |det| of a square matrix, or `None` when it is singular to working precision.
-pub fn inverse_and_log_det(m: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64)> {
+/// Inverse and log |det| of a square matrix, or `None` when it is singular to working precision;
+/// the logarithm is only computed when `with_log` (else 0 is returned in its place).
+pub fn inverse_and_log_det(m: &DMatrix<f64>, with_log: bool) -> Option<(DMatrix<f64>, f64)> {
     let lu = m.clone().lu();
     // The pivots, read in the packed factorisation (no copy of U).
     let packed = lu.lu_internal();
-    let log_det = pivot_log_det(packed.nrows(), |i| packed[(i, i)])?;
+    let log_det = pivot_log_det(packed.nrows(), |i| packed[(i, i)], with_log)?;
     let inverse = lu.try_inverse()?;
     inverse
         .iter()
@@ -47,9 +48,9 @@ pub fn inverse_and_log_det(m: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64)> {
         .then_some((inverse, log_det))
 }
 
-/// log |det| from the n pivots of an LU factorisation, or `None` if a pivot is not finite or
-/// is below `n eps` times the largest (singular to working precision).
-pub fn pivot_log_det(n: usize, pivot: impl Fn(usize) -> f64) -> Option<f64> {
+/// log |det| from the n pivots of an LU factorisation (0 unless `with_log`), or `None` if a
+/// pivot is not finite or is below `n eps` times the largest (singular to working precision).
+pub fn pivot_log_det(n: usize, pivot: impl Fn(usize) -> f64, with_log: bool) -> Option<f64> {
     let largest = (0..n).map(|i| pivot(i).abs()).fold(0.0, f64::max);
     let floor = largest * f64::EPSILON * n as f64;
     for i in 0..n {
@@ -57,6 +58,9 @@ pub fn pivot_log_det(n: usize, pivot: impl Fn(usize) -> f64) -> Option<f64> {
         if d <= floor || !d.is_finite() {
             return None;
         }
+    }
+    if !with_log {
+        return Some(0.0);
     }
     // The sum of the logarithms, as before: the sign iteration's scaling is sensitive to its
     // last bits on ill-conditioned problems (CAREX 14 loses four digits with ln of the product).
@@ -80,7 +84,7 @@ pub fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), NotConverg
     let mut scaling = true;
     let mut previous_change = f64::INFINITY;
     for iteration in 1..=MAX_SIGN_ITERATIONS {
-        let Some((inverse, log_det)) = inverse_and_log_det(&z) else {
+        let Some((inverse, log_det)) = inverse_and_log_det(&z, scaling) else {
             return Err(NotConverged {
                 iterations: iteration,
             });
@@ -118,7 +122,7 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotC
     let mut scaling = true;
     let mut previous_change = f64::INFINITY;
     for iteration in 1..=MAX_SIGN_ITERATIONS {
-        let Some((inverse, log_det)) = inverse_and_log_det(&fk) else {
+        let Some((inverse, log_det)) = inverse_and_log_det(&fk, scaling) else {
             return Err(NotConverged {
                 iterations: iteration,
             });

@@ -178,7 +178,7 @@ impl Standard {
     pub fn new(p: &Problem, roles: &Roles) -> Result<Self> {
         let e_inverse = match p.e {
             Some(e) => Some(
-                linalg::inverse_and_log_det(e)
+                linalg::inverse_and_log_det(e, false)
                     .ok_or(LqgError::Singular { name: roles.e })?
                     .0,
             ),
@@ -490,7 +490,7 @@ pub(crate) fn diagnose(
             }
         }
         Time::Discrete => {
-            if let Some((ai, _)) = linalg::inverse_and_log_det(&std.a) {
+            if let Some((ai, _)) = linalg::inverse_and_log_det(&std.a, false) {
                 let ait = ai.transpose();
                 let mut s = DMatrix::zeros(2 * n, 2 * n);
                 s.view_mut((0, 0), (n, n))

@@ -291,6 +291,7 @@ fn norm1<const R: usize, const C: usize>(m: &M<R, C>) -> f64 {
 
 /// `balance` in `mod.rs`, on stack matrices.
 fn balance<const N: usize>(a: &M<N, N>, g: &M<N, N>, q: &M<N, N>) -> [f64; N] {
+    let (a, g, q) = (a.abs(), g.abs(), q.abs());
     let mut d = [1.0; N];
     for _sweep in 0..40 {
         let mut changed = false;
@@ -298,12 +299,12 @@ fn balance<const N: usize>(a: &M<N, N>, g: &M<N, N>, q: &M<N, N>) -> [f64; N] {
             let (mut up, mut down) = (0.0, 0.0);
             for k in 0..N {
                 if k != i {
-                    up += a[(k, i)].abs() * d[i] / d[k] + q[(i, k)].abs() * d[i] * d[k];
-                    down += a[(i, k)].abs() * d[k] / d[i] + g[(i, k)].abs() / (d[i] * d[k]);
+                    up += a[(k, i)] * d[i] / d[k] + q[(i, k)] * d[i] * d[k];
+                    down += a[(i, k)] * d[k] / d[i] + g[(i, k)] / (d[i] * d[k]);
                 }
             }
-            let up2 = q[(i, i)].abs() * d[i] * d[i];
-            let down2 = g[(i, i)].abs() / (d[i] * d[i]);
+            let up2 = q[(i, i)] * d[i] * d[i];
+            let down2 = g[(i, i)] / (d[i] * d[i]);
             let (grow, shrink) = (up + up2, down + down2);
             if grow == 0.0 || shrink == 0.0 || !(grow.is_finite() && shrink.is_finite()) {
                 continue;
@@ -408,9 +409,9 @@ impl<const S: usize> SmallLu<S> {
 }
 
 /// `linalg::inverse_and_log_det` on a stack matrix.
-fn inverse_and_log_det<const S: usize>(m: &M<S, S>) -> Option<(M<S, S>, f64)> {
+fn inverse_and_log_det<const S: usize>(m: &M<S, S>, with_log: bool) -> Option<(M<S, S>, f64)> {
     let lu = SmallLu::new(*m)?;
-    let log_det = crate::linalg::pivot_log_det(S, |i| lu.pivot(i))?;
+    let log_det = crate::linalg::pivot_log_det(S, |i| lu.pivot(i), with_log)?;
     let inverse = lu.solve(&M::<S, S>::identity());
     inverse
         .iter()
@@ -437,7 +438,7 @@ where
     let mut previous_change = f64::INFINITY;
     let mut converged = None;
     for iteration in 1..=MAX_SIGN_ITERATIONS {
-        let (inverse, log_det) = inverse_and_log_det(&z)?;
+        let (inverse, log_det) = inverse_and_log_det(&z, scaling)?;
         let c = if scaling {
             (-log_det / size_h).exp()
         } else {
