@@ -4,8 +4,9 @@
 //! `lqr`), interleaved in one run, to separate the solver's time from the Python binding's.
 //! Also the dense 6 x 6 path: the paper's model with a 1e-6 coupling between the joints, which
 //! keeps the block splitter from decoupling it. (The model under an orthogonal change of
-//! coordinates would be the natural dense case, but the dense CARE path currently fails on it:
-//! this bench reports that instead of timing it.)
+//! coordinates, the natural dense case, is badly conditioned after balancing: the bench prints
+//! its accuracy instead of timing it.) The paper's blocks and the 1 x 1 case run on the
+//! fixed-size path (`riccati/small.rs`).
 
 mod common;
 
