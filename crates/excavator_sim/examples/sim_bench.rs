@@ -1,17 +1,19 @@
 //! Benchmark of the simulator in Rust (no Python): one physics step of the full active plant (arm + servo
-//! hydraulics + soil + noise) at the levelling start pose, tooth tip 0.1 m in the soil, for both arm backends, and a
-//! 10 s closed-loop levelling run (discrete LQG at 1 kHz, PID at 1 kHz) for both backends. The things compared are
-//! timed interleaved (round-robin, order rotated each round) and reduced to medians over rounds, because the
-//! machine is shared. `benchmarks/sim.py` runs the same cases from Python and against MuJoCo.
+//! hydraulics + soil + noise) at the levelling start pose, tooth tip 0.1 m in the soil and held there (the cut is
+//! made in the first step, so the soil force is then zero), and while cutting (levelling 4-5 s under feedforward, soil
+//! force on), for both arm backends, and a 10 s closed-loop levelling run (discrete LQG at 1 kHz, PID at 1 kHz) for
+//! both backends. The things compared are timed interleaved (round-robin, order rotated each round) and reduced to
+//! medians over rounds, because the machine is shared. `benchmarks/sim.py` runs the same cases from Python and
+//! against MuJoCo.
 //!
 //! Run with `cargo run --release -p excavator_sim --example sim_bench` (`-- --quick` for a smoke run,
-//! `-- --only step rapier 100000` to run one case once, e.g. under callgrind).
+//! `-- --only step rapier 100000` or `-- --only cut rapier` to run one case once, e.g. under callgrind).
 
 use std::time::Instant;
 
 use excavator_sim::config::{ArmBackend, Config};
 use excavator_sim::controller::{ControllerSpec, Reference};
-use excavator_sim::runner::{run, RunOptions};
+use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
 use excavator_sim::Plant;
 
 fn median(v: &mut [f64]) -> f64 {
@@ -57,6 +59,37 @@ fn time_steps(plant: &mut Plant, q0: &[f64; 3], n: usize) -> excavator_sim::Resu
     Ok(t0.elapsed().as_secs_f64() / n as f64)
 }
 
+/// The levelling reference from 4 s to 5 s (mid-pass: the tip moves at about 0.3 m/s through virgin soil 0.1 m
+/// below the ground, so the soil force is fully on at every step).
+fn cutting_window(cfg: &Config) -> excavator_sim::Result<Reference> {
+    let full = Reference::levelling(cfg, 1e-3)?;
+    let keep: Vec<usize> = (0..full.t.len())
+        .filter(|&k| full.t[k] >= 4.0 - 1e-9 && full.t[k] <= 5.0 + 1e-9)
+        .collect();
+    Reference::new(
+        keep.iter().map(|&k| full.t[k]).collect(),
+        keep.iter().map(|&k| full.q[k]).collect(),
+        keep.iter().map(|&k| full.qd[k]).collect(),
+        keep.iter().map(|&k| full.qdd[k]).collect(),
+    )
+}
+
+/// Seconds per physics step while cutting, and the mean soil force x (N): feedforward (reference angles) at
+/// 1 kHz over the 1 s window, through the runner (plant construction and the per-sample recording included).
+fn time_cutting(cfg: &Config, window: &Reference) -> excavator_sim::Result<(f64, f64)> {
+    let mut ctl = ControllerSpec::Feedforward {
+        period: 1e-3,
+        models: None,
+    }
+    .build(cfg)?;
+    let t0 = Instant::now();
+    let r = run(cfg, window, ctl.as_mut(), &RunOptions::default())?;
+    let s = t0.elapsed().as_secs_f64();
+    let steps = (r.len() - 1) * r.substeps;
+    let mean_fx = r.soil_force.iter().map(|f| f[0]).sum::<f64>() / r.len() as f64;
+    Ok((s / steps as f64, mean_fx))
+}
+
 fn time_run(
     cfg: &Config,
     reference: &Reference,
@@ -79,7 +112,8 @@ fn main() -> excavator_sim::Result<()> {
     ];
 
     if let Some(i) = args.iter().position(|a| a == "--only") {
-        // One case, once: `--only step rapier|analytic N` or `--only run rapier|analytic lqg|pid`.
+        // One case, once: `--only step rapier|analytic N`, `--only cut rapier|analytic`,
+        // `--only run rapier|analytic lqg|pid` or `--only batch rapier|analytic THREADS RUNS DURATION`.
         let what = args.get(i + 1).map(String::as_str).unwrap_or("step");
         let b = args.get(i + 2).map(String::as_str).unwrap_or("rapier");
         let backend = if b == "analytic" {
@@ -88,7 +122,47 @@ fn main() -> excavator_sim::Result<()> {
             ArmBackend::Rapier
         };
         let cfg = config(backend)?;
-        if what == "step" {
+        if what == "batch" {
+            // `--only batch rapier|analytic THREADS RUNS DURATION`: run_batch on a pool of THREADS threads, discrete
+            // LQG, the first DURATION s of the levelling pass; the batch's time in Rust (no conversion to Python).
+            let threads: usize = args.get(i + 3).and_then(|s| s.parse().ok()).unwrap_or(1);
+            let runs: u64 = args.get(i + 4).and_then(|s| s.parse().ok()).unwrap_or(1000);
+            let duration: f64 = args.get(i + 5).and_then(|s| s.parse().ok()).unwrap_or(1.0);
+            let full = Reference::levelling(&cfg, 1e-3)?;
+            let keep: Vec<usize> = (0..full.t.len())
+                .filter(|&k| full.t[k] <= duration + 1e-9)
+                .collect();
+            let window = Reference::new(
+                keep.iter().map(|&k| full.t[k]).collect(),
+                keep.iter().map(|&k| full.q[k]).collect(),
+                keep.iter().map(|&k| full.qd[k]).collect(),
+                keep.iter().map(|&k| full.qdd[k]).collect(),
+            )?;
+            let spec = ControllerSpec::PaperLqg {
+                discrete: true,
+                period: 1e-3,
+            };
+            let seeds: Vec<u64> = (0..runs).collect();
+            let t0 = Instant::now();
+            let out = run_batch_with_threads(
+                &cfg,
+                &window,
+                &spec,
+                &seeds,
+                &RunOptions::default(),
+                threads,
+            )?;
+            let s = t0.elapsed().as_secs_f64();
+            assert!(out.iter().all(|r| r.is_ok()));
+            println!("batch {b}: {s:.3} s for {runs} runs of {duration} s on {threads} thread(s)");
+        } else if what == "cut" {
+            let window = cutting_window(&cfg)?;
+            let (s, fx) = time_cutting(&cfg, &window)?;
+            println!(
+                "cut {b}: {:.3} us per step, mean soil force x {fx:.0} N",
+                s * 1e6
+            );
+        } else if what == "step" {
             let n: usize = args
                 .get(i + 3)
                 .and_then(|s| s.parse().ok())
@@ -152,6 +226,35 @@ fn main() -> excavator_sim::Result<()> {
         );
     }
     println!("  rapier / analytic = {:.2}x", med[0] / med[1]);
+
+    // 1b. The same while cutting (soil force on at every step), both backends interleaved.
+    let mut cut = Vec::new();
+    for (name, b) in backends {
+        let cfg = config(b)?;
+        let window = cutting_window(&cfg)?;
+        time_cutting(&cfg, &window)?; // warm-up
+        cut.push((name, cfg, window, Vec::new(), 0.0));
+    }
+    for r in 0..rounds {
+        let k = cut.len();
+        for j in 0..k {
+            let (_, cfg, window, times, fx) = &mut cut[(r + j) % k];
+            let (s, f) = time_cutting(cfg, window)?;
+            times.push(s);
+            *fx = f;
+        }
+    }
+    println!("\none physics step while cutting (levelling 4-5 s, feedforward at 1 kHz, {rounds} rounds, median [IQR]):");
+    for (name, _, _, times, fx) in cut.iter_mut() {
+        let (a, b) = quartiles(times);
+        println!(
+            "  {name:9} {:.3} us  [{:.3}, {:.3}]  (mean soil force x {:.0} N)",
+            median(times) * 1e6,
+            a * 1e6,
+            b * 1e6,
+            fx
+        );
+    }
 
     // 2. A 10 s levelling run, discrete LQG and PID at 1 kHz, physics dt 1e-4, both backends interleaved.
     let mut cases = Vec::new();

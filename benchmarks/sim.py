@@ -1,0 +1,606 @@
+"""The simulator against MuJoCo, closed-loop run time, and batch scaling (issue 3's targets).
+
+Run from the repository root (``python benchmarks/sim.py --help``)::
+
+    cargo build --release -p excavator_sim --example sim_bench   # optional: in-Rust step times
+    python benchmarks/sim.py --rust-bin target/release/examples/sim_bench
+    python benchmarks/sim.py --quick                             # a smoke run (about a minute)
+
+What it measures (the machine is shared: everything compared is timed in ONE run, interleaved
+round-robin with the order rotated each round, reduced to medians over rounds and quoted as
+ratios from the same run):
+
+1. ``step``: one physics step of the full active plant -- multibody arm, servo hydraulics, soil
+   (paper model) and noise -- at the levelling start pose, the tooth tip 0.1 m below the ground,
+   for both arm backends (``rapier``, the default, and ``analytic``), as ``Simulator.step(n=N)``
+   (one FFI call for N steps, so nearly the Rust time) and, with ``--rust-bin``, inside Rust
+   (``examples/sim_bench.rs --only step``, a subprocess per round that times its own loop).
+   Against it: MuJoCo stepping the same arm loaded from ``Simulator.to_urdf()`` at the same dt
+   (1e-4 s), with one position actuator per joint added through ``MjSpec`` (kp = M_ii omega_n^2,
+   kv = 2 zeta omega_n M_ii from the preset's servo and the joint-space mass matrix at the start
+   pose, so it holds the pose like our servo does), from its C rollout (``mujoco.rollout``,
+   one thread) and from a Python loop of ``mj_step``. MuJoCo has no hydraulics and no soil:
+   it steps the arm and three PD actuators only. Held at the start pose, our soil model makes
+   its cut in the first step and the force is zero afterwards (the code still runs every
+   step), so the step is also timed while cutting: the levelling pass from 4 s to 5 s under
+   feedforward at 1 kHz (one ``sim.run`` call, 10000 steps, soil force on throughout).
+2. ``levelling``: the 10 s levelling pass in closed loop (``excavator.sim.run``, one seed,
+   ``RAYON_NUM_THREADS=1``), paper preset, physics dt 1e-4 s, with the discrete LQG at 1 kHz
+   (``study.design(cfg, None, rate=1000).discrete``) and the default PID at 1 kHz, both backends;
+   and, for information, the paper's continuous LQG at dt = 1e-5 s with the controller at every
+   physics step, as ``study.levelling_study`` runs it.
+3. ``batch``: 1000 seeded closed-loop runs (discrete LQG, first ``--batch-duration`` s of the
+   levelling pass, each backend) in fresh subprocesses with ``RAYON_NUM_THREADS=1`` and ``=2``,
+   back to back, repeated; speed-up = time(1) / time(2) per repeat (best and median). The time is
+   that of the ``sim.run`` call inside the worker (the runs plus the conversion of the results to
+   numpy arrays), and the subprocess wall and CPU times are recorded too. With ``--rust-bin``,
+   each repeat also runs the same batch in Rust (``sim_bench --only batch``: ``run_batch`` on a
+   pool of 1 / 2 threads, no Python), which separates the runner's scaling from the machine's.
+
+Writes a markdown summary to stdout and JSON to ``benchmarks/results/sim.json``.
+"""
+
+from __future__ import annotations
+
+import os
+
+# The closed-loop runs use rayon's global pool: its size is read once, when it is first used.
+# Parts 1 and 2 are one-core measurements; part 3 sets the variable per subprocess.
+os.environ.setdefault("RAYON_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import gc  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import resource  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from excavator import _core, config, sim, study, trajectory  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+BACKENDS = ("rapier", "analytic")
+
+
+def cfg_for(backend: str, dt: float | None = None):
+    overrides: dict = {"simulation": {"backend": backend}}
+    if dt is not None:
+        overrides["simulation"]["dt"] = dt
+    return config.load("paper").replace(overrides)
+
+
+def stats(samples: list[float]) -> dict:
+    s = sorted(samples)
+    q = statistics.quantiles(s, n=4) if len(s) >= 2 else [s[0]] * 3
+    return {
+        "median_s": statistics.median(s),
+        "q1_s": q[0],
+        "q3_s": q[2],
+        "min_s": s[0],
+        "max_s": s[-1],
+        "n": len(s),
+    }
+
+
+def round_robin(cases: dict, rounds: int) -> dict[str, dict]:
+    """Each case is a callable returning the seconds per unit it measured itself; round-robin,
+    the order rotated every round; one warm-up call each first."""
+    names = list(cases)
+    for k in names:
+        cases[k]()
+    samples: dict[str, list[float]] = {k: [] for k in names}
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for r in range(rounds):
+            shift = r % len(names)
+            for k in names[shift:] + names[:shift]:
+                samples[k].append(cases[k]())
+                gc.collect()
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return {k: stats(v) for k, v in samples.items()}
+
+
+# --- 1. one physics step ----------------------------------------------------------------------
+
+
+def mujoco_model(plant: sim.Simulator):
+    """The simulator's URDF in MuJoCo at the same dt, with a position actuator per joint."""
+    import mujoco
+
+    spec = mujoco.MjSpec.from_string(plant.to_urdf())
+    spec.option.timestep = plant.dt
+    q0 = np.asarray(plant.q)
+    probe = spec.copy().compile()
+    d = mujoco.MjData(probe)
+    d.qpos[:] = q0
+    mujoco.mj_forward(probe, d)
+    full = np.zeros((probe.nv, probe.nv))
+    mujoco.mj_fullM(probe, d, full)
+    servo = plant.config["hydraulics"]["servo"]
+    joints = [j.name for j in spec.joints]
+    for i, name in enumerate(joints):
+        w, z, m = servo["omega_n"][i], servo["zeta"][i], full[i, i]
+        act = spec.add_actuator()
+        act.name = f"servo_{name}"
+        act.target = name
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        act.set_to_position(kp=m * w * w, kv=2.0 * z * w * m)
+    model = spec.compile()
+    return model, q0, joints
+
+
+def levelling_window(cfg, t0: float, t1: float) -> trajectory.Trajectory:
+    """The levelling reference (1 kHz samples) restricted to t0 <= t <= t1."""
+    full = trajectory.levelling(cfg, dt=1e-3)
+    keep = (full.t >= t0 - 1e-9) & (full.t <= t1 + 1e-9)
+    return trajectory.Trajectory(
+        t=full.t[keep], q=full.q[keep], qd=full.qd[keep], qdd=full.qdd[keep], tip=full.tip[keep]
+    )
+
+
+def part_step(args, report):
+    import mujoco
+    from mujoco import rollout
+
+    n = args.steps
+    plants = {b: sim.Simulator(cfg_for(b), seed=0) for b in BACKENDS}
+    q0 = {b: np.asarray(p.q).copy() for b, p in plants.items()}
+    info = {}
+    for b, p in plants.items():
+        tip = p.tip()
+        info[b] = {
+            "q0": q0[b].tolist(),
+            "tip": tip.tolist(),
+            "ground_z": p.config["soil"]["terrain"]["ground_z"],
+        }
+
+    model, mq0, joints = mujoco_model(plants["rapier"])
+    data = mujoco.MjData(model)
+    data.qpos[:] = mq0
+    data.ctrl[:] = mq0
+    mujoco.mj_forward(model, data)
+    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(model, spec_state))
+    mujoco.mj_getState(model, data, state0, spec_state)
+    control = np.tile(mq0, (1, n, 1))
+    out_state = np.empty((1, n, state0.size))
+    rdata = mujoco.MjData(model)
+
+    def ours(b):
+        p, q = plants[b], q0[b]
+
+        def f():
+            p.reset(q)
+            t0 = time.perf_counter()
+            p.step(n=n)
+            return (time.perf_counter() - t0) / n
+
+        return f
+
+    def mj_rollout():
+        t0 = time.perf_counter()
+        rollout.rollout(model, rdata, state0[None], control, nstep=n, state=out_state)
+        return (time.perf_counter() - t0) / n
+
+    def mj_loop():
+        mujoco.mj_setState(model, data, state0, spec_state)
+        data.ctrl[:] = mq0
+        step, m, d = mujoco.mj_step, model, data
+        t0 = time.perf_counter()
+        for _ in range(n):
+            step(m, d)
+        return (time.perf_counter() - t0) / n
+
+    def cutting(b):
+        # Mid-pass (levelling 4-5 s) under feedforward at 1 kHz: the tip moves through virgin soil,
+        # so the soil force is on at every step. One sim.run call: 10000 physics steps in Rust
+        # (plant construction and the per-sample recording included, under 1 % of the time).
+        cfg = cfg_for(b)
+        window = levelling_window(cfg, 4.0, 5.0)
+        spec = sim.feedforward(period=1e-3)
+        steps = (len(window.t) - 1) * int(round(1e-3 / plants[b].dt))
+
+        def f():
+            t0 = time.perf_counter()
+            r = sim.run(cfg, window, spec, seeds=[0])[0]
+            s = time.perf_counter() - t0
+            cut_force[b] = float(np.mean(r.soil_force[:, 0]))
+            return s / steps
+
+        return f
+
+    cut_force: dict[str, float] = {}
+    cases = {
+        "excavator rapier, Simulator.step(n)": ours("rapier"),
+        "excavator analytic, Simulator.step(n)": ours("analytic"),
+        "MuJoCo rollout (C)": mj_rollout,
+        "MuJoCo mj_step, Python loop": mj_loop,
+        "excavator rapier, cutting (sim.run feedforward)": cutting("rapier"),
+        "excavator analytic, cutting (sim.run feedforward)": cutting("analytic"),
+    }
+    if args.rust_bin:
+
+        def rust(b):
+            def f():
+                out = subprocess.run(
+                    [args.rust_bin, "--only", "step", b, str(args.rust_steps)],
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                ).stdout
+                return float(out.split(":")[1].split("us")[0]) * 1e-6
+
+            return f
+
+        cases["excavator rapier, in Rust"] = rust("rapier")
+        cases["excavator analytic, in Rust"] = rust("analytic")
+
+        def rust_cut(b):
+            def f():
+                out = subprocess.run(
+                    [args.rust_bin, "--only", "cut", b], capture_output=True, text=True, check=True
+                ).stdout
+                return float(out.split(":")[1].split("us")[0]) * 1e-6
+
+            return f
+
+        cases["excavator rapier, cutting, in Rust"] = rust_cut("rapier")
+        cases["excavator analytic, cutting, in Rust"] = rust_cut("analytic")
+
+    res = round_robin(cases, args.rounds)
+    # Sanity: after n steps the MuJoCo arm still holds the pose (its actuators work).
+    final = out_state[0, -1, 1 : 1 + model.nq]
+    plants["rapier"].reset(q0["rapier"])
+    plants["rapier"].step(n=n)
+    mj = res["MuJoCo rollout (C)"]["median_s"]
+    for v in res.values():
+        v["ratio_to_mujoco_rollout"] = v["median_s"] / mj
+        v["ratio_to_mujoco_loop"] = v["median_s"] / res["MuJoCo mj_step, Python loop"]["median_s"]
+    report["step"] = {
+        "steps_per_sample": n,
+        "rounds": args.rounds,
+        "dt": plants["rapier"].dt,
+        "start_pose": info,
+        "soil_force_after_n_steps_N": plants["rapier"].soil_force().tolist(),
+        "cutting_mean_soil_force_x_N": cut_force,
+        "mujoco": {
+            "nq": model.nq,
+            "nu": model.nu,
+            "integrator": int(model.opt.integrator),
+            "kp": model.actuator_gainprm[:, 0].tolist(),
+            "kv": (-model.actuator_biasprm[:, 2]).tolist(),
+            "q_after_n_steps": final.tolist(),
+            "ours_q_after_n_steps": np.asarray(plants["rapier"].q).tolist(),
+            "joints": joints,
+        },
+        "results": res,
+    }
+    print(
+        f"\n## 1. One physics step (dt = {plants['rapier'].dt} s, {n} steps per sample,"
+        f" {args.rounds} rounds)\n"
+    )
+    print(
+        "| what | time per step (median) | IQR | ratio to MuJoCo rollout | ratio to MuJoCo Python"
+        " loop |"
+    )
+    print("|---|---|---|---|---|")
+    for k, v in res.items():
+        print(
+            f"| {k} | {v['median_s'] * 1e6:.3f} us | {v['q1_s'] * 1e6:.3f}-{v['q3_s'] * 1e6:.3f} "
+            f"| {v['ratio_to_mujoco_rollout']:.2f}x | {v['ratio_to_mujoco_loop']:.2f}x |"
+        )
+    print(
+        f"\nMean soil force x while cutting: {cut_force} N (held at the start pose:"
+        f" {plants['rapier'].soil_force().tolist()} N after {n} steps)"
+    )
+    print(
+        f"\nMuJoCo q after {n} steps {np.round(final, 4)}, ours {np.round(plants['rapier'].q, 4)}"
+        f" (start {np.round(mq0, 4)})"
+    )
+
+
+# --- 2. the 10 s levelling pass ---------------------------------------------------------------
+
+
+def part_levelling(args, report):
+    ref = {b: trajectory.levelling(cfg_for(b), dt=1e-3) for b in BACKENDS}
+    des = study.design(config.load("paper"), None, rate=1000)
+    d = des.discrete
+    lqg_d = sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=1e-3)
+    pid = sim.pid(period=1e-3)
+    duration = float(ref["rapier"].t[-1] - ref["rapier"].t[0])
+
+    def case(b, spec, cfg=None, reference=None):
+        cfg = cfg or cfg_for(b)
+        reference = reference or ref[b]
+
+        def f():
+            t0 = time.perf_counter()
+            r = sim.run(cfg, reference, spec, seeds=[0])[0]
+            s = time.perf_counter() - t0
+            assert len(r.t) > 0
+            return s
+
+        return f
+
+    cases = {}
+    for b in BACKENDS:
+        cases[f"{b}, discrete LQG 1 kHz"] = case(b, lqg_d)
+        cases[f"{b}, PID 1 kHz"] = case(b, pid)
+    res = round_robin(cases, args.run_rounds)
+    print(
+        f"\n## 2. {duration:.0f} s levelling run, closed loop, one thread"
+        f" (RAYON_NUM_THREADS={os.environ['RAYON_NUM_THREADS']}), {args.run_rounds} rounds\n"
+    )
+    print("| run | wall time (median) | IQR | x real time | us per physics step |")
+    print("|---|---|---|---|---|")
+    for k, v in res.items():
+        v["x_real_time"] = duration / v["median_s"]
+        v["us_per_physics_step"] = v["median_s"] / (duration / 1e-4) * 1e6
+        print(
+            f"| {k}, dt 1e-4 | {v['median_s']:.3f} s | {v['q1_s']:.3f}-{v['q3_s']:.3f} "
+            f"| {v['x_real_time']:.0f}x | {v['us_per_physics_step']:.2f} |"
+        )
+    cont = {}
+    if args.continuous_rounds > 0:
+        lqg_c = sim.continuous_lqg(des.A, des.B, des.C, des.K, des.L, period=1e-5)
+        cc = {}
+        for b in BACKENDS:
+            fine = cfg_for(b, dt=1e-5)
+            fine_ref = trajectory.levelling(fine, dt=1e-4)
+            cc[f"{b}, continuous LQG at every step, dt 1e-5"] = case(b, lqg_c, fine, fine_ref)
+        cont = round_robin(cc, args.continuous_rounds)
+        for k, v in cont.items():
+            v["x_real_time"] = duration / v["median_s"]
+            v["us_per_physics_step"] = v["median_s"] / (duration / 1e-5) * 1e6
+            print(
+                f"| {k} | {v['median_s']:.3f} s | {v['q1_s']:.3f}-{v['q3_s']:.3f} "
+                f"| {v['x_real_time']:.0f}x | {v['us_per_physics_step']:.2f} |"
+            )
+    report["levelling"] = {
+        "duration_s": duration,
+        "rounds": args.run_rounds,
+        "continuous_rounds": args.continuous_rounds,
+        "RAYON_NUM_THREADS": os.environ["RAYON_NUM_THREADS"],
+        "results": res,
+        "continuous": cont,
+    }
+
+
+# --- 3. batch scaling -------------------------------------------------------------------------
+
+
+def batch_worker(args):
+    """One batch in this process (started by part_batch with RAYON_NUM_THREADS set)."""
+    cfg = cfg_for(args.backend)
+    reference = levelling_window(cfg, 0.0, args.batch_duration)
+    des = study.design(config.load("paper"), None, rate=1000)
+    d = des.discrete
+    spec = sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=1e-3)
+    seeds = list(range(args.batch_runs))
+    t0 = time.perf_counter()
+    runs = sim.run(cfg, reference, spec, seeds=seeds)
+    s = time.perf_counter() - t0
+    assert len(runs) == len(seeds)
+    print(
+        "RESULT "
+        + json.dumps(
+            {
+                "seconds": s,
+                "runs": len(runs),
+                "samples_per_run": len(runs[0].t),
+                "threads": os.environ.get("RAYON_NUM_THREADS"),
+                "tip_end": runs[-1].tip[-1].tolist(),
+            }
+        )
+    )
+
+
+def part_batch(args, report):
+    out = {}
+    uptime = Path("/proc/loadavg").read_text().split()[:3]
+    print(
+        f"\n## 3. Batch scaling: {args.batch_runs} seeded runs, discrete LQG, first"
+        f" {args.batch_duration} s of the levelling pass, {args.batch_repeats} repeats (load"
+        f" average before: {' '.join(uptime)})\n"
+    )
+    print(
+        "| backend | repeat | 1 thread | 2 threads | speed-up | CPU s (1 / 2 threads) | load avg"
+        " (1 min) before | in Rust, 1 / 2 threads |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for b in args.batch_backends:
+        reps = []
+        for r in range(args.batch_repeats):
+            row = {"load_before": float(Path("/proc/loadavg").read_text().split()[0])}
+            order = (1, 2) if r % 2 == 0 else (2, 1)
+            for threads in order:
+                env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+                cmd = [
+                    sys.executable,
+                    str(Path(__file__).resolve()),
+                    "--batch-worker",
+                    "--backend",
+                    b,
+                    "--batch-runs",
+                    str(args.batch_runs),
+                    "--batch-duration",
+                    str(args.batch_duration),
+                ]
+                ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                t0 = time.perf_counter()
+                p = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+                wall = time.perf_counter() - t0
+                ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                line = next(x for x in p.stdout.splitlines() if x.startswith("RESULT "))
+                res = json.loads(line[7:])
+                res["process_wall_s"] = wall
+                # CPU seconds of the whole subprocess (user + sys): equal for 1 and 2 threads means
+                # no parallel overhead; wall / CPU shows how much of a second core it got.
+                res["process_cpu_s"] = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
+                res["load_after"] = float(Path("/proc/loadavg").read_text().split()[0])
+                row[f"t{threads}"] = res
+            if args.rust_bin:
+                # The same batch in Rust (run_batch, a pool of 1 / 2 threads, no Python).
+                for threads in order:
+                    stdout = subprocess.run(
+                        [
+                            args.rust_bin,
+                            "--only",
+                            "batch",
+                            b,
+                            str(threads),
+                            str(args.batch_runs),
+                            str(args.batch_duration),
+                        ],
+                        capture_output=True,
+                        text=True,
+                        check=True,
+                    ).stdout
+                    row[f"rust_t{threads}"] = float(stdout.split(":")[1].split(" s ")[0])
+                row["rust_speedup"] = row["rust_t1"] / row["rust_t2"]
+            row["speedup"] = row["t1"]["seconds"] / row["t2"]["seconds"]
+            row["speedup_process"] = row["t1"]["process_wall_s"] / row["t2"]["process_wall_s"]
+            reps.append(row)
+            print(
+                f"| {b} | {r + 1} | {row['t1']['seconds']:.2f} s | {row['t2']['seconds']:.2f} s "
+                f"| {row['speedup']:.2f}x | {row['t1']['process_cpu_s']:.1f} /"
+                f" {row['t2']['process_cpu_s']:.1f} "
+                f"| {row['load_before']:.2f} |"
+                + (
+                    f" {row['rust_t1']:.2f} s / {row['rust_t2']:.2f} s ="
+                    f" {row['rust_speedup']:.2f}x |"
+                    if args.rust_bin
+                    else " - |"
+                )
+            )
+        sp = [x["speedup"] for x in reps]
+        if args.rust_bin:
+            rs = [x["rust_speedup"] for x in reps]
+            print(
+                f"{b} in Rust: speed-up best {max(rs):.2f}x, median {statistics.median(rs):.2f}x,"
+                f" worst {min(rs):.2f}x\n"
+            )
+        out[b] = {
+            "repeats": reps,
+            "rust_speedup_median": statistics.median(x["rust_speedup"] for x in reps)
+            if args.rust_bin
+            else None,
+            "speedup_best": max(sp),
+            "speedup_median": statistics.median(sp),
+            "speedup_worst": min(sp),
+            "t1_median_s": statistics.median(x["t1"]["seconds"] for x in reps),
+            "t2_median_s": statistics.median(x["t2"]["seconds"] for x in reps),
+            "samples_per_run": reps[0]["t1"]["samples_per_run"],
+        }
+        print(
+            f"\n{b}: speed-up best {max(sp):.2f}x, median {statistics.median(sp):.2f}x, worst"
+            f" {min(sp):.2f}x\n"
+        )
+    report["batch"] = {
+        "runs": args.batch_runs,
+        "duration_s": args.batch_duration,
+        "repeats": args.batch_repeats,
+        "results": out,
+    }
+
+
+# --- main --------------------------------------------------------------------------------------
+
+
+def _versions():
+    from importlib.metadata import version
+
+    v = {"python": platform.python_version(), "numpy": np.__version__}
+    for name in ("excavator", "mujoco"):
+        try:
+            v[name] = version(name)
+        except Exception:  # noqa: BLE001
+            v[name] = None
+    try:
+        v["rustc"] = subprocess.run(
+            ["rustc", "--version"], capture_output=True, text=True
+        ).stdout.strip()
+    except OSError:
+        v["rustc"] = None
+    return v
+
+
+def _machine():
+    model = "unknown"
+    for line in Path("/proc/cpuinfo").read_text().splitlines():
+        if line.startswith("model name"):
+            model = line.split(":", 1)[1].strip()
+            break
+    commit = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
+    so = Path(_core.__file__)
+    return {
+        "nproc": os.cpu_count(),
+        "cpu": model,
+        "platform": platform.platform(),
+        "git_commit": commit,
+        "extension_mtime_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(so.stat().st_mtime)),
+        "loadavg_start": Path("/proc/loadavg").read_text().split()[:3],
+    }
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="a smoke run: few rounds, small batch")
+    ap.add_argument("--parts", nargs="*", default=["step", "levelling", "batch"])
+    ap.add_argument("--steps", type=int, default=10_000, help="physics steps per timed sample")
+    ap.add_argument("--rounds", type=int, default=41, help="rounds of part 1")
+    ap.add_argument("--rust-bin", default=None, help="path of the built sim_bench example")
+    ap.add_argument("--rust-steps", type=int, default=100_000)
+    ap.add_argument("--run-rounds", type=int, default=7, help="rounds of part 2 (dt 1e-4)")
+    ap.add_argument("--continuous-rounds", type=int, default=3, help="rounds of the dt 1e-5 runs")
+    ap.add_argument("--batch-runs", type=int, default=1000)
+    ap.add_argument(
+        "--batch-duration", type=float, default=1.0, help="s of the levelling pass per run"
+    )
+    ap.add_argument("--batch-repeats", type=int, default=3)
+    ap.add_argument("--batch-backends", nargs="*", default=list(BACKENDS))
+    ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "sim.json")
+    ap.add_argument("--no-json", action="store_true")
+    ap.add_argument("--batch-worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--backend", default="rapier", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.batch_worker:
+        return batch_worker(args)
+    if args.quick:
+        args.rounds, args.run_rounds, args.continuous_rounds = 5, 1, 0
+        args.batch_runs, args.batch_repeats = 50, 1
+    report = {
+        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "versions": _versions(),
+        "machine": _machine(),
+        "argv": sys.argv[1:] if argv is None else argv,
+    }
+    print(
+        f"# Simulator benchmark, {report['date_utc']}, commit {report['machine']['git_commit']},"
+        f" load {report['machine']['loadavg_start']}"
+    )
+    if "step" in args.parts:
+        part_step(args, report)
+    if "levelling" in args.parts:
+        part_levelling(args, report)
+    if "batch" in args.parts:
+        part_batch(args, report)
+    report["loadavg_end"] = Path("/proc/loadavg").read_text().split()[:3]
+    if not args.no_json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=1, default=float) + "\n")
+        print(f"\nJSON: {args.json}")
+
+
+if __name__ == "__main__":
+    main()
