@@ -282,22 +282,30 @@ impl Arm {
                 // A joint that reaches its stop stops (inelastic), it is not an error. The stop acts as
                 // an impulse through the mass matrix, so the other joints feel its reaction and the
                 // impact can only remove energy (a few Gauss-Seidel passes for simultaneous stops).
-                let (mass, _, _) = self.model.terms(&a.q, &a.qd);
-                let inverse_columns = [0, 1, 2].map(|i| {
-                    let mut e = [0.0; 3];
-                    e[i] = 1.0;
-                    crate::dynamics::solve3(&mass, &e)
+                let crossing = (0..3).any(|i| {
+                    let [lo, hi] = self.limits[i];
+                    let next = a.q[i] + dt * a.qd[i];
+                    (next < lo && a.qd[i] < 0.0) || (next > hi && a.qd[i] > 0.0)
                 });
-                for _pass in 0..3 {
-                    for i in 0..3 {
-                        let [lo, hi] = self.limits[i];
-                        let next = a.q[i] + dt * a.qd[i];
-                        let outward = (next < lo && a.qd[i] < 0.0) || (next > hi && a.qd[i] > 0.0);
-                        if outward {
-                            let column = inverse_columns[i];
-                            let impulse = a.qd[i] / column[i];
-                            for j in 0..3 {
-                                a.qd[j] -= column[j] * impulse;
+                if crossing {
+                    let (mass, _, _) = self.model.terms(&a.q, &a.qd);
+                    let inverse_columns = [0, 1, 2].map(|i| {
+                        let mut e = [0.0; 3];
+                        e[i] = 1.0;
+                        crate::dynamics::solve3(&mass, &e)
+                    });
+                    for _pass in 0..3 {
+                        for i in 0..3 {
+                            let [lo, hi] = self.limits[i];
+                            let next = a.q[i] + dt * a.qd[i];
+                            let outward =
+                                (next < lo && a.qd[i] < 0.0) || (next > hi && a.qd[i] > 0.0);
+                            if outward {
+                                let column = inverse_columns[i];
+                                let impulse = a.qd[i] / column[i];
+                                for j in 0..3 {
+                                    a.qd[j] -= column[j] * impulse;
+                                }
                             }
                         }
                     }
