@@ -109,15 +109,7 @@ fn dual_problem(
 ) -> Result<Dual> {
     let order = validate::square("A", a)?;
     let disturbances = validate::with_rows("G", g, order)?;
-    if c.ncols() != order || c.nrows() == 0 {
-        return Err(LqgError::Shape {
-            name: "C",
-            expected: format!("(p, {order}) with p >= 1"),
-            rows: c.nrows(),
-            cols: c.ncols(),
-        });
-    }
-    validate::finite("C", c)?;
+    validate::with_cols("C", c, order)?;
     let outputs = c.nrows();
     validate::positive_semidefinite("W", w, disturbances)?;
     validate::positive_definite("V", v, outputs)?;
@@ -256,15 +248,7 @@ pub fn lqi(
 ) -> Result<Gain> {
     let order = validate::square("A", a)?;
     let inputs = validate::with_rows("B", b, order)?;
-    if c.ncols() != order || c.nrows() == 0 {
-        return Err(LqgError::Shape {
-            name: "C",
-            expected: format!("(p, {order}) with p >= 1"),
-            rows: c.nrows(),
-            cols: c.ncols(),
-        });
-    }
-    validate::finite("C", c)?;
+    validate::with_cols("C", c, order)?;
     let outputs = c.nrows();
     let total = order + outputs;
     let mut aa = DMatrix::zeros(total, total);

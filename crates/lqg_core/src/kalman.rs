@@ -19,15 +19,7 @@ fn validate_model(
 ) -> Result<(usize, usize, usize)> {
     let n = validate::square("A", a)?;
     let m = validate::with_rows("B", b, n)?;
-    if c.ncols() != n || c.nrows() == 0 {
-        return Err(LqgError::Shape {
-            name: "C",
-            expected: format!("(p, {n}) with p >= 1"),
-            rows: c.nrows(),
-            cols: c.ncols(),
-        });
-    }
-    validate::finite("C", c)?;
+    validate::with_cols("C", c, n)?;
     validate::positive_semidefinite("W", w, n)?;
     validate::positive_definite("V", v, c.nrows())?;
     Ok((n, m, c.nrows()))

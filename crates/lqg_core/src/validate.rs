@@ -65,6 +65,21 @@ pub fn with_rows(name: &'static str, m: &DMatrix<f64>, rows: usize) -> Result<us
     Ok(m.ncols())
 }
 
+/// A finite matrix with `cols` columns and at least one row (an output matrix); returns its row
+/// count.
+pub fn with_cols(name: &'static str, m: &DMatrix<f64>, cols: usize) -> Result<usize> {
+    if m.ncols() != cols || m.nrows() == 0 {
+        return Err(LqgError::Shape {
+            name,
+            expected: format!("(p, {cols}) with p >= 1"),
+            rows: m.nrows(),
+            cols: m.ncols(),
+        });
+    }
+    finite(name, m)?;
+    Ok(m.nrows())
+}
+
 pub fn symmetric(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
     shape(name, m, n, n)?;
     let norm = crate::linalg::norm1(m);
