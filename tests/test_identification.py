@@ -71,3 +71,13 @@ def test_bad_input_is_rejected():
         fit_second_order(t, np.ones(4), np.ones(4))
     with pytest.raises(ValueError, match="one shape"):
         fit_second_order(np.arange(4.0), np.ones(3), np.ones(4))
+
+
+def test_bryson_rule():
+    from excavator.lqg import bryson
+
+    Q, R = bryson([0.1, 2.0], [0.5])
+    np.testing.assert_allclose(Q, np.diag([100.0, 0.25]))
+    np.testing.assert_allclose(R, [[4.0]])
+    with pytest.raises(ValueError, match="max_x"):
+        bryson([0.0, 1.0], [1.0])
