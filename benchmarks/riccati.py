@@ -9,7 +9,7 @@ What it measures, all in ONE process with the solvers interleaved batch by batch
 the order rotated every round), summarised by the median over rounds, and quoted as ratios to
 Drake from the same run -- the machine is shared and absolute times drift:
 
-1. The paper's model (``excavator.design.continuous_design()``: 6 states, 3 inputs, A near -9e3,
+1. The paper's model (``excavator.design.design("paper")``: 6 states, 3 inputs, A near -9e3,
    B near 1e4, R = 1e-5 I): continuous LQR, discrete LQR at 1 kHz (ZOH, ``excavator.lqg.c2d``,
    same Q and R) and the Kalman-Bucy gain L (``lqe(A, I, C, W, V)``).
 2. Accuracy there: relative Frobenius error of the gain and of the Riccati solution against a
@@ -336,7 +336,7 @@ def lqe_solvers(A, C, W, V):
 
 
 def paper_problems():
-    d = excavator.design.continuous_design()
+    d = excavator.design.design("paper")
     A, B, C, Q, R, W, V = d.A, d.B, d.C, d.Q, d.R, d.W, d.V
     Ad, Bd = xlqg.c2d(A, B, 1e-3)
     return {"A": A, "B": B, "C": C, "Q": Q, "R": R, "W": W, "V": V, "Ad": Ad, "Bd": Bd}

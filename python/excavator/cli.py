@@ -20,7 +20,8 @@ import time
 import numpy as np
 
 from . import paper
-from .design import continuous_design
+from .config import load
+from .design import design
 from .errors import ConfigError, ExcavatorError, SimulationError
 
 
@@ -35,17 +36,15 @@ def _poles(values) -> list[list[float]]:
 
 
 def _design(args: argparse.Namespace) -> int:
-    d = continuous_design()
+    d = design("paper")
+    weights = load("paper")["paper"]["design"]
     if args.json:
         out = {
-            "model": {j: dict(zip("mbc", paper.TABLE1[j], strict=True)) for j in paper.JOINTS},
+            "model": {j: dict(zip("mbc", d.models[j], strict=True)) for j in paper.JOINTS},
             "A": d.A.tolist(),
             "B": d.B.tolist(),
             "C": d.C.tolist(),
-            "Q_diag": list(paper.Q_DIAG),
-            "R_diag": list(paper.R_DIAG),
-            "W_diag": list(paper.W_DIAG),
-            "V_diag": list(paper.V_DIAG),
+            **{key: weights[key] for key in ("Q_diag", "R_diag", "W_diag", "V_diag")},
             "K": d.K.tolist(),
             "L": d.L.tolist(),
             "regulator_poles": _poles(d.regulator_poles),
@@ -57,7 +56,7 @@ def _design(args: argparse.Namespace) -> int:
     np.set_printoptions(precision=5, suppress=False, linewidth=120)
     print("Linear joint models 1/(m s^2 + b s + c) (Table 1):")
     for j in paper.JOINTS:
-        m, b, c = paper.TABLE1[j]
+        m, b, c = d.models[j]
         wn = np.sqrt(c / m)
         print(
             f"  {j:<7} m = {m:.4e}  b = {b:.6f}  c = {c:.3f}   "
@@ -173,11 +172,9 @@ def _identify(args: argparse.Namespace) -> int:
     from . import plotting
     from .study import identify
 
-    config = _config_of(args)
-    fits = identify(config)
-    from .config import load
-
-    table1 = load(config)["paper"]["table1"] if "paper" in load(config) else None
+    cfg = load(_config_of(args))
+    fits = identify(cfg)
+    table1 = cfg["paper"]["table1"] if "paper" in cfg else None
     out = {j: {**f.summary(), **({"table1": table1[j]} if table1 else {})} for j, f in fits.items()}
     if args.out is not None:
         directory = Path(args.out)

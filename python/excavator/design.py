@@ -1,5 +1,8 @@
 """The linear joint model of the paper and the LQG design built on it.
 
+:func:`design` takes the model (``{joint: (m, b, c)}``, Table 1 of the configuration by default)
+and the weights of the configuration's ``[paper.design]`` section.
+
 Each joint i is ``G_i(s) = 1/(m_i s^2 + b_i s + c_i)`` from desired to actual joint angle; the arm
 model stacks them with states ``[th1, w1, th2, w2, th3, w3]`` (rad, rad/s), inputs the desired
 joint angles (rad) and outputs the measured angles.
@@ -8,12 +11,13 @@ joint angles (rad) and outputs the measured angles.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import lqg, paper
+from .config import Config, load
 
 Array = NDArray[np.float64]
 
@@ -46,32 +50,69 @@ def arm_model(table: Mapping[str, tuple[float, float, float]]) -> tuple[Array, A
 
 
 @dataclass(frozen=True)
-class LqgDesign:
-    """A continuous LQG design: model, weights, gains and closed-loop poles."""
+class Design:
+    """The LQG design used by a study: model, weights, continuous gains and (if asked) the
+    discrete design."""
 
-    A: Array
-    B: Array
-    C: Array
-    Q: Array
-    R: Array
-    W: Array
-    V: Array
-    K: Array
-    L: Array
-    regulator_poles: NDArray[np.complex128]
-    estimator_poles: NDArray[np.complex128]
+    source: str
+    models: dict[str, tuple[float, float, float]]
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    W: np.ndarray
+    V: np.ndarray
+    K: np.ndarray
+    L: np.ndarray
+    regulator_poles: np.ndarray
+    estimator_poles: np.ndarray
+    discrete: dict = field(default_factory=dict)
 
 
-def continuous_design(table=None, Q=None, R=None, W=None, V=None) -> LqgDesign:
-    """K from the CARE (``lqr``) and L from the filter Riccati equation (``lqe`` with G = I).
-
-    Every argument defaults to the paper's (Table 1, sections 4.2 and 4.3).
-    """
-    A, B, C = arm_model(paper.TABLE1 if table is None else table)
-    Q = np.diag(paper.Q_DIAG) if Q is None else np.asarray(Q, dtype=float)
-    R = np.diag(paper.R_DIAG) if R is None else np.asarray(R, dtype=float)
-    W = np.diag(paper.W_DIAG) if W is None else np.asarray(W, dtype=float)
-    V = np.diag(paper.V_DIAG) if V is None else np.asarray(V, dtype=float)
-    K, _S, regulator_poles = lqg.lqr(A, B, Q, R)
-    L, _P, estimator_poles = lqg.lqe(A, np.eye(A.shape[0]), C, W, V)
-    return LqgDesign(A, B, C, Q, R, W, V, K, L, regulator_poles, estimator_poles)
+def design(
+    config: Config | str,
+    models: dict[str, tuple[float, float, float]] | None = None,
+    *,
+    rate: float | None = None,
+) -> Design:
+    """The paper's LQG from ``models`` (``{joint: (m, b, c)}``; Table 1 of the configuration if
+    omitted) and the configuration's ``[paper.design]`` weights. With ``rate`` (Hz), also the
+    discrete design: ZOH model, K from the DARE (Q, R per sample), the filter gain M from the
+    discrete Kalman filter with W discretised by Van Loan's method and V per sample."""
+    cfg = load(config)
+    if "paper" not in cfg:
+        raise ValueError("the configuration has no [paper] section with the design weights")
+    p = cfg["paper"]
+    source = "identified" if models is not None else "table1"
+    if models is None:
+        models = {
+            j: (p["table1"][j]["m"], p["table1"][j]["b"], p["table1"][j]["c"]) for j in paper.JOINTS
+        }
+    A, B, C = arm_model(models)
+    d = p["design"]
+    Q, R = np.diag(d["Q_diag"]), np.diag(d["R_diag"])
+    W, V = np.diag(d["W_diag"]), np.diag(d["V_diag"])
+    K, _, reg_poles = lqg.lqr(A, B, Q, R)
+    L, _, est_poles = lqg.lqe(A, np.eye(6), C, W, V)
+    discrete = {}
+    if rate is not None:
+        if not (np.isfinite(rate) and rate > 0):
+            raise ValueError(f"rate must be a positive number of Hz, got {rate}")
+        dt = 1.0 / rate
+        Ad, Bd = lqg.c2d(A, B, dt)
+        Kd, _, d_reg = lqg.dlqr(Ad, Bd, Q, R)
+        Wd = lqg.c2d_noise(A, W, dt)
+        M, _, d_est = lqg.dlqe(Ad, np.eye(6), C, Wd, V)
+        sampled = np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K)))
+        discrete = {
+            "rate_hz": rate,
+            "Ad": Ad,
+            "Bd": Bd,
+            "K": Kd,
+            "M": M,
+            "regulator_spectral_radius": float(np.max(np.abs(d_reg))),
+            "estimator_spectral_radius": float(np.max(np.abs(d_est))),
+            "continuous_K_sampled_spectral_radius": float(sampled),
+        }
+    return Design(source, dict(models), A, B, C, Q, R, W, V, K, L, reg_poles, est_poles, discrete)

@@ -9,20 +9,9 @@ from __future__ import annotations
 
 JOINTS = ("boom", "stick", "bucket")
 
-#: Table 1: ``{joint: (m, b, c)}`` of ``1/(m s^2 + b s + c)`` (desired -> actual joint angle).
-TABLE1 = {
-    "boom": (1.1285e-4, 0.020057, 1.000),
-    "stick": (1.0065e-4, 0.020011, 1.000),
-    "bucket": (1.0001e-4, 0.020000, 1.000),
-}
-
-#: Section 4.2: diagonals of Q (states [th1, w1, th2, w2, th3, w3]) and R.
-Q_DIAG = (1.5, 5e-4, 1.5, 5e-4, 2.0, 2e-4)
-R_DIAG = (1e-5, 1e-5, 1e-5)
-
-#: Section 4.3: diagonals of the process (W) and measurement (V) noise covariances.
-W_DIAG = (0.1,) * 6
-V_DIAG = (0.02,) * 3
+# Table 1 (the identified joint models) and the design weights Q, R, W, V of sections 4.2-4.3
+# are data of the `paper` preset (`[paper.table1]`, `[paper.design]` in presets/paper.toml), read
+# from there by excavator.design.design(); only what the paper prints as results stays here.
 
 #: The printed gains. K is block diagonal: one (position, velocity) pair per joint.
 K_PRINTED = {"boom": (386.30, 7.06), "stick": (386.30, 7.06), "bucket": (446.21, 4.46)}

@@ -25,14 +25,14 @@ import json
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from . import lqg, paper, plotting, sim, trajectory
-from .config import Config, load
-from .design import arm_model
+from . import paper, plotting, sim, trajectory
+from .config import Config, load, presets
+from .design import Design, design
 from .identification import JointFit, fit_second_order
 from .metrics import fit_percent, levelling_error
 
@@ -105,71 +105,6 @@ def identify(
         if on_joint is not None:
             on_joint(joint)
     return fits
-
-
-@dataclass(frozen=True)
-class Design:
-    """The LQG design used by a study: model, weights, continuous gains and (if asked) the
-    discrete design."""
-
-    source: str
-    models: dict[str, tuple[float, float, float]]
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    K: np.ndarray
-    L: np.ndarray
-    regulator_poles: np.ndarray
-    estimator_poles: np.ndarray
-    discrete: dict = field(default_factory=dict)
-
-
-def design(
-    config: Config | str,
-    models: dict[str, tuple[float, float, float]] | None = None,
-    *,
-    rate: float | None = None,
-) -> Design:
-    """The paper's LQG from ``models`` (``{joint: (m, b, c)}``; Table 1 of the configuration if
-    omitted) and the configuration's ``[paper.design]`` weights. With ``rate`` (Hz), also the
-    discrete design: ZOH model, K from the DARE (Q, R per sample), the filter gain M from the
-    discrete Kalman filter with W discretised by Van Loan's method and V per sample."""
-    cfg = load(config)
-    if "paper" not in cfg:
-        raise ValueError("the configuration has no [paper] section with the design weights")
-    p = cfg["paper"]
-    source = "identified" if models is not None else "table1"
-    if models is None:
-        models = {
-            j: (p["table1"][j]["m"], p["table1"][j]["b"], p["table1"][j]["c"]) for j in paper.JOINTS
-        }
-    A, B, C = arm_model(models)
-    d = p["design"]
-    Q, R = np.diag(d["Q_diag"]), np.diag(d["R_diag"])
-    W, V = np.diag(d["W_diag"]), np.diag(d["V_diag"])
-    K, _, reg_poles = lqg.lqr(A, B, Q, R)
-    L, _, est_poles = lqg.lqe(A, np.eye(6), C, W, V)
-    discrete = {}
-    if rate is not None:
-        if not (np.isfinite(rate) and rate > 0):
-            raise ValueError(f"rate must be a positive number of Hz, got {rate}")
-        dt = 1.0 / rate
-        Ad, Bd = lqg.c2d(A, B, dt)
-        Kd, _, d_reg = lqg.dlqr(Ad, Bd, Q, R)
-        Wd = lqg.c2d_noise(A, W, dt)
-        M, _, d_est = lqg.dlqe(Ad, np.eye(6), C, Wd, V)
-        sampled = np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K)))
-        discrete = {
-            "rate_hz": rate,
-            "Ad": Ad,
-            "Bd": Bd,
-            "K": Kd,
-            "M": M,
-            "regulator_spectral_radius": float(np.max(np.abs(d_reg))),
-            "estimator_spectral_radius": float(np.max(np.abs(d_est))),
-            "continuous_K_sampled_spectral_radius": float(sampled),
-        }
-    return Design(source, dict(models), A, B, C, K, L, reg_poles, est_poles, discrete)
 
 
 def _joint_fits(run: sim.RunResult) -> dict[str, float]:
@@ -254,7 +189,7 @@ def levelling_study(
             "table1": ref,
             "relative_deviation": {k: (getattr(f, k) - ref[k]) / ref[k] for k in "mbc"},
         }
-    preset = config if isinstance(config, str) and config in ("paper", "realistic") else None
+    preset = config if isinstance(config, str) and config in presets() else None
     metrics = {
         "preset": preset,
         "config": cfg.source,
