@@ -42,14 +42,14 @@ def levelling(config: Config | str = "paper", dt: float = 1e-3) -> Trajectory:
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt}")
     t, q, qd, qdd = _core.levelling_reference(cfg.toml, float(dt))
-    tip = _core.tip_positions(cfg.toml, q)
+    tip, _ = _core.path_points(cfg.toml, q)
     return Trajectory(t=t, q=q, qd=qd, qdd=qdd, tip=tip)
 
 
 def cylinder_lengths(config: Config | str, q: Array) -> Array:
     """Cylinder pin-to-pin lengths (N, 3) in m for joint angles (N, 3) in rad."""
-    cfg = load(config)
-    return np.array([_core.arm_pose(cfg.toml, list(qk))["cylinder_lengths"] for qk in q])
+    _, lengths = _core.path_points(load(config).toml, np.ascontiguousarray(q, dtype=float))
+    return lengths
 
 
 def arm_pose(config: Config | str, q) -> dict:

@@ -418,17 +418,24 @@ fn arm_pose<'py>(py: Python<'py>, config_toml: &str, q: Vec<f64>) -> PyResult<Bo
     Ok(d)
 }
 
-/// Tooth-tip positions (n, 2) in m for joint angles q (n, 3) in rad.
+/// Along joint angles q (n, 3) in rad: tooth-tip positions (n, 2) and cylinder lengths (n, 3), m.
 #[pyfunction]
-fn tip_positions<'py>(
+#[allow(clippy::type_complexity)]
+fn path_points<'py>(
     py: Python<'py>,
     config_toml: &str,
     q: PyReadonlyArray2<'py, f64>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
     let cfg = Config::from_toml_str(config_toml).py_result(py)?;
     let kin = core::kinematics::Kinematics::from_config(&cfg).py_result(py)?;
-    let tips: Vec<[f64; 2]> = rows3(&q, "q")?.iter().map(|qk| kin.tip(qk).0).collect();
-    Ok(rows(py, &tips))
+    let qs = rows3(&q, "q")?;
+    let tips: Vec<[f64; 2]> = qs.iter().map(|qk| kin.tip(qk).0).collect();
+    let lengths = qs
+        .iter()
+        .map(|qk| kin.cylinder_lengths(qk))
+        .collect::<core::Result<Vec<[f64; 3]>>>()
+        .py_result(py)?;
+    Ok((rows(py, &tips), rows(py, &lengths)))
 }
 
 /// The paper's levelling reference from a configuration, sampled every dt: (t, q, qd, qdd).
@@ -465,6 +472,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_closed_loop, m)?)?;
     m.add_function(wrap_pyfunction!(levelling_reference, m)?)?;
     m.add_function(wrap_pyfunction!(arm_pose, m)?)?;
-    m.add_function(wrap_pyfunction!(tip_positions, m)?)?;
+    m.add_function(wrap_pyfunction!(path_points, m)?)?;
     Ok(())
 }

@@ -30,8 +30,24 @@ fn left_inverse(b: &DMatrix<f64>) -> Result<DMatrix<f64>> {
         .map_err(|_| LqgError::Singular { name: "B" })
 }
 
-fn check_gain(name: &'static str, g: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
-    validate::shape(name, g, rows, cols)
+/// The checks both controllers share: model (A, B, C), regulator gain K (m x n), estimator gain
+/// (n x p) and step; `names` are the caller's names of A, B and the estimator gain.
+fn controller_shapes(
+    names: [&'static str; 3],
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    estimator_gain: &DMatrix<f64>,
+    dt: f64,
+) -> Result<(usize, usize, usize)> {
+    let n = validate::square(names[0], a)?;
+    let m = validate::with_rows(names[1], b, n)?;
+    let p = validate::with_cols("C", c, n)?;
+    validate::shape("K", k, m, n)?;
+    validate::shape(names[2], estimator_gain, n, p)?;
+    validate::positive_scalar("dt", dt)?;
+    Ok((n, m, p))
 }
 
 /// The paper's continuous-time LQG controller.
@@ -59,13 +75,7 @@ impl ContinuousLqg {
         l: &DMatrix<f64>,
         dt: f64,
     ) -> Result<Self> {
-        let n = validate::square("A", a)?;
-        let m = validate::with_rows("B", b, n)?;
-        let p = c.nrows();
-        validate::shape("C", c, p, n)?;
-        check_gain("K", k, m, n)?;
-        check_gain("L", l, n, p)?;
-        validate::positive_scalar("dt", dt)?;
+        let (n, m, p) = controller_shapes(["A", "B", "L"], a, b, c, k, l, dt)?;
         let estimator = a - l * c;
         let mut inputs = DMatrix::zeros(n, m + p);
         inputs.view_mut((0, 0), (n, m)).copy_from(b);
@@ -172,13 +182,7 @@ impl DiscreteLqg {
         filter_gain: &DMatrix<f64>,
         dt: f64,
     ) -> Result<Self> {
-        let n = validate::square("Ad", ad)?;
-        let m = validate::with_rows("Bd", bd, n)?;
-        let p = c.nrows();
-        validate::shape("C", c, p, n)?;
-        check_gain("K", k, m, n)?;
-        check_gain("M", filter_gain, n, p)?;
-        validate::positive_scalar("dt", dt)?;
+        let (n, _, _) = controller_shapes(["Ad", "Bd", "M"], ad, bd, c, k, filter_gain, dt)?;
         Ok(DiscreteLqg {
             ad: ad.clone(),
             bd: bd.clone(),
