@@ -170,8 +170,14 @@ def test_initial_state_is_levelling_start_at_rest(paper):
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("q0", [(-1.0, 0.4, 0.3), (-1.2, 0.2, -0.6)], ids=["swing-a", "swing-b"])
 def test_passive_frictionless_arm_conserves_energy(paper, oracle, backend, q0):
+    # At a stated step: semi-implicit Euler's energy error is O(dt) (bounded, not growing); at the
+    # paper preset's default 1 ms it is 10x this (docs/design.md, "Physics step").
     cfg = paper.replace(
-        {**FREE_LIMITS, **QUIET, "simulation": {"backend": backend, "joint_damping": [0.0] * 3}}
+        {
+            **FREE_LIMITS,
+            **QUIET,
+            "simulation": {"backend": backend, "joint_damping": [0.0] * 3, "dt": 1e-4},
+        }
     )
     s = sim.Simulator(cfg, passive=True)
     q0 = np.array(q0)
@@ -210,8 +216,8 @@ def test_joint_stops_never_add_energy(paper, oracle, backend):
     lo = np.radians([cfg["joint_limits_deg"][f"theta{i}"][0] for i in (1, 2, 3)])
     hi = np.radians([cfg["joint_limits_deg"][f"theta{i}"][1] for i in (1, 2, 3)])
     gain = -np.inf
-    for _ in range(100):
-        s.step(n=200)
+    for _ in range(100):  # 2 s
+        s.step(n=int(round(0.02 / s.dt)))
         assert np.all(s.q >= lo - 1e-3) and np.all(s.q <= hi + 1e-3), "joint passed its stop"
         gain = max(gain, oracle.energy(s.q, s.qd) - e0)
     assert np.isclose(s.q[0], lo[0], atol=1e-3), "the boom should rest on its lower stop"
@@ -565,6 +571,11 @@ def test_run_bad_inputs(paper):
         sim.run(paper, ref, sim.pid(), q0=[0.1, 0.2])
     with pytest.raises(ValueError, match="period"):
         sim.run(paper, ref, sim.pid(period=0.0))
+    # A period that is not a whole number of physics steps (dt 1e-3 s) would run the controller at
+    # a rate it was not designed for.
+    for period in (1.5e-3, 5e-4):
+        with pytest.raises(ValueError, match="whole number of physics steps"):
+            sim.run(paper, ref, sim.pid(period=period))
     with pytest.raises(ValueError):
         sim.run(paper, ref, {"kind": "magic", "period": 1e-3})
     short = trajectory.Trajectory(
@@ -676,11 +687,15 @@ def assert_says_when(message: str, t_max: float):
 
 
 def test_exploding_servo_raises_simulation_error_from_step(paper):
-    # omega_n dt = 10: the servo's explicit force law is unstable at this step
+    # omega_n dt = 10: the sampled servo is stable at any step but all but deadbeat here; asked
+    # for a 0.5 rad jump of the stick, it drives the joint rate past the plant's 100 rad/s bound.
     bad = paper.replace(
         {"hydraulics": {"servo": {"omega_n": [1e4] * 3}}, "simulation": {"dt": 1e-3}}
     )
     s = sim.Simulator(bad)
+    jump = s.q.copy()
+    jump[1] += 0.5
+    s.set_joint_command(jump)
     with pytest.raises(excavator.SimulationError) as info:
         s.step(n=1000)
     assert isinstance(info.value, RuntimeError)
@@ -708,3 +723,55 @@ def test_unstable_controller_raises_simulation_error(paper):
     message = str(info.value)
     assert "not finite" in message
     assert_says_when(message, 1.0)
+
+
+def test_study_refines_the_physics_step_to_the_controller_period(paper):
+    from excavator.study import at_controller_period
+
+    assert paper["simulation"]["dt"] == 1e-3
+    assert at_controller_period(paper, 2e-3) is paper
+    assert at_controller_period(paper, 1e-3) is paper
+    assert at_controller_period(paper, 5e-4)["simulation"]["dt"] == pytest.approx(5e-4, rel=1e-15)
+    # 300 Hz: four steps of 0.8333 ms, not three of 1.111 ms (never a longer step).
+    assert at_controller_period(paper, 1 / 300)["simulation"]["dt"] == pytest.approx(1 / 1200)
+    fine = at_controller_period(paper, 1 / 300)
+    ref = short_levelling(fine, 0.05)
+    r = sim.run(fine, ref, sim.pid(period=1 / 300), seeds=[0])[0]
+    assert np.allclose(np.diff(r.t), 1 / 300)
+
+
+@pytest.mark.parametrize("backend, tol", [("analytic", 1e-5), ("rapier", 1e-4)])
+@pytest.mark.parametrize("dt", [1e-3, 1e-4])
+def test_paper_servo_step_is_table1_zoh_response(backend, tol, dt):
+    """The paper preset's joint servo, on the nonlinear arm, answers a 1 deg step of one desired
+    angle with SciPy's zero-order-hold response of Table 1's 1/(m s^2 + b s + c) at the samples,
+    whatever the physics step (hydraulics.rs, SampledServo). The preset stores Table 1's omega
+    and zeta to 5-6 digits; rapier's own integration differs from semi-implicit Euler in detail."""
+    from scipy import signal
+
+    cfg = config.load("paper").replace(
+        {
+            "noise": {"enabled": False},
+            "soil": {"model": "none"},
+            "simulation": {"dt": dt, "backend": backend},
+        }
+    )
+    table1 = cfg["paper"]["table1"]
+    q0 = trajectory.levelling(cfg, dt=1.0).q[0]
+    step = np.radians(1.0)
+    n = int(round(0.2 / dt))
+    t = np.arange(n) * dt
+    for i, joint in enumerate(("boom", "stick", "bucket")):
+        plant = sim.Simulator(cfg)
+        plant.reset(q0)
+        command = q0.copy()
+        command[i] += step
+        plant.set_joint_command(command)
+        y = np.empty(n)
+        for k in range(n):
+            y[k] = plant.q[i] - q0[i]
+            plant.step()
+        m, b, c = (table1[joint][k] for k in "mbc")
+        _, expected, _ = signal.lsim(signal.lti([c], [m, b, c]), np.full(n, step), t, interp=False)
+        err = np.max(np.abs(y - expected)) / step
+        assert err < tol, f"{joint}: {err:.2e} of the step"

@@ -241,9 +241,10 @@ def test_mujoco_tooth_tip_matches_simulator(urdf, cfg):
     "q0", [(10.0, -70.0, -30.0), (25.0, -100.0, -20.0)], ids=["pose-a", "pose-b"]
 )
 def test_short_passive_motion_matches_mujoco(mj, cfg, backend, q0):
-    """0.2 s of free fall at the simulator's step, away from the joint stops. Measured: rapier
-    9.5e-6 rad, analytic 1e-16 rad (both semi-implicit Euler at 0.1 ms)."""
-    c = cfg.replace({"simulation": {"backend": backend}})
+    """0.2 s of free fall at 0.1 ms, away from the joint stops, MuJoCo at the same step. Measured:
+    rapier 9.5e-6 rad, analytic 1e-16 rad (both semi-implicit Euler; at 1 ms rapier's own
+    position update differs from it by 1e-4 rad, which would hide a URDF error of that size)."""
+    c = cfg.replace({"simulation": {"backend": backend, "dt": 1e-4}})
     s = sim.Simulator(c, passive=True)
     q0 = np.radians(q0)
     s.reset(q0)
@@ -253,9 +254,10 @@ def test_short_passive_motion_matches_mujoco(mj, cfg, backend, q0):
     data.qpos[:] = q0
     worst = 0.0
     lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
+    chunk = int(round(0.01 / s.dt))
     for _ in range(20):
-        s.step(n=100)
-        mujoco.mj_step(model, data, nstep=100)
+        s.step(n=chunk)
+        mujoco.mj_step(model, data, nstep=chunk)
         assert np.all(data.qpos > lo + 1e-3) and np.all(data.qpos < hi - 1e-3), "hit a stop"
         worst = max(worst, np.max(np.abs(s.q - data.qpos)))
     assert s.t == pytest.approx(0.2, abs=1e-12)

@@ -22,6 +22,7 @@ Pipeline (:func:`levelling_study`):
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -128,6 +129,18 @@ class StudyResult:
     config: Config
 
 
+def at_controller_period(cfg: Config, period: float) -> Config:
+    """``cfg`` with ``simulation.dt`` refined, if needed, to ``period / k`` (the smallest integer
+    ``k`` that does not lengthen the step), so a controller of that period holds its output for a
+    whole number of physics steps (``sim.run`` refuses any other period)."""
+    dt = cfg["simulation"]["dt"]
+    k = max(1, math.ceil(period / dt - 1e-9))
+    refined = period / k
+    if abs(refined - dt) <= 1e-12 * dt:
+        return cfg
+    return cfg.replace({"simulation": {"dt": refined}})
+
+
 def levelling_study(
     config: Config | str = "paper",
     *,
@@ -151,8 +164,10 @@ def levelling_study(
     des = design(cfg, models, rate=rate)
     tick("designed LQG")
 
-    quiet = _quiet(cfg)
-    reference = trajectory.levelling(cfg, dt=1.0 / rate)
+    period = 1.0 / rate
+    sampled = at_controller_period(cfg, period)
+    quiet = _quiet(sampled)
+    reference = trajectory.levelling(cfg, dt=period)
     runs: dict[str, sim.RunResult] = {}
     if controller == "lqg":
         fine = cfg.replace({"simulation": {"dt": continuous_dt}})
@@ -169,14 +184,14 @@ def levelling_study(
         )
     elif controller == "lqg-discrete":
         d = des.discrete
-        spec = sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=1.0 / rate)
-        runs["main"] = sim.run(cfg, reference, spec, seeds=[seed])[0]
+        spec = sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=period)
+        runs["main"] = sim.run(sampled, reference, spec, seeds=[seed])[0]
     else:
-        runs["main"] = sim.run(cfg, reference, sim.pid(period=1.0 / rate), seeds=[seed])[0]
+        runs["main"] = sim.run(sampled, reference, sim.pid(period=period), seeds=[seed])[0]
     tick(f"levelling pass ({controller})")
-    runs["pid_ideal"] = sim.run(quiet, reference, sim.pid(period=1.0 / rate), seeds=[seed])[0]
+    runs["pid_ideal"] = sim.run(quiet, reference, sim.pid(period=period), seeds=[seed])[0]
     tick("PID, ideal conditions")
-    runs["pid"] = sim.run(cfg, reference, sim.pid(period=1.0 / rate), seeds=[seed])[0]
+    runs["pid"] = sim.run(sampled, reference, sim.pid(period=period), seeds=[seed])[0]
     tick("PID, with disturbances")
 
     main = _summary(runs["main"])

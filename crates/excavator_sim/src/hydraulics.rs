@@ -78,6 +78,50 @@ pub struct Hydraulics {
     spool: [f64; 3],
     /// The servo's estimate of the external joint torques, N m.
     load_estimate: [f64; 3],
+    /// The sampled servo of each joint and the step it was computed for.
+    servo_gains: Option<(f64, [SampledServo; 3])>,
+    /// Desired joint angles of the previous step (the sampled servo's zero), rad.
+    servo_prev_des: Option<[f64; 3]>,
+}
+
+/// The joint servo sampled at the arm's step: a = k_p (alpha q_des + (1 - alpha) q_des_prev - q) - k_d qd, with
+/// q_des_prev the desired angle of the previous step, integrated by the arm's semi-implicit Euler step dt
+/// (qd' = qd + dt a, q' = q + dt qd'). The sampled loop's transfer function from q_des to q is
+/// dt^2 k_p (alpha z + 1 - alpha) / (z^2 - (2 - dt k_d - dt^2 k_p) z + (1 - dt k_d)); (k_p, k_d, alpha) make it
+/// the exact zero-order-hold discretisation of omega^2 / (s^2 + 2 zeta omega s + omega^2) (poles exp(s dt), and
+/// the ZOH zero), so the joint's response to its desired angle has Table 1's dynamics at the samples whatever the
+/// step. The continuous gains omega^2 and 2 zeta omega applied explicitly would not: the identified natural
+/// frequency comes out 9 % high at a 1 ms step. All three tend to (omega^2, 2 zeta omega, 1/2) as dt -> 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampledServo {
+    pub k_p: f64,
+    pub k_d: f64,
+    pub alpha: f64,
+}
+
+impl SampledServo {
+    pub fn new(omega: f64, zeta: f64, dt: f64) -> Self {
+        let sigma = zeta * omega;
+        let decay = (-sigma * dt).exp();
+        // omega_s: the damped (zeta < 1) or overdamped (zeta > 1) frequency; the step response is
+        // 1 - exp(-sigma t) (c(omega_s t) + sigma s(omega_s t) / omega_s) with (c, s) = (cos, sin) or (cosh, sinh).
+        let omega_s = omega * (zeta * zeta - 1.0).abs().sqrt();
+        let x = omega_s * dt;
+        let (c, s_over) = if zeta < 1.0 {
+            (x.cos(), if x > 1e-9 { x.sin() / omega_s } else { dt })
+        } else {
+            (x.cosh(), if x > 1e-9 { x.sinh() / omega_s } else { dt })
+        };
+        let sum = 2.0 * decay * c;
+        let product = decay * decay;
+        let dc = 1.0 - sum + product;
+        let first_sample = 1.0 - decay * (c + sigma * s_over);
+        SampledServo {
+            k_p: dc / (dt * dt),
+            k_d: (1.0 - product) / dt,
+            alpha: first_sample / dc,
+        }
+    }
 }
 
 impl Hydraulics {
@@ -113,6 +157,8 @@ impl Hydraulics {
             force: [0.0; 3],
             spool: [0.0; 3],
             load_estimate: [0.0; 3],
+            servo_gains: None,
+            servo_prev_des: None,
         };
         match hy.model {
             HydraulicsModel::Servo if hy.servo.is_none() => Err(SimError::config(
@@ -140,8 +186,9 @@ impl Hydraulics {
         ]
     }
 
-    /// Initialise the chamber pressures so that the cylinders hold the static forces `f` (N) with closed valves.
-    pub fn reset_hold(&mut self, f: &[f64; 3]) {
+    /// Initialise the chamber pressures so that the cylinders hold the static forces `f` (N) with closed valves,
+    /// the servo holding the joint angles `q_hold` (rad).
+    pub fn reset_hold(&mut self, f: &[f64; 3], q_hold: &[f64; 3]) {
         for i in 0..3 {
             let g = self.geom[i];
             let (p_a, p_b) = if f[i] >= 0.0 {
@@ -163,6 +210,7 @@ impl Hydraulics {
         }
         self.spool = [0.0; 3];
         self.load_estimate = [0.0; 3];
+        self.servo_prev_des = Some(*q_hold);
     }
 
     /// Chamber pressures (p_A, p_B) per cylinder, Pa. The servo model reports the pressures that would carry its
@@ -208,8 +256,15 @@ impl Hydraulics {
                         let follow = 1.0 - (-s.load_rejection[i] * dt).exp();
                         self.load_estimate[i] += follow * (ctx.external[i] - self.load_estimate[i]);
                     }
+                    if self.servo_gains.map_or(true, |(at, _)| at != dt) {
+                        let gains =
+                            [0, 1, 2].map(|i| SampledServo::new(s.omega_n[i], s.zeta[i], dt));
+                        self.servo_gains = Some((dt, gains));
+                    }
                 }
-                self.servo_force(ctx)
+                let f = self.servo_force(ctx);
+                self.servo_prev_des = Some(*ctx.q_des);
+                f
             }
             HydraulicsModel::Valve => self.valve_step(dt, ctx),
         };
@@ -217,13 +272,15 @@ impl Hydraulics {
     }
 
     fn servo_force(&self, ctx: &ActuatorContext) -> [f64; 3] {
-        let Some(s) = &self.servo else {
+        let (Some(s), Some((_, gains))) = (&self.servo, &self.servo_gains) else {
             return [0.0; 3];
         };
+        let prev = self.servo_prev_des.unwrap_or(*ctx.q_des);
         let mut a = [0.0; 3];
         for i in 0..3 {
-            let w = s.omega_n[i];
-            a[i] = w * w * (ctx.q_des[i] - ctx.q[i]) - 2.0 * s.zeta[i] * w * ctx.qd[i];
+            let g = gains[i];
+            let target = g.alpha * ctx.q_des[i] + (1.0 - g.alpha) * prev[i];
+            a[i] = g.k_p * (target - ctx.q[i]) - g.k_d * ctx.qd[i];
         }
         let mut f = [0.0; 3];
         for i in 0..3 {

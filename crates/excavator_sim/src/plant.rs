@@ -5,7 +5,7 @@
 
 use crate::arm::Arm;
 use crate::config::{Config, HydraulicsModel};
-use crate::dynamics::ArmModel;
+use crate::dynamics::{solve3, ArmModel};
 use crate::error::{Result, SimError};
 use crate::hydraulics::{ActuatorContext, Hydraulics};
 use crate::kinematics::Kinematics;
@@ -49,6 +49,8 @@ pub struct Plant {
     reach: [[f64; 2]; 3],
     /// Joint torques of the soil force at the last step, N m.
     soil_torque: [f64; 3],
+    /// The soil force applied at the last step (the linearly implicit one), N.
+    soil_force: [f64; 2],
 }
 
 impl Plant {
@@ -88,6 +90,7 @@ impl Plant {
             q_des: [0.0; 3],
             reach,
             soil_torque: [0.0; 3],
+            soil_force: [0.0; 2],
         };
         let lv = &cfg.levelling;
         let q0 = plant
@@ -146,8 +149,9 @@ impl Plant {
     pub fn soil(&self) -> &Soil {
         &self.soil
     }
+    /// The soil force on the tooth tip applied at the last step (x, z), N.
     pub fn soil_force(&self) -> [f64; 2] {
-        self.soil.force()
+        self.soil_force
     }
     /// Total mechanical energy of the arm (kinetic + gravity), J.
     pub fn energy(&self) -> f64 {
@@ -181,7 +185,7 @@ impl Plant {
             command: self.command,
             rod_forces: self.rod_forces(),
             pressures: self.hyd.pressures(),
-            soil_force: self.soil.force(),
+            soil_force: self.soil_force,
             cut_depth: self.soil.depth(),
         }
     }
@@ -198,11 +202,12 @@ impl Plant {
         let (len, arms) = self.kin.cylinders(q)?;
         let g = self.model.gravity_torques(q);
         let hold = [0, 1, 2].map(|i| g[i] / arms[i]);
-        self.hyd.reset_hold(&hold);
+        self.hyd.reset_hold(&hold, q);
         self.command = len;
         self.q_des = *q;
         self.soil.reset();
         self.soil_torque = [0.0; 3];
+        self.soil_force = [0.0; 2];
         self.t = 0.0;
         Ok(())
     }
@@ -262,10 +267,9 @@ impl Plant {
                 Err(e) => return Err(self.diverged(format!("{e}"))),
             };
             let y_dot = [0, 1, 2].map(|i| arms[i] * qd[i]);
-            let (mass, coriolis, gravity) = match self.hyd.model() {
-                HydraulicsModel::Servo => self.model.terms(&q, &qd),
-                HydraulicsModel::Valve => ([[0.0; 3]; 3], [0.0; 3], [0.0; 3]),
-            };
+            let servo = self.hyd.model() == HydraulicsModel::Servo;
+            let mut terms = servo.then(|| self.model.terms(&q, &qd));
+            let (mass, coriolis, gravity) = terms.unwrap_or(([[0.0; 3]; 3], [0.0; 3], [0.0; 3]));
             let ctx = ActuatorContext {
                 q: &q,
                 qd: &qd,
@@ -291,7 +295,15 @@ impl Plant {
                 jac[1][0] * qd[0] + jac[1][1] * qd[1] + jac[1][2] * qd[2],
             ];
             let pin = self.model.joint_positions(&q)[2];
-            let fs = self.soil.step(tip, vel, pin);
+            let mut fs = self.soil.step(tip, vel, pin);
+            let d = self.soil.velocity_jacobian();
+            if d.iter().flatten().any(|x| *x != 0.0) {
+                let (m, c, g) = *terms.get_or_insert_with(|| self.model.terms(&q, &qd));
+                let damping = &self.cfg.simulation.joint_damping;
+                let free = [0, 1, 2].map(|i| tau[i] - c[i] - g[i] - damping[i] * qd[i]);
+                fs = linearly_implicit_force(dt, fs, &d, &jac, &m, &free);
+            }
+            self.soil_force = fs;
             for j in 0..3 {
                 self.soil_torque[j] = jac[0][j] * fs[0] + jac[1][j] * fs[1];
                 tau[j] += self.soil_torque[j];
@@ -352,4 +364,37 @@ impl Plant {
     pub fn to_urdf(&self) -> String {
         urdf::to_urdf(&self.cfg)
     }
+}
+
+/// The soil force of one step taken linearly implicitly in the tip velocity (Rosenbrock-Euler): with `d` = dF/dv,
+/// the tip's inverse inertia G = J M^-1 J' and its acceleration without soil a = J M^-1 `free`, the velocity change
+/// over the step solves (I - dt G d) dv = dt (a + G F) and the force applied is F + d dv. The tanh smoothing of
+/// the force's sign at rest is a damper of F_t / velocity_smoothing (about 1e6 N s/m in the paper preset), which
+/// an explicit step would make chatter beyond dt of about 1e-4 s; this keeps it stable at any step and equals the
+/// explicit force when d = 0. Falls back to the explicit force if the 2 x 2 system is singular.
+fn linearly_implicit_force(
+    dt: f64,
+    f: [f64; 2],
+    d: &[[f64; 2]; 2],
+    jac: &[[f64; 3]; 2],
+    mass: &[[f64; 3]; 3],
+    free: &[f64; 3],
+) -> [f64; 2] {
+    let minv_jt = [0, 1].map(|k| solve3(mass, &[jac[k][0], jac[k][1], jac[k][2]]));
+    let minv_free = solve3(mass, free);
+    let dot = |a: &[f64; 3], b: &[f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let g = [0, 1].map(|i| [0, 1].map(|k| dot(&jac[i], &minv_jt[k])));
+    let a = [0, 1].map(|i| dot(&jac[i], &minv_free));
+    let gd = [0, 1].map(|i| [0, 1].map(|j| g[i][0] * d[0][j] + g[i][1] * d[1][j]));
+    let m = [0, 1].map(|i| [0, 1].map(|j| if i == j { 1.0 } else { 0.0 } - dt * gd[i][j]));
+    let rhs = [0, 1].map(|i| dt * (a[i] + g[i][0] * f[0] + g[i][1] * f[1]));
+    let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    if !det.is_finite() || det.abs() <= 1e-12 {
+        return f;
+    }
+    let dv = [
+        (m[1][1] * rhs[0] - m[0][1] * rhs[1]) / det,
+        (m[0][0] * rhs[1] - m[1][0] * rhs[0]) / det,
+    ];
+    [0, 1].map(|i| f[i] + d[i][0] * dv[0] + d[i][1] * dv[1])
 }

@@ -72,8 +72,16 @@ pub fn run(
             "controller period must be positive, got {period}"
         )));
     }
-    // The controller period is rounded to a whole number of physics steps.
-    let substeps = ((period / dt).round() as usize).max(1);
+    // The controller holds its output for a whole number of physics steps; anything else would run it at a rate
+    // it was not designed for.
+    let ratio = period / dt;
+    let substeps = ratio.round().max(1.0) as usize;
+    if (ratio - substeps as f64).abs() > 1e-6 * ratio {
+        return Err(SimError::Shape(format!(
+            "controller period {period:e} s is not a whole number of physics steps (simulation.dt = {dt:e} s); \
+             choose simulation.dt = period / k for an integer k >= 1"
+        )));
+    }
     let t0 = reference.t0();
     let q0 = opts.q0.unwrap_or(reference.sample(t0).q);
     plant.reset(&q0, None)?;

@@ -97,6 +97,8 @@ pub struct Soil {
     dir: f64,
     depth: f64,
     force: [f64; 2],
+    /// d force / d tip velocity at the last step (depth and swept area held), N s/m.
+    velocity_jacobian: [[f64; 2]; 2],
 }
 
 impl Soil {
@@ -126,6 +128,7 @@ impl Soil {
             dir: -1.0,
             depth: 0.0,
             force: [0.0; 2],
+            velocity_jacobian: [[0.0; 2]; 2],
         })
     }
 
@@ -138,6 +141,7 @@ impl Soil {
         self.dir = -1.0;
         self.depth = 0.0;
         self.force = [0.0; 2];
+        self.velocity_jacobian = [[0.0; 2]; 2];
     }
 
     /// Current cut depth at the tip, m.
@@ -155,6 +159,13 @@ impl Soil {
         self.force
     }
 
+    /// Derivative of the last force with respect to the tip velocity (depth and swept area held), N s/m:
+    /// `d[i][j] = dF_i / dv_j`. The velocity smoothing makes it stiff near rest (F_t / velocity_smoothing), which
+    /// is why the plant applies the force linearly implicitly (see `Plant`).
+    pub fn velocity_jacobian(&self) -> [[f64; 2]; 2] {
+        self.velocity_jacobian
+    }
+
     /// One step: the force on the tooth tip at `tip` moving with `vel` (bucket pin at `pin`), then the cut.
     pub fn step(&mut self, tip: [f64; 2], vel: [f64; 2], pin: [f64; 2]) -> [f64; 2] {
         if vel[0].abs() > 1e-9 {
@@ -165,11 +176,13 @@ impl Soil {
         self.depth = h;
         let prev = self.last_tip.replace(tip);
         let mut f = [0.0; 2];
+        let mut d = [[0.0; 2]; 2];
         if h > 0.0 && self.model != SoilModel::None {
             let speed = vel[0].hypot(vel[1]);
             match self.model {
                 SoilModel::Paper => {
-                    f = tangential_normal(self.k_c * self.width * h, self.psi, vel, self.smoothing);
+                    (f, d) =
+                        tangential_normal(self.k_c * self.width * h, self.psi, vel, self.smoothing);
                 }
                 SoilModel::Swept => {
                     if let Some(p) = prev {
@@ -178,7 +191,7 @@ impl Soil {
                     let cap = self.capacity / self.width;
                     self.swept_area = self.swept_area.min(cap);
                     let ft = self.k_s * self.width * self.swept_area;
-                    f = tangential_normal(ft, self.swept_psi, vel, self.smoothing);
+                    (f, d) = tangential_normal(ft, self.swept_psi, vel, self.smoothing);
                 }
                 SoilModel::Fee => {
                     if let Some((soil, q, offset)) = self.fee {
@@ -190,8 +203,17 @@ impl Soil {
                             None => fee(&soil, self.width, h, rho, q),
                         };
                         self.fee_beta = Some(r.beta);
-                        let sm = (speed / self.smoothing).tanh();
-                        f = [-self.dir * r.f_h * sm, -r.f_v * sm];
+                        let (sm, dsm) = smoothed_sign(speed, self.smoothing);
+                        let dir = [-self.dir * r.f_h, -r.f_v];
+                        f = [dir[0] * sm, dir[1] * sm];
+                        // Only the smoothing depends on the velocity: dF/dv = dir (dsm t)'.
+                        // At rest, the limit along the direction of travel.
+                        let t = if speed > 0.0 {
+                            [vel[0] / speed, vel[1] / speed]
+                        } else {
+                            [self.dir, 0.0]
+                        };
+                        d = [0, 1].map(|i| [0, 1].map(|j| dir[i] * dsm * t[j]));
                     }
                 }
                 SoilModel::None => {}
@@ -201,25 +223,51 @@ impl Soil {
             self.terrain.cut(p[0], p[1], tip[0], tip[1]);
         }
         self.force = f;
+        self.velocity_jacobian = d;
         f
     }
 }
 
+/// tanh(speed / smoothing) and its derivative with respect to the speed.
+fn smoothed_sign(speed: f64, smoothing: f64) -> (f64, f64) {
+    let th = (speed / smoothing).tanh();
+    (th, (1.0 - th * th) / smoothing)
+}
+
 /// The paper's force law: tangential magnitude `ft` opposing the velocity (sign smoothed), normal psi ft pushing
-/// out of the soil (the perpendicular of the velocity with a positive z component).
-pub fn tangential_normal(ft: f64, psi: f64, vel: [f64; 2], smoothing: f64) -> [f64; 2] {
+/// out of the soil (the perpendicular of the velocity with a positive z component). Returns the force and its
+/// derivative with respect to the velocity (`ft` held), `d[i][j] = dF_i / dv_j`.
+pub fn tangential_normal(
+    ft: f64,
+    psi: f64,
+    vel: [f64; 2],
+    smoothing: f64,
+) -> ([f64; 2], [[f64; 2]; 2]) {
     let speed = vel[0].hypot(vel[1]);
     if speed < 1e-12 {
-        return [0.0; 2];
+        // The limit of the tangential part at rest; the normal part's direction is undefined there and its
+        // magnitude vanishes with the speed.
+        let k = -ft / smoothing;
+        return ([0.0; 2], [[k, 0.0], [0.0, k]]);
     }
     let t = [vel[0] / speed, vel[1] / speed];
     let mut n = [-t[1], t[0]];
     if n[1] < 0.0 {
         n = [-n[0], -n[1]];
     }
-    let ftm = ft * (speed / smoothing).tanh();
+    let (sm, dsm) = smoothed_sign(speed, smoothing);
+    let ftm = ft * sm;
     let fnm = psi * ftm;
-    [-ftm * t[0] + fnm * n[0], -ftm * t[1] + fnm * n[1]]
+    let force = [-ftm * t[0] + fnm * n[0], -ftm * t[1] + fnm * n[1]];
+    // With f(s) = ft tanh(s / smoothing): d(f t)/dv = f' t t' + (f / s) n n', d(f n)/dv = f' n t' - (f / s) t n'.
+    let df = ft * dsm;
+    let fs = ftm / speed;
+    let d = [0, 1].map(|i| {
+        [0, 1].map(|j| {
+            -df * t[i] * t[j] - fs * n[i] * n[j] + psi * (df * n[i] * t[j] - fs * t[i] * n[j])
+        })
+    });
+    (force, d)
 }
 
 /// Result of the Fundamental Earthmoving Equation.

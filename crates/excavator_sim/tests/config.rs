@@ -82,7 +82,7 @@ fn malformed_toml_is_a_toml_error() {
 #[test]
 fn other_ranges_are_checked() {
     let cases = [
-        ("dt = 1.0e-4", "dt = 0.5", "simulation.dt"),
+        ("dt = 1.0e-3", "dt = 0.5", "simulation.dt"),
         (
             "theta1 = [-65.0, 45.0]",
             "theta1 = [45.0, -65.0]",
@@ -94,8 +94,8 @@ fn other_ranges_are_checked() {
             "hydraulics.bulk_modulus",
         ),
         (
-            "zeta = [0.9374, 0.9894, 0.9920]",
-            "zeta = [0.9374, -1.0, 0.9920]",
+            "zeta = [0.94403, 0.99731, 0.99995]",
+            "zeta = [0.94403, -1.0, 0.99995]",
             "hydraulics.servo.zeta[1]",
         ),
         (

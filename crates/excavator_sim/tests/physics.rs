@@ -76,9 +76,13 @@ fn passive_frictionless_arm_conserves_energy() {
         let mut cfg = quiet("paper");
         free_limits(&mut cfg);
         cfg.simulation.backend = backend;
-        if backend == ArmBackend::Rapier {
-            cfg.simulation.dt = 2.5e-4;
-        }
+        // The check is on the integrators at a stated step (semi-implicit Euler's energy error is O(dt)); the
+        // paper preset's default step (1e-3 s) drifts more; docs/design.md, "Physics step", gives the numbers.
+        cfg.simulation.dt = if backend == ArmBackend::Rapier {
+            2.5e-4
+        } else {
+            1e-4
+        };
         let mut plant = Plant::new(&cfg, 0, true).unwrap();
         plant.reset(&[-1.0, 0.4, 0.3], None).unwrap();
         let e0 = plant.energy();
@@ -107,17 +111,37 @@ fn passive_frictionless_arm_conserves_energy() {
 
 #[test]
 fn rapier_and_closed_form_model_agree() {
-    let mut runs = Vec::new();
-    for backend in [ArmBackend::Analytic, ArmBackend::Rapier] {
+    // 0.3 s of free fall from a pose. At 0.1 ms the two backends agree to 1e-4 rad; at the paper preset's default
+    // 1 ms step each is within 1e-3 rad of the 0.1 ms solution (first-order integrators; rapier's position update
+    // differs from semi-implicit Euler in detail, so the two differ by 2.6e-4 rad there).
+    let fall = |backend, dt: f64| {
         let mut cfg = quiet("paper");
         cfg.simulation.backend = backend;
+        cfg.simulation.dt = dt;
         let mut plant = Plant::new(&cfg, 0, true).unwrap();
         plant.reset(&[0.3, -1.2, -0.8], None).unwrap();
-        plant.step(None, 3000).unwrap();
-        runs.push(plant.q());
-    }
+        plant.step(None, (0.3 / dt).round() as usize).unwrap();
+        plant.q()
+    };
+    let fine = [
+        fall(ArmBackend::Analytic, 1e-4),
+        fall(ArmBackend::Rapier, 1e-4),
+    ];
     for i in 0..3 {
-        assert!((runs[0][i] - runs[1][i]).abs() < 1e-4, "{runs:?}");
+        assert!((fine[0][i] - fine[1][i]).abs() < 1e-4, "{fine:?}");
+    }
+    for backend in [ArmBackend::Analytic, ArmBackend::Rapier] {
+        let coarse = fall(backend, 1e-3);
+        eprintln!(
+            "{backend:?} at 1 ms: {coarse:?}, analytic at 0.1 ms: {:?}",
+            fine[0]
+        );
+        for i in 0..3 {
+            assert!(
+                (coarse[i] - fine[0][i]).abs() < 1e-3,
+                "{backend:?}: {coarse:?}"
+            );
+        }
     }
 }
 
@@ -232,5 +256,54 @@ fn valve_pressures_stay_bounded_at_a_ten_times_coarser_step() {
         .all(|x| x.is_finite() && *x >= 0.0 && *x <= cfg.hydraulics.relief_pressure));
     for i in 0..3 {
         assert!((plant.q()[i] - q0[i]).abs() < 0.02);
+    }
+}
+
+#[test]
+fn sampled_servo_places_the_exact_poles_and_first_sample() {
+    use excavator_sim::hydraulics::SampledServo;
+    // Against the closed forms: poles exp(s dt) of s^2 + 2 zeta omega s + omega^2, and the first sample of the
+    // unit step response of the sampled loop (dt^2 k_p alpha) equal to the continuous step response at dt.
+    for (omega, zeta) in [(94.1346, 0.94403), (100.0, 1.0), (50.0, 1.5), (20.0, 0.3)] {
+        for dt in [1e-5, 1e-4, 1e-3, 1e-2] {
+            let g = SampledServo::new(omega, zeta, dt);
+            let tr = 2.0 - dt * g.k_d - dt * dt * g.k_p;
+            let det = 1.0 - dt * g.k_d;
+            let sigma = zeta * omega;
+            let (sum, product, first) = if zeta < 1.0 {
+                let wd = omega * (1.0 - zeta * zeta).sqrt();
+                let e = (-sigma * dt).exp();
+                (
+                    2.0 * e * (wd * dt).cos(),
+                    e * e,
+                    1.0 - e * ((wd * dt).cos() + sigma / wd * (wd * dt).sin()),
+                )
+            } else if zeta == 1.0 {
+                let e = (-omega * dt).exp();
+                (2.0 * e, e * e, 1.0 - e * (1.0 + omega * dt))
+            } else {
+                let r = omega * (zeta * zeta - 1.0).sqrt();
+                let (z1, z2) = (((-sigma + r) * dt).exp(), ((-sigma - r) * dt).exp());
+                // Step response 1 + (s2 e^{s1 t} - s1 e^{s2 t}) / (s1 - s2).
+                let (s1, s2) = (-sigma + r, -sigma - r);
+                (z1 + z2, z1 * z2, 1.0 + (s2 * z1 - s1 * z2) / (s1 - s2))
+            };
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1e-6);
+            assert!(
+                close(tr, sum),
+                "omega {omega} zeta {zeta} dt {dt}: trace {tr} vs {sum}"
+            );
+            assert!(close(det, product), "det {det} vs {product}");
+            assert!(
+                (dt * dt * g.k_p * g.alpha - first).abs() <= 1e-9 * first.max(1e-12) + 1e-15,
+                "omega {omega} zeta {zeta} dt {dt}: first sample {} vs {first}",
+                dt * dt * g.k_p * g.alpha
+            );
+        }
+        // The continuous limit.
+        let g = SampledServo::new(omega, zeta, 1e-6);
+        assert!((g.k_p / (omega * omega) - 1.0).abs() < 1e-3, "{g:?}");
+        assert!((g.k_d / (2.0 * zeta * omega) - 1.0).abs() < 1e-3, "{g:?}");
+        assert!((g.alpha - 0.5).abs() < 1e-3, "{g:?}");
     }
 }

@@ -3,7 +3,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use excavator_sim::config::{ArmBackend, Config};
+use excavator_sim::config::{ArmBackend, Config, SoilModel};
 use excavator_sim::controller::{Controller, ControllerSpec, Pid, Reference};
 use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
 use excavator_sim::SimError;
@@ -206,6 +206,7 @@ fn continuous_lqg_adapter_runs_at_the_physics_step() {
     // panic; the estimator itself is advanced exactly.
     let mut cfg = short_paper();
     cfg.levelling.duration = 0.2;
+    cfg.simulation.dt = 1e-4;
     let reference = Reference::levelling(&cfg, 1e-4).unwrap();
     let spec = ControllerSpec::PaperLqg {
         discrete: false,
@@ -272,5 +273,53 @@ fn swept_and_fee_soil_models_run_in_closed_loop() {
         eprintln!("{model:?}: max soil force {fmax:.0} N, max tip error {e:?}");
         assert!(fmax > 1e3 && fmax.is_finite());
         assert!(e[0] < 0.05 && e[1] < 0.05);
+    }
+}
+
+#[test]
+fn default_step_in_the_soil_converges_to_a_fine_step() {
+    // The soil force's tanh smoothing at rest is a damper of about F_t / 0.01 m/s = 1.4e6 N s/m at the tip; the
+    // plant applies the force linearly implicitly, so at the paper preset's 1 ms step the bucket starting from rest
+    // in the soil and cutting stays close to a 100x finer step (noise off, same controller), and the difference
+    // is first order in the step (it halves with the step; chatter would not). In the air the sampled servo
+    // makes the arm's response exact at any step, so all of the difference is the soil's.
+    let mut cfg = short_paper();
+    cfg.noise.enabled = false;
+    assert_eq!(cfg.simulation.dt, 1e-3, "the paper preset's default step");
+    let reference = Reference::levelling(&cfg, 1e-3).unwrap();
+    let spec = ControllerSpec::PaperLqg {
+        discrete: true,
+        period: 1e-3,
+    };
+    let mut runs = Vec::new();
+    for dt in [1e-3, 5e-4, 1e-5] {
+        cfg.simulation.dt = dt;
+        let mut ctl = spec.build(&cfg).unwrap();
+        runs.push(run(&cfg, &reference, ctl.as_mut(), &RunOptions::default()).unwrap());
+    }
+    let fine = &runs[2];
+    let mut errors = Vec::new();
+    for coarse in &runs[..2] {
+        assert_eq!(coarse.len(), fine.len());
+        let mut tip = 0.0f64;
+        let mut bucket = 0.0f64;
+        let mut force = 0.0f64;
+        for i in 0..coarse.len() {
+            tip = tip.max((coarse.tip[i][0] - fine.tip[i][0]).hypot(coarse.tip[i][1] - fine.tip[i][1]));
+            bucket = bucket.max((coarse.q[i][2] - fine.q[i][2]).abs());
+            force = force.max(coarse.soil_force[i][0].hypot(coarse.soil_force[i][1]));
+        }
+        eprintln!(
+            "dt {:e}: tip vs dt 1e-5 {:.3} mm, bucket {bucket:.2e} rad; max soil force {force:.0} N",
+            coarse.dt,
+            1e3 * tip
+        );
+        assert!(force > 5e3, "the tip cuts soil");
+        errors.push((tip, bucket));
+    }
+    let (at_1ms, at_half) = (errors[0], errors[1]);
+    assert!(at_1ms.0 < 1.2e-3 && at_1ms.1 < 1.5e-3, "{at_1ms:?}");
+    for (a, b) in [(at_half.0, at_1ms.0), (at_half.1, at_1ms.1)] {
+        assert!((0.4..0.6).contains(&(a / b)), "not first order: {at_half:?} vs {at_1ms:?}");
     }
 }

@@ -121,3 +121,61 @@ fn warm_started_fee_matches_the_full_search() {
         }
     }
 }
+
+/// The force one step after a fresh start at `tip0`, moving to `tip1` with velocity `v`, and its velocity Jacobian.
+fn second_step(cfg: &Config, v: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
+    let ground = cfg.soil.terrain.ground_z;
+    let mut soil = Soil::new(cfg).unwrap();
+    soil.step([3.0, ground - 0.08], [-0.3, 0.0], [3.3, ground + 0.6]);
+    let f = soil.step([2.98, ground - 0.085], v, [3.28, ground + 0.6]);
+    (f, soil.velocity_jacobian())
+}
+
+#[test]
+fn velocity_jacobian_matches_central_differences() {
+    // The plant applies the soil force linearly implicitly through this Jacobian (stable at a 1 ms step), so
+    // every model's analytic derivative is checked against the force law itself.
+    for model in [SoilModel::Paper, SoilModel::Swept, SoilModel::Fee] {
+        let mut cfg = Config::preset("paper").unwrap();
+        cfg.soil.model = model;
+        if model == SoilModel::Fee && cfg.soil.fee.is_none() {
+            continue;
+        }
+        let s = cfg.soil.velocity_smoothing;
+        for v in [
+            [-0.3, 0.05],
+            [-0.6 * s, -0.4 * s],
+            [-2.0 * s, 0.7 * s],
+            [-0.05, -0.2],
+        ] {
+            let (f, d) = second_step(&cfg, v);
+            assert!(f.iter().any(|x| *x != 0.0), "{model:?}: no force");
+            let speed = v[0].hypot(v[1]);
+            let h = 1e-6 * speed;
+            let mut worst: f64 = 0.0;
+            let scale = d.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
+            for j in 0..2 {
+                let mut vp = v;
+                let mut vm = v;
+                vp[j] += h;
+                vm[j] -= h;
+                let fp = second_step(&cfg, vp).0;
+                let fm = second_step(&cfg, vm).0;
+                for i in 0..2 {
+                    let fd = (fp[i] - fm[i]) / (2.0 * h);
+                    worst = worst.max((fd - d[i][j]).abs());
+                }
+            }
+            eprintln!(
+                "{model:?} v {v:?}: |F| {:.1} N, |dF/dv| {scale:.3e}, error {worst:.2e}",
+                f[0].hypot(f[1])
+            );
+            // Where the smoothing has saturated, dF/dv can vanish: measure against |F| / speed as well.
+            let tol = 1e-5 * scale.max(f[0].hypot(f[1]) / speed);
+            assert!(
+                worst < tol,
+                "{model:?} v {v:?}: error {worst:e} of {scale:e}"
+            );
+        }
+    }
+}
