@@ -358,6 +358,48 @@ def test_unit_circle_dare():
     expect_riccati_error(lambda: lqg.solve_dare([[1.0]], [[1.0]], [[-1.0]], [[1.0]]), UNIT_CIRCLE)
 
 
+def test_marginal_solutions_on_request():
+    """Double roots on the stability boundary, in closed form. CARE a = b = r = 1, q = -1:
+    X^2 - 2X + 1 = 0, X = 1, closed loop a - X = 0. DARE a = 2, b = r = 1, q = -1:
+    X = 4X / (1 + X) - 1, i.e. (X - 1)^2 = 0, X = 1, closed loop 2 / (1 + X) = 1. By default
+    both raise; with allow_marginal they return X to about sqrt(eps) (the maximal solution of
+    a problem with infinite condition number) at a rounding-level residual."""
+    cases = [
+        (lqg.solve_care, (1.0, 1.0, -1.0, 1.0), IMAGINARY, 0.0),
+        (lqg.solve_dare, (2.0, 1.0, -1.0, 1.0), UNIT_CIRCLE, 1.0),
+    ]
+    for solve, args, why, closed_loop in cases:
+        expect_riccati_error(lambda solve=solve, args=args: solve(*args), why)
+        X, info = solve(*args, allow_marginal=True, return_info=True)
+        assert X.shape == (1, 1)
+        assert abs(X[0, 0] - 1.0) < 1e-7
+        assert abs(info.closed_loop_eigenvalues[0] - closed_loop) < 1e-7
+        assert info.relative_residual < 1e-14
+
+
+def test_allow_marginal_still_raises_without_a_solution():
+    """No real solution at all, or an unreachable unstable mode: allow_marginal changes nothing."""
+    expect_riccati_error(
+        lambda: lqg.solve_care([[0.0]], [[1.0]], [[-1.0]], [[1.0]], allow_marginal=True), IMAGINARY
+    )
+    expect_riccati_error(
+        lambda: lqg.solve_dare([[1.0]], [[1.0]], [[-1.0]], [[1.0]], allow_marginal=True),
+        UNIT_CIRCLE,
+    )
+    A_ = np.diag([1.0, -1.0])
+    B_ = np.array([[0.0], [1.0]])
+    expect_riccati_error(
+        lambda: lqg.solve_care(A_, B_, np.eye(2), [[1.0]], allow_marginal=True), STABILIZ
+    )
+
+
+def test_allow_marginal_leaves_stabilising_solutions_alone():
+    for solve, a in ((lqg.solve_care, A), (lqg.solve_dare, _ad(A))):
+        X0 = solve(a, B, np.eye(2), R)
+        X1 = solve(a, B, np.eye(2), R, allow_marginal=True)
+        assert np.array_equal(X0, X1)
+
+
 def test_unit_circle_gains():
     """A rotation (|eig| = 1) with no weight on it / no noise driving it."""
     expect_riccati_error(

@@ -2,7 +2,9 @@
 
 Checked per example (data and tolerances in ``riccati_cases.py``, ported from SciPy's test-suite):
 
-* every real example passes SciPy's own residual check at SciPy's own tolerance;
+* every real example passes SciPy's own residual check at SciPy's own tolerance (CAREX 11, which
+  has no stabilising solution, raises ``RiccatiError`` by default and passes it with
+  ``allow_marginal=True``, which returns the almost-stabilising solution SciPy returns);
 * the five examples SciPy marks as known failures (CAREX 7, 12, 17, 19, 20) reach a relative
   residual ``||res||_F / (sum of the Frobenius norms of the equation's terms) <= 1e-10`` (issue 2
   asks for 3 of 5; ``test_carex_known_failures_at_least_three`` states that target on its own);
@@ -178,6 +180,26 @@ def test_carex_scipy_residual_check(case):
 def test_carex_without_stabilising_solution_raises(name):
     with pytest.raises(excavator.RiccatiError, match="imaginary axis"):
         _care(name)
+
+
+@pytest.mark.parametrize("name", sorted(NO_STABILISING_SOLUTION))
+def test_carex_almost_stabilising_solution_on_request(name):
+    """With ``allow_marginal=True`` the maximal solution comes back, and passes SciPy's own
+    residual check at SciPy's own tolerance; X is only determined to about sqrt(eps) there (the
+    problem's condition number is infinite), so it is compared with the exact X to 1e-7."""
+    case = next(c for c in rc.CAREX if c.name == name)
+    a, b, q, r = case.A, case.B, case.Q, case.R
+    x, info = lqg.solve_care(a, b, q, r, allow_marginal=True, return_info=True)
+    _check_solution_shape(x, np.asarray(a).shape[0])
+    res = x @ a + a.conj().T @ x + q
+    out_fact = x @ b
+    res -= out_fact @ scipy.linalg.solve(np.atleast_2d(r), out_fact.conj().T)
+    assert_array_almost_equal(res, np.zeros_like(res), decimal=case.tol)
+    assert rel_diff(x, CAREX11_EXACT) < 1e-7
+    # Its closed loop A - BK = [[0, -1], [1, 0]]: eigenvalues +-i.
+    ev = np.sort_complex(info.closed_loop_eigenvalues)
+    assert_allclose(ev, [-1j, 1j], atol=1e-6)
+    assert info.relative_residual < 1e-14
 
 
 @pytest.mark.parametrize("case", KNOWN_FAILURES_SOLVED, ids=_ids(KNOWN_FAILURES_SOLVED))

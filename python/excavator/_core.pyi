@@ -8,10 +8,24 @@ _F = NDArray[np.float64]
 _C = NDArray[np.complex128]
 
 def solve_care(
-    a: _F, b: _F, q: _F, r: _F, s: _F | None = None, e: _F | None = None, condition: bool = False
+    a: _F,
+    b: _F,
+    q: _F,
+    r: _F,
+    s: _F | None = None,
+    e: _F | None = None,
+    condition: bool = False,
+    allow_marginal: bool = False,
 ) -> tuple[_F, _F, _C, dict[str, float | int | None]]: ...
 def solve_dare(
-    a: _F, b: _F, q: _F, r: _F, s: _F | None = None, e: _F | None = None, condition: bool = False
+    a: _F,
+    b: _F,
+    q: _F,
+    r: _F,
+    s: _F | None = None,
+    e: _F | None = None,
+    condition: bool = False,
+    allow_marginal: bool = False,
 ) -> tuple[_F, _F, _C, dict[str, float | int | None]]: ...
 def lqr(a: _F, b: _F, q: _F, r: _F, n: _F | None = None) -> tuple[_F, _F, _C]: ...
 def dlqr(a: _F, b: _F, q: _F, r: _F, n: _F | None = None) -> tuple[_F, _F, _C]: ...

@@ -101,7 +101,7 @@ class RiccatiInfo:
     refinement_steps: int
 
 
-def _riccati(solver: Any, A, B, Q, R, S, E, return_info: bool):
+def _riccati(solver: Any, A, B, Q, R, S, E, return_info: bool, allow_marginal: bool):
     X, K, eigenvalues, info = solver(
         _matrix("A", A),
         _matrix("B", B),
@@ -109,7 +109,8 @@ def _riccati(solver: Any, A, B, Q, R, S, E, return_info: bool):
         _matrix("R", R),
         _optional("S", S),
         _optional("E", E),
-        return_info,
+        bool(return_info),
+        bool(allow_marginal),
     )
     if not return_info:
         return X
@@ -123,7 +124,7 @@ def _riccati(solver: Any, A, B, Q, R, S, E, return_info: bool):
     )
 
 
-def solve_care(A, B, Q, R, *, S=None, E=None, return_info=False):
+def solve_care(A, B, Q, R, *, S=None, E=None, return_info=False, allow_marginal=False):
     """Stabilising solution of the continuous algebraic Riccati equation.
 
     Solves ``A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0`` (SciPy's
@@ -144,11 +145,20 @@ def solve_care(A, B, Q, R, *, S=None, E=None, return_info=False):
         Nonsingular descriptor; identity if omitted.
     return_info : bool, optional
         Also return a :class:`RiccatiInfo` with the residual and a condition estimate.
+    allow_marginal : bool, optional
+        If the Hamiltonian has eigenvalues on the imaginary axis (the unit circle for
+        :func:`solve_dare`), so that no stabilising solution exists, return the maximal
+        (almost-stabilising) solution instead of raising, when one exists: its closed loop has
+        eigenvalues on the axis (circle), so a regulator built from it is not asymptotically
+        stable. This is the solution SciPy returns in that case (CAREX 11). Computed by
+        Newton's method from a stabilising start (linear convergence); it is returned only if
+        its relative residual is at most ``sqrt(eps)``. Default ``False``: such problems raise
+        :class:`excavator.RiccatiError`.
 
     Returns
     -------
     X : (n, n) ndarray
-        The symmetric stabilising solution.
+        The symmetric stabilising solution (the maximal one with ``allow_marginal``).
     info : RiccatiInfo
         Only if ``return_info`` is true.
 
@@ -161,17 +171,17 @@ def solve_care(A, B, Q, R, *, S=None, E=None, return_info=False):
     excavator.RiccatiError
         No stabilising solution; the message says why.
     """
-    return _riccati(_core.solve_care, A, B, Q, R, S, E, return_info)
+    return _riccati(_core.solve_care, A, B, Q, R, S, E, return_info, allow_marginal)
 
 
-def solve_dare(A, B, Q, R, *, S=None, E=None, return_info=False):
+def solve_dare(A, B, Q, R, *, S=None, E=None, return_info=False, allow_marginal=False):
     """Stabilising solution of the discrete algebraic Riccati equation.
 
     Solves ``A'XA - E'XE - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0`` (SciPy's
     ``solve_discrete_are``) by structure-preserving doubling with Newton refinement.
     Parameters, returns and exceptions as :func:`solve_care`.
     """
-    return _riccati(_core.solve_dare, A, B, Q, R, S, E, return_info)
+    return _riccati(_core.solve_dare, A, B, Q, R, S, E, return_info, allow_marginal)
 
 
 def lqr(A, B, Q, R, N=None):

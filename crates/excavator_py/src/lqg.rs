@@ -70,6 +70,7 @@ fn riccati<'py>(
     s: Option<Matrix<'py>>,
     e: Option<Matrix<'py>>,
     condition: bool,
+    allow_marginal: bool,
 ) -> PyResult<SolutionTuple<'py>> {
     let (a, b, q, r, s, e) = (
         matrix(&a),
@@ -81,6 +82,7 @@ fn riccati<'py>(
     );
     let options = core::SolveOptions {
         condition_estimate: condition,
+        allow_marginal,
     };
     let solution = solve(py, a.nrows(), || {
         let solver = if discrete {
@@ -96,7 +98,7 @@ fn riccati<'py>(
 
 /// (X, K, closed-loop eigenvalues, info) of the CARE.
 #[pyfunction]
-#[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false))]
+#[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false, allow_marginal=false))]
 #[allow(clippy::too_many_arguments)]
 fn solve_care<'py>(
     py: Python<'py>,
@@ -107,13 +109,14 @@ fn solve_care<'py>(
     s: Option<Matrix<'py>>,
     e: Option<Matrix<'py>>,
     condition: bool,
+    allow_marginal: bool,
 ) -> PyResult<SolutionTuple<'py>> {
-    riccati(py, false, a, b, q, r, s, e, condition)
+    riccati(py, false, a, b, q, r, s, e, condition, allow_marginal)
 }
 
 /// (X, K, closed-loop eigenvalues, info) of the DARE.
 #[pyfunction]
-#[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false))]
+#[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false, allow_marginal=false))]
 #[allow(clippy::too_many_arguments)]
 fn solve_dare<'py>(
     py: Python<'py>,
@@ -124,8 +127,9 @@ fn solve_dare<'py>(
     s: Option<Matrix<'py>>,
     e: Option<Matrix<'py>>,
     condition: bool,
+    allow_marginal: bool,
 ) -> PyResult<SolutionTuple<'py>> {
-    riccati(py, true, a, b, q, r, s, e, condition)
+    riccati(py, true, a, b, q, r, s, e, condition, allow_marginal)
 }
 
 type GainTuple<'py> = (PyMatrix<'py>, PyMatrix<'py>, PyComplexVector<'py>);

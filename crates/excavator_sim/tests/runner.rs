@@ -3,7 +3,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use excavator_sim::config::{ArmBackend, Config, SoilModel};
+use excavator_sim::config::{ArmBackend, Config};
 use excavator_sim::controller::{Controller, ControllerSpec, Pid, Reference};
 use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
 use excavator_sim::SimError;
@@ -305,7 +305,8 @@ fn default_step_in_the_soil_converges_to_a_fine_step() {
         let mut bucket = 0.0f64;
         let mut force = 0.0f64;
         for i in 0..coarse.len() {
-            tip = tip.max((coarse.tip[i][0] - fine.tip[i][0]).hypot(coarse.tip[i][1] - fine.tip[i][1]));
+            tip = tip
+                .max((coarse.tip[i][0] - fine.tip[i][0]).hypot(coarse.tip[i][1] - fine.tip[i][1]));
             bucket = bucket.max((coarse.q[i][2] - fine.q[i][2]).abs());
             force = force.max(coarse.soil_force[i][0].hypot(coarse.soil_force[i][1]));
         }
@@ -320,6 +321,9 @@ fn default_step_in_the_soil_converges_to_a_fine_step() {
     let (at_1ms, at_half) = (errors[0], errors[1]);
     assert!(at_1ms.0 < 1.2e-3 && at_1ms.1 < 1.5e-3, "{at_1ms:?}");
     for (a, b) in [(at_half.0, at_1ms.0), (at_half.1, at_1ms.1)] {
-        assert!((0.4..0.6).contains(&(a / b)), "not first order: {at_half:?} vs {at_1ms:?}");
+        assert!(
+            (0.4..0.6).contains(&(a / b)),
+            "not first order: {at_half:?} vs {at_1ms:?}"
+        );
     }
 }

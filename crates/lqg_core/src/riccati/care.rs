@@ -10,13 +10,12 @@
 use nalgebra::DMatrix;
 
 use super::{
-    blocks, diagnose, relative_residual, small, stable_closed_loop, Problem, RiccatiSolution,
-    Roles, Scaled, SolveInfo, SolveOptions, Standard, Time,
+    accept_maximal, blocks, diagnose, marginal_case, marginal_closed_loop, newton,
+    relative_residual, small, stable_closed_loop, NewtonPolicy, Problem, RiccatiSolution, Roles,
+    Scaled, SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{NoSolution, Result};
 use crate::linalg;
-
-const MAX_NEWTON_STEPS: usize = 8;
 
 /// Solve the CARE; see the module documentation for the equation.
 pub fn solve_care(
@@ -25,7 +24,13 @@ pub fn solve_care(
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
     problem.validate(roles)?;
-    solve_validated(problem, roles, options)
+    let first = solve_validated(problem, roles, options);
+    if options.allow_marginal && marginal_case(&first) {
+        if let Ok(solution) = maximal(problem, roles, options) {
+            return Ok(solution);
+        }
+    }
+    first
 }
 
 /// `solve_care` for a problem whose data already passed `Problem::validate`.
@@ -43,17 +48,16 @@ pub(crate) fn solve_validated(
     }
 }
 
-/// The CARE without looking for decoupled blocks (the input is already validated).
-pub(super) fn dense(
-    problem: &Problem,
-    roles: &Roles,
-    options: &SolveOptions,
-    with_residual: bool,
-) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let n = scaled.a.nrows();
+/// Why the stable invariant subspace of the Hamiltonian did not give a solution.
+enum SubspaceFailure {
+    NotConverged(usize),
+    NoGraph,
+}
 
+/// The solution Z of the scaled equation whose graph span([I; Z]) is the stable invariant
+/// subspace of the Hamiltonian [[A, -G], [-Q, -A']], by its matrix sign function.
+fn stable_subspace(scaled: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), SubspaceFailure> {
+    let n = scaled.a.nrows();
     let mut h = DMatrix::zeros(2 * n, 2 * n);
     h.view_mut((0, 0), (n, n)).copy_from(&scaled.a);
     h.view_mut((0, n), (n, n)).copy_from(&(-&scaled.g));
@@ -61,17 +65,8 @@ pub(super) fn dense(
     h.view_mut((n, n), (n, n))
         .copy_from(&(-scaled.a.transpose()));
 
-    let (sign, iterations) = linalg::matrix_sign(&h).map_err(|e| {
-        diagnose(
-            Time::Continuous,
-            &std,
-            roles,
-            NoSolution::NotConverged {
-                method: "matrix sign iteration",
-                iterations: e.iterations,
-            },
-        )
-    })?;
+    let (sign, iterations) =
+        linalg::matrix_sign(&h).map_err(|e| SubspaceFailure::NotConverged(e.iterations))?;
     // The stable invariant subspace span([I; Z]) is the null space of sign(H) + I:
     // [W12; W22 + I] Z = -[W11 + I; W21], solved in the least-squares sense.
     let mut lhs = DMatrix::zeros(2 * n, n);
@@ -87,30 +82,102 @@ pub(super) fn dense(
     let qr = lhs.qr();
     let upper = qr.r();
     let rank_floor = upper.diagonal().amax() * 1e3 * f64::EPSILON * n as f64;
-    let not_stabilising = || {
-        diagnose(
-            Time::Continuous,
-            &std,
-            roles,
-            NoSolution::NotStabilizing {
-                re: f64::NAN,
-                im: f64::NAN,
-            },
-        )
-    };
     if upper.diagonal().iter().any(|d| d.abs() <= rank_floor) {
-        return Err(not_stabilising());
+        return Err(SubspaceFailure::NoGraph);
     }
     let mut z = upper
         .solve_upper_triangular(&(qr.q().transpose() * rhs))
-        .ok_or_else(not_stabilising)?;
+        .ok_or(SubspaceFailure::NoGraph)?;
     linalg::symmetrize(&mut z);
+    Ok((z, iterations))
+}
 
-    let refinement_steps = newton_kleinman(&scaled, &mut z);
-
+/// The CARE without looking for decoupled blocks (the input is already validated).
+pub(super) fn dense(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+    with_residual: bool,
+) -> Result<RiccatiSolution> {
+    let std = Standard::new(problem, roles)?;
+    let scaled = Scaled::new(&std);
+    let (mut z, iterations) = stable_subspace(&scaled).map_err(|failure| {
+        let fallback = match failure {
+            SubspaceFailure::NotConverged(iterations) => NoSolution::NotConverged {
+                method: "matrix sign iteration",
+                iterations,
+            },
+            SubspaceFailure::NoGraph => NoSolution::NotStabilizing {
+                re: f64::NAN,
+                im: f64::NAN,
+            },
+        };
+        diagnose(Time::Continuous, &std, roles, fallback)
+    })?;
+    let refinement_steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::REFINE);
     let y = scaled.unscale(&z);
     let k_standard = std.standard_gain(Time::Continuous, &y, roles)?;
     let closed_loop_eigenvalues = stable_closed_loop(Time::Continuous, &std, &k_standard, roles)?;
+    finish(
+        problem,
+        options,
+        &std,
+        y,
+        k_standard,
+        closed_loop_eigenvalues,
+        with_residual,
+        (iterations, refinement_steps),
+    )
+}
+
+/// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the
+/// stabilising solution of the same problem with Q replaced by a multiple of the identity.
+fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
+    let std = Standard::new(problem, roles)?;
+    let scaled = Scaled::new(&std);
+    let n = scaled.a.nrows();
+    let weight = scaled.q.norm().max(scaled.g.norm()).max(1.0) / (n as f64).sqrt();
+    let start = Scaled {
+        q: DMatrix::identity(n, n) * weight,
+        ..scaled.clone()
+    };
+    let not_stabilizable = || {
+        let fallback = NoSolution::NotStabilizing {
+            re: f64::NAN,
+            im: f64::NAN,
+        };
+        diagnose(Time::Continuous, &std, roles, fallback)
+    };
+    let (mut z, iterations) = stable_subspace(&start).map_err(|_| not_stabilizable())?;
+    let steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::CONVERGE);
+    let y = scaled.unscale(&z);
+    let k_standard = std.standard_gain(Time::Continuous, &y, roles)?;
+    let closed_loop_eigenvalues = marginal_closed_loop(Time::Continuous, &std, &k_standard, roles)?;
+    let solution = finish(
+        problem,
+        options,
+        &std,
+        y,
+        k_standard,
+        closed_loop_eigenvalues,
+        true,
+        (iterations, steps),
+    )?;
+    accept_maximal(Time::Continuous, solution, &std, roles)
+}
+
+/// From the solution of the standard problem to the solution of the original one.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    problem: &Problem,
+    options: &SolveOptions,
+    std: &Standard,
+    y: DMatrix<f64>,
+    k_standard: DMatrix<f64>,
+    closed_loop_eigenvalues: Vec<nalgebra::Complex<f64>>,
+    with_residual: bool,
+    (iterations, refinement_steps): (usize, usize),
+) -> Result<RiccatiSolution> {
     let gain = std.original_gain(&k_standard);
     let x = std.original_solution(y);
     let relative_residual = if with_residual {
@@ -120,7 +187,7 @@ pub(super) fn dense(
     };
     let condition_estimate = options
         .condition_estimate
-        .then(|| condition_estimate(&std, &k_standard, &x, problem));
+        .then(|| condition_estimate(std, &k_standard, &x, problem));
     Ok(RiccatiSolution {
         x,
         gain,
@@ -141,33 +208,15 @@ fn residual(s: &Scaled, z: &DMatrix<f64>) -> DMatrix<f64> {
     r
 }
 
-/// Newton's method on the scaled equation: (A - G Z)' D + D (A - G Z) = -res(Z). Steps that do
-/// not reduce the residual are rejected, so refinement can only improve the solution.
-fn newton_kleinman(s: &Scaled, z: &mut DMatrix<f64>) -> usize {
-    let mut res = residual(s, z);
-    let mut res_norm = res.norm();
-    let mut steps = 0;
-    for _ in 0..MAX_NEWTON_STEPS {
-        let scale = (&*z * &s.a).norm() * 2.0 + (&*z * &s.g * &*z).norm() + s.q.norm();
-        if res_norm <= f64::EPSILON * scale {
-            break;
-        }
-        let closed = &s.a - &s.g * &*z;
-        let Ok(delta) = linalg::lyapunov(&closed, &res) else {
-            break;
-        };
-        let candidate = &*z + delta;
-        let candidate_res = residual(s, &candidate);
-        let candidate_norm = candidate_res.norm();
-        if candidate_norm.is_nan() || candidate_norm >= res_norm {
-            break;
-        }
-        *z = candidate;
-        res = candidate_res;
-        res_norm = candidate_norm;
-        steps += 1;
-    }
-    steps
+/// Newton's method on the scaled equation: (A - G Z)' D + D (A - G Z) = -res(Z).
+fn newton_kleinman(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
+    newton(
+        z,
+        policy,
+        |z| Some((residual(s, z), ())),
+        |z| (z * &s.a).norm() * 2.0 + (z * &s.g * z).norm() + s.q.norm(),
+        |z, res, _| linalg::lyapunov(&(&s.a - &s.g * z), res).ok(),
+    )
 }
 
 /// Byers' condition estimate: (||Q|| + 2||A|| ||X|| + ||G|| ||X||^2) ||Omega^-1|| / ||X||, with

@@ -10,15 +10,15 @@
 use nalgebra::DMatrix;
 
 use super::{
-    blocks, diagnose, relative_residual, small, stable_closed_loop, Problem, RiccatiSolution,
-    Roles, Scaled, SolveInfo, SolveOptions, Standard, Time,
+    accept_maximal, blocks, diagnose, marginal_case, marginal_closed_loop, newton,
+    relative_residual, small, stable_closed_loop, NewtonPolicy, Problem, RiccatiSolution, Roles,
+    Scaled, SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
 use crate::validate;
 
 const MAX_DOUBLING_STEPS: usize = 100;
-const MAX_NEWTON_STEPS: usize = 8;
 
 /// Solve the DARE; see the module documentation for the equation.
 pub fn solve_dare(
@@ -30,7 +30,38 @@ pub fn solve_dare(
     if validate::positive_definite(roles.r, problem.r, problem.r.nrows()).is_err() {
         return solve_with_singular_r(problem, roles, options);
     }
-    solve_validated(problem, roles, options)
+    let first = solve_validated(problem, roles, options);
+    if options.allow_marginal && marginal_case(&first) {
+        if let Ok(solution) = maximal(problem, roles, options) {
+            return Ok(solution);
+        }
+    }
+    first
+}
+
+/// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the
+/// stabilising solution of the same problem with Q replaced by a multiple of the identity.
+fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
+    let std = Standard::new(problem, roles)?;
+    let scaled = Scaled::new(&std);
+    let n = scaled.a.nrows();
+    let weight = scaled.q.norm().max(scaled.g.norm()).max(1.0) / (n as f64).sqrt();
+    let start = Scaled {
+        q: DMatrix::identity(n, n) * weight,
+        ..scaled.clone()
+    };
+    let (mut z, iterations) = doubling(&start).map_err(|e| {
+        let fallback = NoSolution::NotConverged {
+            method: "doubling iteration",
+            iterations: e.iterations,
+        };
+        diagnose(Time::Discrete, &std, roles, fallback)
+    })?;
+    let steps = newton_hewer(&scaled, &mut z, NewtonPolicy::CONVERGE);
+    let solution = finish(
+        problem, roles, options, &std, &scaled, &z, iterations, steps, true, true,
+    )?;
+    accept_maximal(Time::Discrete, solution, &std, roles)
 }
 
 /// `solve_dare` for a problem whose data already passed `Problem::validate` (R positive
@@ -128,7 +159,7 @@ pub(super) fn dense(
         )
     };
     let (mut z, iterations) = doubling(&scaled).map_err(|e| not_converged(e.iterations))?;
-    let refinement_steps = newton_hewer(&scaled, &mut z);
+    let refinement_steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
     let first = finish(
         problem,
         roles,
@@ -139,6 +170,7 @@ pub(super) fn dense(
         iterations,
         refinement_steps,
         with_residual,
+        false,
     );
     // Only a solution that came out non-stabilising for no structural reason is retried.
     let Err(LqgError::NoStabilizingSolution(
@@ -161,7 +193,7 @@ pub(super) fn dense(
     };
     match doubling(&regularised) {
         Ok((mut z, more)) => {
-            let steps = newton_hewer(&scaled, &mut z);
+            let steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
             let second = finish(
                 problem,
                 roles,
@@ -172,6 +204,7 @@ pub(super) fn dense(
                 iterations + more,
                 refinement_steps + steps,
                 with_residual,
+                false,
             );
             if second.is_ok() {
                 second
@@ -195,10 +228,15 @@ fn finish(
     iterations: usize,
     refinement_steps: usize,
     with_residual: bool,
+    marginal: bool,
 ) -> Result<RiccatiSolution> {
     let y = scaled.unscale(z);
     let k_standard = std.standard_gain(Time::Discrete, &y, roles)?;
-    let closed_loop_eigenvalues = stable_closed_loop(Time::Discrete, std, &k_standard, roles)?;
+    let closed_loop_eigenvalues = if marginal {
+        marginal_closed_loop(Time::Discrete, std, &k_standard, roles)?
+    } else {
+        stable_closed_loop(Time::Discrete, std, &k_standard, roles)?
+    };
     let gain = std.original_gain(&k_standard);
     let x = std.original_solution(y);
     let relative_residual = if with_residual {
@@ -274,36 +312,14 @@ fn residual(
 }
 
 /// Newton's method on the scaled equation: the Stein equation (A - B K)' D (A - B K) - D = -res.
-fn newton_hewer(s: &Scaled, z: &mut DMatrix<f64>) -> usize {
-    let Some((mut res, mut k)) = residual(s, &s.r, z) else {
-        return 0;
-    };
-    let mut res_norm = res.norm();
-    let mut steps = 0;
-    for _ in 0..MAX_NEWTON_STEPS {
-        let scale = 2.0 * (s.a.transpose() * &*z * &s.a).norm() + z.norm() + s.q.norm();
-        if res_norm <= f64::EPSILON * scale {
-            break;
-        }
-        let closed = &s.a - &s.b * &k;
-        let Ok(delta) = linalg::stein(&closed, &res) else {
-            break;
-        };
-        let candidate = &*z + delta;
-        let Some((candidate_res, candidate_k)) = residual(s, &s.r, &candidate) else {
-            break;
-        };
-        let candidate_norm = candidate_res.norm();
-        if candidate_norm.is_nan() || candidate_norm >= res_norm {
-            break;
-        }
-        *z = candidate;
-        res = candidate_res;
-        k = candidate_k;
-        res_norm = candidate_norm;
-        steps += 1;
-    }
-    steps
+fn newton_hewer(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
+    newton(
+        z,
+        policy,
+        |z| residual(s, &s.r, z),
+        |z| 2.0 * (s.a.transpose() * z * &s.a).norm() + z.norm() + s.q.norm(),
+        |_, res, k| linalg::stein(&(&s.a - &s.b * k), res).ok(),
+    )
 }
 
 /// Condition estimate as for the CARE, with the closed-loop Stein operator.

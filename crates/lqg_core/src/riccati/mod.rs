@@ -57,6 +57,89 @@ pub struct SolveInfo {
 pub struct SolveOptions {
     /// Also estimate the condition number (one more Lyapunov / Stein solve).
     pub condition_estimate: bool,
+    /// When the Hamiltonian (CARE) or symplectic pencil (DARE) has eigenvalues on the imaginary
+    /// axis (unit circle), so that no stabilising solution exists, return the maximal solution
+    /// instead of an error, if one exists: the limit of the stabilising solutions, whose closed
+    /// loop has its eigenvalues in the closed left half-plane (closed unit disc). Computed by
+    /// Newton's method from a stabilising start, which converges to it linearly (rate 1/2) in this
+    /// case (Guo and Lancaster 1998). Off by default: a controller designed from such a solution
+    /// is not asymptotically stable.
+    pub allow_marginal: bool,
+}
+
+/// How a Newton iteration on a Riccati equation proceeds.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NewtonPolicy {
+    pub max_steps: usize,
+    /// 0: refinement, stop at (and reject) the first step that does not reduce the residual.
+    /// k > 0: convergence, take every step, keep the iterate of least residual, stop after k
+    /// steps without a new least.
+    pub patience: usize,
+}
+
+impl NewtonPolicy {
+    /// Refinement of a solution that is already close (quadratic convergence).
+    pub const REFINE: NewtonPolicy = NewtonPolicy {
+        max_steps: 8,
+        patience: 0,
+    };
+    /// From a stabilising start to the maximal solution (linear convergence when marginal).
+    pub const CONVERGE: NewtonPolicy = NewtonPolicy {
+        max_steps: 200,
+        patience: 6,
+    };
+}
+
+/// Newton's method on a Riccati equation, shared by the CARE (Lyapunov steps) and the DARE
+/// (Stein steps): `evaluate(z)` gives the residual and what the step needs (the gain), `step`
+/// the correction, `scale(z)` the size of the equation's terms at z. Returns the steps taken.
+pub(crate) fn newton<T>(
+    z: &mut DMatrix<f64>,
+    policy: NewtonPolicy,
+    evaluate: impl Fn(&DMatrix<f64>) -> Option<(DMatrix<f64>, T)>,
+    scale: impl Fn(&DMatrix<f64>) -> f64,
+    step: impl Fn(&DMatrix<f64>, &DMatrix<f64>, &T) -> Option<DMatrix<f64>>,
+) -> usize {
+    let Some((mut res, mut extra)) = evaluate(z) else {
+        return 0;
+    };
+    let mut res_norm = res.norm();
+    let mut current = z.clone();
+    let mut best_norm = res_norm;
+    let mut stale = 0;
+    let mut steps = 0;
+    for _ in 0..policy.max_steps {
+        if res_norm <= f64::EPSILON * scale(&current) {
+            break;
+        }
+        let Some(delta) = step(&current, &res, &extra) else {
+            break;
+        };
+        let candidate = &current + delta;
+        let Some((candidate_res, candidate_extra)) = evaluate(&candidate) else {
+            break;
+        };
+        let candidate_norm = candidate_res.norm();
+        if candidate_norm.is_nan() || (policy.patience == 0 && candidate_norm >= res_norm) {
+            break;
+        }
+        current = candidate;
+        res = candidate_res;
+        extra = candidate_extra;
+        res_norm = candidate_norm;
+        steps += 1;
+        if res_norm < best_norm {
+            best_norm = res_norm;
+            z.copy_from(&current);
+            stale = 0;
+        } else {
+            stale += 1;
+            if stale >= policy.patience {
+                break;
+            }
+        }
+    }
+    steps
 }
 
 /// The names the caller gave the matrices, for messages.
@@ -533,4 +616,68 @@ pub(crate) fn stable_closed_loop(
         ));
     }
     Ok(eigenvalues)
+}
+
+/// The closed-loop eigenvalues of an almost-stabilising solution: in the closed left half-plane
+/// (closed unit disc) up to 1e-6 of their size, which Newton's linear convergence to a marginal
+/// solution leaves.
+pub(crate) fn marginal_closed_loop(
+    time: Time,
+    std: &Standard,
+    k_standard: &DMatrix<f64>,
+    roles: &Roles,
+) -> Result<Vec<Complex<f64>>> {
+    let closed = &std.a - &std.b * k_standard;
+    let eigenvalues = linalg::eigenvalues(&closed);
+    let unstable = eigenvalues.iter().find(|l| match time {
+        Time::Continuous => l.re > 1e-6 * (1.0 + l.norm()),
+        Time::Discrete => l.norm() > 1.0 + 1e-6,
+    });
+    if eigenvalues.is_empty() || unstable.is_some() {
+        let (re, im) = unstable.map_or((f64::NAN, f64::NAN), |l| (l.re, l.im));
+        return Err(diagnose(
+            time,
+            std,
+            roles,
+            NoSolution::NotStabilizing { re, im },
+        ));
+    }
+    Ok(eigenvalues)
+}
+
+/// A maximal solution is returned only if it solves the equation: relative residual at most
+/// sqrt(eps) (Newton's method stalls far from it where no solution exists).
+pub(crate) fn accept_maximal(
+    time: Time,
+    solution: RiccatiSolution,
+    std: &Standard,
+    roles: &Roles,
+) -> Result<RiccatiSolution> {
+    if solution.info.relative_residual <= f64::EPSILON.sqrt() {
+        Ok(solution)
+    } else {
+        Err(diagnose(
+            time,
+            std,
+            roles,
+            NoSolution::NotConverged {
+                method: "Newton iteration to the maximal solution",
+                iterations: solution.info.refinement_steps,
+            },
+        ))
+    }
+}
+
+/// The errors for which the maximal solution is worth looking for.
+pub(crate) fn marginal_case(result: &Result<RiccatiSolution>) -> bool {
+    matches!(
+        result,
+        Err(LqgError::NoStabilizingSolution(
+            NoSolution::ImaginaryAxis { .. }
+                | NoSolution::UnitCircle { .. }
+                | NoSolution::NotDetectable { .. }
+                | NoSolution::NotStabilizing { .. }
+                | NoSolution::NotConverged { .. }
+        ))
+    )
 }

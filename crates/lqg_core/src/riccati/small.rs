@@ -727,6 +727,7 @@ mod tests {
         let options = SolveOptions::default();
         let with_condition = SolveOptions {
             condition_estimate: true,
+            ..SolveOptions::default()
         };
         let mut worst: f64 = 0.0;
         let (mut compared, mut fell_back) = (0, 0);
