@@ -2,40 +2,54 @@
 
 Run from the repository root (``python benchmarks/sim.py --help``)::
 
-    cargo build --release -p excavator_sim --example sim_bench   # optional: in-Rust step times
-    python benchmarks/sim.py --rust-bin target/release/examples/sim_bench
-    python benchmarks/sim.py --quick                             # a smoke run (about a minute)
+    CARGO_TARGET_DIR=/tmp/simbench-target cargo build --release -p excavator_sim --example sim_bench
+    python benchmarks/sim.py --rust-bin /tmp/simbench-target/release/examples/sim_bench
+    python benchmarks/sim.py --quick --no-json            # a smoke run (about 20 s)
+
+(``--rust-bin`` is optional: it adds the in-Rust times.) The ``paper`` preset's physics step
+``simulation.dt`` is 1e-3 s (docs/design.md, "Physics step"); it was 1e-4 s. Every row says the dt
+it ran at.
 
 What it measures (the machine is shared: everything compared is timed in ONE run, interleaved
 round-robin with the order rotated each round, reduced to medians over rounds and quoted as
 ratios from the same run):
 
-1. ``step``: one physics step of the full active plant -- multibody arm, servo hydraulics, soil
-   (paper model) and noise -- at the levelling start pose, the tooth tip 0.1 m below the ground,
-   for both arm backends (``rapier``, the default, and ``analytic``), as ``Simulator.step(n=N)``
-   (one FFI call for N steps, so nearly the Rust time) and, with ``--rust-bin``, inside Rust
-   (``examples/sim_bench.rs --only step``, a subprocess per round that times its own loop).
-   Against it: MuJoCo stepping the same arm loaded from ``Simulator.to_urdf()`` at the same dt
-   (1e-4 s), with one position actuator per joint added through ``MjSpec`` (kp = M_ii omega_n^2,
-   kv = 2 zeta omega_n M_ii from the preset's servo and the joint-space mass matrix at the start
-   pose, so it holds the pose like our servo does), from its C rollout (``mujoco.rollout``,
-   one thread) and from a Python loop of ``mj_step``. MuJoCo has no hydraulics and no soil:
+1. ``step``, at dt = 1e-4 s and at dt = 1e-3 s (the default), all cases of both dts in one
+   round-robin, a table and ratios per dt: one physics step of the full active plant --
+   multibody arm, servo hydraulics, soil (paper model) and noise -- at the levelling start pose,
+   the tooth tip 0.1 m below the ground, for both arm backends (``rapier``, the default, and
+   ``analytic``), as ``Simulator.step(n=N)`` (one FFI call for N steps, so nearly the Rust time)
+   and, with ``--rust-bin``, inside Rust (``sim_bench --dt DT --only step``, a subprocess per
+   round that times its own loop). Against it: MuJoCo stepping the same arm loaded from
+   ``Simulator.to_urdf()`` with its timestep set to the same dt, with one position actuator per
+   joint added through ``MjSpec`` (kp = M_ii omega_n^2, kv = 2 zeta omega_n M_ii from the preset's
+   servo and the joint-space mass matrix at the start pose, the same gains at both dts, so it
+   holds the pose like our servo does), from its C rollout (``mujoco.rollout``, one thread) and
+   from a Python loop of ``mj_step``. MuJoCo uses its default (semi-implicit) Euler integrator;
+   if that does not hold the pose at a dt (checked before timing), the output says so and the
+   MuJoCo rows of that dt use ``implicitfast``, labelled. MuJoCo has no hydraulics and no soil:
    it steps the arm and three PD actuators only. Held at the start pose, our soil model makes
-   its cut in the first step and the force is zero afterwards (the code still runs every
-   step), so the step is also timed while cutting: the levelling pass from 4 s to 5 s under
-   feedforward at 1 kHz (one ``sim.run`` call, 10000 steps, soil force on throughout).
+   its cut in the first step and the force is zero afterwards (the code still runs every step),
+   so the step is also timed while cutting: the levelling pass from 4 s to 5 s under feedforward
+   at 1 kHz (one ``sim.run`` call, 1 s of steps -- 10000 at 1e-4 s, 1000 at 1e-3 s -- soil force
+   on throughout). That call includes the plant's construction and one recorded sample per
+   1 ms; their cost is printed as the "sim.run fixed cost" (the same call over one 1 ms period),
+   a larger share of a step at 1e-3 s than at 1e-4 s.
 2. ``levelling``: the 10 s levelling pass in closed loop (``excavator.sim.run``, one seed,
-   ``RAYON_NUM_THREADS=1``), paper preset, physics dt 1e-4 s, with the discrete LQG at 1 kHz
-   (``study.design(cfg, None, rate=1000).discrete``) and the default PID at 1 kHz, both backends;
-   and, for information, the paper's continuous LQG at dt = 1e-5 s with the controller at every
-   physics step, as ``study.levelling_study`` runs it.
-3. ``batch``: 1000 seeded closed-loop runs (discrete LQG, first ``--batch-duration`` s of the
-   levelling pass, each backend) in fresh subprocesses with ``RAYON_NUM_THREADS=1`` and ``=2``,
-   back to back, repeated; speed-up = time(1) / time(2) per repeat (best and median). The time is
-   that of the ``sim.run`` call inside the worker (the runs plus the conversion of the results to
-   numpy arrays), and the subprocess wall and CPU times are recorded too. With ``--rust-bin``,
-   each repeat also runs the same batch in Rust (``sim_bench --only batch``: ``run_batch`` on a
-   pool of 1 / 2 threads, no Python), which separates the runner's scaling from the machine's.
+   ``RAYON_NUM_THREADS=1``), paper preset, with the discrete LQG at 1 kHz
+   (``study.design(cfg, None, rate=1000).discrete``) and the default PID at 1 kHz, both backends:
+   the headline rows at the preset's default dt (1e-3 s, one physics step per controller period),
+   and the same four at dt = 1e-4 s for information (one round-robin); and, for information, the
+   paper's continuous LQG at dt = 1e-5 s with the controller at every physics step, as
+   ``study.levelling_study`` runs it.
+3. ``batch``, at the preset's default dt (1e-3 s): 1000 seeded closed-loop runs (discrete LQG,
+   first ``--batch-duration`` s of the levelling pass, each backend) in fresh subprocesses with
+   ``RAYON_NUM_THREADS=1`` and ``=2``, back to back, repeated; speed-up = time(1) / time(2) per
+   repeat (best and median). The time is that of the ``sim.run`` call inside the worker (the
+   runs plus the conversion of the results to numpy arrays), and the subprocess wall and CPU
+   times are recorded too. With ``--rust-bin``, each repeat also runs the same batch in Rust
+   (``sim_bench --only batch``: ``run_batch`` on a pool of 1 / 2 threads, no Python), which
+   separates the runner's scaling from the machine's.
 
 Writes a markdown summary to stdout and JSON to ``benchmarks/results/sim.json``.
 """
@@ -109,13 +123,35 @@ def round_robin(cases: dict, rounds: int) -> dict[str, dict]:
 
 # --- 1. one physics step ----------------------------------------------------------------------
 
+# Physics steps of part 1: the preset's old default (kept for comparison) and its default, 1 ms.
+STEP_DTS = (1e-4, 1e-3)
+# Part 2's information rows run at this step too.
+FINE_DT = 1e-4
+# MuJoCo "holds the pose" when, after the warm-up, no joint is further than this from the start.
+HOLD_TOL_RAD = 1e-2
 
-def mujoco_model(plant: sim.Simulator):
+
+def default_dt() -> float:
+    return float(config.load("paper")["simulation"]["dt"])
+
+
+def fmt_dt(dt: float) -> str:
+    """1e-4, 1e-3, 2.5e-4: the step as the labels print it."""
+    mantissa, exp = f"{dt:.6e}".split("e")
+    mantissa = mantissa.rstrip("0").rstrip(".")
+    return f"{mantissa}e{int(exp)}"
+
+
+def mujoco_model(plant: sim.Simulator, integrator: str = "euler"):
     """The simulator's URDF in MuJoCo at the same dt, with a position actuator per joint."""
     import mujoco
 
     spec = mujoco.MjSpec.from_string(plant.to_urdf())
     spec.option.timestep = plant.dt
+    spec.option.integrator = {
+        "euler": mujoco.mjtIntegrator.mjINT_EULER,
+        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    }[integrator]
     q0 = np.asarray(plant.q)
     probe = spec.copy().compile()
     d = mujoco.MjData(probe)
@@ -136,6 +172,22 @@ def mujoco_model(plant: sim.Simulator):
     return model, q0, joints
 
 
+def mujoco_holds(model, q0, n: int) -> tuple[bool, np.ndarray]:
+    """Step n times from q0 with the actuators' targets at q0: does the arm stay there (finite, no
+    MuJoCo instability warning, within HOLD_TOL_RAD)?"""
+    import mujoco
+
+    d = mujoco.MjData(model)
+    d.qpos[:] = q0
+    d.ctrl[:] = q0
+    for _ in range(n):
+        mujoco.mj_step(model, d)
+    bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+    finite = bool(np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+    ok = finite and not bad and float(np.max(np.abs(d.qpos - q0))) < HOLD_TOL_RAD
+    return ok, d.qpos.copy()
+
+
 def levelling_window(cfg, t0: float, t1: float) -> trajectory.Trajectory:
     """The levelling reference (1 kHz samples) restricted to t0 <= t <= t1."""
     full = trajectory.levelling(cfg, dt=1e-3)
@@ -145,23 +197,48 @@ def levelling_window(cfg, t0: float, t1: float) -> trajectory.Trajectory:
     )
 
 
-def part_step(args, report):
+def _rust_us(stdout: str, dt: float) -> float:
+    """Seconds per step from a sim_bench ``--only step|cut`` line, checking the dt it printed."""
+    printed = float(stdout.rsplit("dt = ", 1)[1].split(" s")[0])
+    assert abs(printed - dt) <= 1e-12 * dt, (stdout, dt)
+    return float(stdout.split(":")[1].split("us")[0]) * 1e-6
+
+
+def step_cases(args, dt: float, cases: dict, labels: dict) -> dict:
+    """Part 1's cases at one physics step dt, added to ``cases`` (labels[key] = (dt, row name))."""
     import mujoco
     from mujoco import rollout
 
     n = args.steps
-    plants = {b: sim.Simulator(cfg_for(b), seed=0) for b in BACKENDS}
+    lab = f"dt {fmt_dt(dt)}"
+    plants = {b: sim.Simulator(cfg_for(b, dt), seed=0) for b in BACKENDS}
     q0 = {b: np.asarray(p.q).copy() for b, p in plants.items()}
     info = {}
     for b, p in plants.items():
-        tip = p.tip()
         info[b] = {
             "q0": q0[b].tolist(),
-            "tip": tip.tolist(),
+            "tip": p.tip().tolist(),
             "ground_z": p.config["soil"]["terrain"]["ground_z"],
         }
 
-    model, mq0, joints = mujoco_model(plants["rapier"])
+    # MuJoCo's default (semi-implicit) Euler integrator, with the actuators' gains as computed from
+    # the servo; only if that does not hold the pose at this dt, implicitfast (same gains).
+    integrator, note = "euler", ""
+    model, mq0, joints = mujoco_model(plants["rapier"], integrator)
+    euler_ok, euler_q = mujoco_holds(model, mq0, n)
+    if not euler_ok:
+        integrator = "implicitfast"
+        note = (
+            f"MuJoCo's Euler integrator with these actuator gains does not hold the pose at dt"
+            f" {fmt_dt(dt)} s (q after {n} steps {np.round(euler_q, 4)}); the MuJoCo rows at this"
+            f" dt use its implicitfast integrator instead"
+        )
+        print(f"\nNOTE: {note}")
+        model, mq0, joints = mujoco_model(plants["rapier"], integrator)
+        ok, q_if = mujoco_holds(model, mq0, n)
+        if not ok:
+            print(f"NOTE: implicitfast does not hold it either (q {np.round(q_if, 4)})")
+    mj_tag = "" if integrator == "euler" else ", implicitfast (Euler unstable at this dt)"
     data = mujoco.MjData(model)
     data.qpos[:] = mq0
     data.ctrl[:] = mq0
@@ -198,14 +275,16 @@ def part_step(args, report):
             step(m, d)
         return (time.perf_counter() - t0) / n
 
+    cut_force: dict[str, float] = {}
+
     def cutting(b):
         # Mid-pass (levelling 4-5 s) under feedforward at 1 kHz: the tip moves through virgin soil,
-        # so the soil force is on at every step. One sim.run call: 10000 physics steps in Rust
-        # (plant construction and the per-sample recording included, under 1 % of the time).
-        cfg = cfg_for(b)
+        # so the soil force is on at every step. One sim.run call: 1 s of physics steps in Rust
+        # (plant construction and the per-sample recording included; see the fixed cost printed).
+        cfg = cfg_for(b, dt)
         window = levelling_window(cfg, 4.0, 5.0)
         spec = sim.feedforward(period=1e-3)
-        steps = (len(window.t) - 1) * int(round(1e-3 / plants[b].dt))
+        steps = (len(window.t) - 1) * int(round(1e-3 / dt))
 
         def f():
             t0 = time.perf_counter()
@@ -216,94 +295,157 @@ def part_step(args, report):
 
         return f
 
-    cut_force: dict[str, float] = {}
-    cases = {
+    def fixed_cost(b):
+        # The same sim.run call over one controller period (4.000-4.001 s): its cost per call is
+        # what the cutting rows include besides the steps themselves.
+        cfg = cfg_for(b, dt)
+        window = levelling_window(cfg, 4.0, 4.001)
+        spec = sim.feedforward(period=1e-3)
+
+        def f():
+            t0 = time.perf_counter()
+            sim.run(cfg, window, spec, seeds=[0])
+            return time.perf_counter() - t0
+
+        return f
+
+    rows = {
         "excavator rapier, Simulator.step(n)": ours("rapier"),
         "excavator analytic, Simulator.step(n)": ours("analytic"),
-        "MuJoCo rollout (C)": mj_rollout,
-        "MuJoCo mj_step, Python loop": mj_loop,
+        f"MuJoCo rollout (C){mj_tag}": mj_rollout,
+        f"MuJoCo mj_step, Python loop{mj_tag}": mj_loop,
         "excavator rapier, cutting (sim.run feedforward)": cutting("rapier"),
         "excavator analytic, cutting (sim.run feedforward)": cutting("analytic"),
     }
     if args.rust_bin:
 
-        def rust(b):
+        def rust(what, b):
+            cmd = [args.rust_bin, "--dt", repr(dt), "--only", what, b]
+            if what == "step":
+                cmd.append(str(args.rust_steps))
+
             def f():
-                out = subprocess.run(
-                    [args.rust_bin, "--only", "step", b, str(args.rust_steps)],
-                    capture_output=True,
-                    text=True,
-                    check=True,
-                ).stdout
-                return float(out.split(":")[1].split("us")[0]) * 1e-6
+                out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+                return _rust_us(out, dt)
 
             return f
 
-        cases["excavator rapier, in Rust"] = rust("rapier")
-        cases["excavator analytic, in Rust"] = rust("analytic")
+        rows["excavator rapier, in Rust"] = rust("step", "rapier")
+        rows["excavator analytic, in Rust"] = rust("step", "analytic")
+        rows["excavator rapier, cutting, in Rust"] = rust("cut", "rapier")
+        rows["excavator analytic, cutting, in Rust"] = rust("cut", "analytic")
+    for name, f in rows.items():
+        key = f"{lab}: {name}"
+        cases[key] = f
+        labels[key] = (dt, name)
+    for b in BACKENDS:
+        key = f"{lab}: sim.run fixed cost, {b}"
+        cases[key] = fixed_cost(b)
+        labels[key] = (dt, None)
+    return {
+        "dt": dt,
+        "plants": plants,
+        "q0": q0,
+        "info": info,
+        "model": model,
+        "mq0": mq0,
+        "joints": joints,
+        "out_state": out_state,
+        "cut_force": cut_force,
+        "integrator": integrator,
+        "euler_holds_pose": euler_ok,
+        "note": note,
+        "mj_rollout": f"MuJoCo rollout (C){mj_tag}",
+        "mj_loop": f"MuJoCo mj_step, Python loop{mj_tag}",
+    }
 
-        def rust_cut(b):
-            def f():
-                out = subprocess.run(
-                    [args.rust_bin, "--only", "cut", b], capture_output=True, text=True, check=True
-                ).stdout
-                return float(out.split(":")[1].split("us")[0]) * 1e-6
 
-            return f
-
-        cases["excavator rapier, cutting, in Rust"] = rust_cut("rapier")
-        cases["excavator analytic, cutting, in Rust"] = rust_cut("analytic")
-
-    res = round_robin(cases, args.rounds)
-    # Sanity: after n steps the MuJoCo arm still holds the pose (its actuators work).
-    final = out_state[0, -1, 1 : 1 + model.nq]
-    plants["rapier"].reset(q0["rapier"])
-    plants["rapier"].step(n=n)
-    mj = res["MuJoCo rollout (C)"]["median_s"]
-    for v in res.values():
-        v["ratio_to_mujoco_rollout"] = v["median_s"] / mj
-        v["ratio_to_mujoco_loop"] = v["median_s"] / res["MuJoCo mj_step, Python loop"]["median_s"]
+def part_step(args, report):
+    n = args.steps
+    cases: dict = {}
+    labels: dict = {}
+    setups = [step_cases(args, dt, cases, labels) for dt in STEP_DTS]
+    # Every case at both dts in one round-robin.
+    res_all = round_robin(cases, args.rounds)
     report["step"] = {
         "steps_per_sample": n,
         "rounds": args.rounds,
-        "dt": plants["rapier"].dt,
-        "start_pose": info,
-        "soil_force_after_n_steps_N": plants["rapier"].soil_force().tolist(),
-        "cutting_mean_soil_force_x_N": cut_force,
-        "mujoco": {
-            "nq": model.nq,
-            "nu": model.nu,
-            "integrator": int(model.opt.integrator),
-            "kp": model.actuator_gainprm[:, 0].tolist(),
-            "kv": (-model.actuator_biasprm[:, 2]).tolist(),
-            "q_after_n_steps": final.tolist(),
-            "ours_q_after_n_steps": np.asarray(plants["rapier"].q).tolist(),
-            "joints": joints,
-        },
-        "results": res,
+        "dts": list(STEP_DTS),
+        "default_dt": default_dt(),
+        "per_dt": {},
     }
-    print(
-        f"\n## 1. One physics step (dt = {plants['rapier'].dt} s, {n} steps per sample,"
-        f" {args.rounds} rounds)\n"
-    )
-    print(
-        "| what | time per step (median) | IQR | ratio to MuJoCo rollout | ratio to MuJoCo Python"
-        " loop |"
-    )
-    print("|---|---|---|---|---|")
-    for k, v in res.items():
+    for st in setups:
+        dt, plants, model = st["dt"], st["plants"], st["model"]
+        res = {name: res_all[k] for k, (d, name) in labels.items() if d == dt and name is not None}
+        fixed = {
+            b: res_all[f"dt {fmt_dt(dt)}: sim.run fixed cost, {b}"]["median_s"] for b in BACKENDS
+        }
+        mj = res[st["mj_rollout"]]["median_s"]
+        mj_loop = res[st["mj_loop"]]["median_s"]
+        for v in res.values():
+            v["ratio_to_mujoco_rollout"] = v["median_s"] / mj
+            v["ratio_to_mujoco_loop"] = v["median_s"] / mj_loop
+        # Sanity: after n steps the MuJoCo arm still holds the pose (its actuators work).
+        final = st["out_state"][0, -1, 1 : 1 + model.nq]
+        plants["rapier"].reset(st["q0"]["rapier"])
+        plants["rapier"].step(n=n)
+        default = ", the preset's default" if dt == default_dt() else ""
+        report["step"]["per_dt"][fmt_dt(dt)] = {
+            "dt": dt,
+            "start_pose": st["info"],
+            "soil_force_after_n_steps_N": plants["rapier"].soil_force().tolist(),
+            "cutting_mean_soil_force_x_N": st["cut_force"],
+            "sim_run_fixed_cost_s": fixed,
+            "mujoco": {
+                "nq": model.nq,
+                "nu": model.nu,
+                "timestep": float(model.opt.timestep),
+                "integrator": st["integrator"],
+                "euler_holds_pose": st["euler_holds_pose"],
+                "note": st["note"],
+                "kp": model.actuator_gainprm[:, 0].tolist(),
+                "kv": (-model.actuator_biasprm[:, 2]).tolist(),
+                "q_after_n_steps": final.tolist(),
+                "ours_q_after_n_steps": np.asarray(plants["rapier"].q).tolist(),
+                "joints": st["joints"],
+            },
+            "results": res,
+        }
         print(
-            f"| {k} | {v['median_s'] * 1e6:.3f} us | {v['q1_s'] * 1e6:.3f}-{v['q3_s'] * 1e6:.3f} "
-            f"| {v['ratio_to_mujoco_rollout']:.2f}x | {v['ratio_to_mujoco_loop']:.2f}x |"
+            f"\n## 1. One physics step, dt = {fmt_dt(dt)} s{default} ({n} steps per sample,"
+            f" {args.rounds} rounds; our plant and MuJoCo both at dt {fmt_dt(dt)} s, MuJoCo"
+            f" integrator {st['integrator']})\n"
         )
-    print(
-        f"\nMean soil force x while cutting: {cut_force} N (held at the start pose:"
-        f" {plants['rapier'].soil_force().tolist()} N after {n} steps)"
-    )
-    print(
-        f"\nMuJoCo q after {n} steps {np.round(final, 4)}, ours {np.round(plants['rapier'].q, 4)}"
-        f" (start {np.round(mq0, 4)})"
-    )
+        print(
+            "| what | dt | time per step (median) | IQR | ratio to MuJoCo rollout | ratio to MuJoCo"
+            " Python loop |"
+        )
+        print("|---|---|---|---|---|---|")
+        for k, v in res.items():
+            print(
+                f"| {k} | {fmt_dt(dt)} | {v['median_s'] * 1e6:.3f} us"
+                f" | {v['q1_s'] * 1e6:.3f}-{v['q3_s'] * 1e6:.3f} "
+                f"| {v['ratio_to_mujoco_rollout']:.2f}x | {v['ratio_to_mujoco_loop']:.2f}x |"
+            )
+        if st["note"]:
+            print(f"\nNote: {st['note']}.")
+        steps = int(round(1.0 / dt))
+        print(
+            f"\nsim.run fixed cost (one 1 ms period, dt {fmt_dt(dt)}): "
+            + ", ".join(
+                f"{b} {fixed[b] * 1e3:.3f} ms per call"
+                f" = {fixed[b] / steps * 1e6:.3f} us per step of the {steps}-step cutting sample"
+                for b in BACKENDS
+            )
+        )
+        print(
+            f"Mean soil force x while cutting: {st['cut_force']} N (held at the start pose:"
+            f" {plants['rapier'].soil_force().tolist()} N after {n} steps)"
+        )
+        print(
+            f"MuJoCo q after {n} steps {np.round(final, 4)}, ours"
+            f" {np.round(plants['rapier'].q, 4)} (start {np.round(st['mq0'], 4)})"
+        )
 
 
 # --- 2. the 10 s levelling pass ---------------------------------------------------------------
@@ -316,9 +458,9 @@ def part_levelling(args, report):
     lqg_d = sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=1e-3)
     pid = sim.pid(period=1e-3)
     duration = float(ref["rapier"].t[-1] - ref["rapier"].t[0])
+    dt0 = default_dt()
 
-    def case(b, spec, cfg=None, reference=None):
-        cfg = cfg or cfg_for(b)
+    def case(b, spec, cfg, reference=None):
         reference = reference or ref[b]
 
         def f():
@@ -330,46 +472,62 @@ def part_levelling(args, report):
 
         return f
 
-    cases = {}
-    for b in BACKENDS:
-        cases[f"{b}, discrete LQG 1 kHz"] = case(b, lqg_d)
-        cases[f"{b}, PID 1 kHz"] = case(b, pid)
+    # Headline: the preset's default step; information: the old default, 1e-4 s. One round-robin.
+    groups = {"headline": dt0}
+    if abs(FINE_DT - dt0) > 1e-12 * dt0:
+        groups["information"] = FINE_DT
+    cases, row_dt, row_group = {}, {}, {}
+    for g, dt in groups.items():
+        for b in BACKENDS:
+            cfg = cfg_for(b, dt)
+            for name, spec in (("discrete LQG 1 kHz", lqg_d), ("PID 1 kHz", pid)):
+                key = f"{b}, {name}, dt {fmt_dt(dt)}"
+                cases[key] = case(b, spec, cfg)
+                row_dt[key], row_group[key] = dt, g
     res = round_robin(cases, args.run_rounds)
     print(
         f"\n## 2. {duration:.0f} s levelling run, closed loop, one thread"
-        f" (RAYON_NUM_THREADS={os.environ['RAYON_NUM_THREADS']}), {args.run_rounds} rounds\n"
+        f" (RAYON_NUM_THREADS={os.environ['RAYON_NUM_THREADS']}), {args.run_rounds} rounds;"
+        f" headline rows at the preset's default dt {fmt_dt(dt0)} s, the others for information\n"
     )
-    print("| run | wall time (median) | IQR | x real time | us per physics step |")
-    print("|---|---|---|---|---|")
-    for k, v in res.items():
+    print("| run | physics dt | wall time (median) | IQR | x real time | us per physics step |")
+    print("|---|---|---|---|---|---|")
+
+    def row(k, v, dt, tag):
+        v["dt"] = dt
         v["x_real_time"] = duration / v["median_s"]
-        v["us_per_physics_step"] = v["median_s"] / (duration / 1e-4) * 1e6
+        v["us_per_physics_step"] = v["median_s"] / round(duration / dt) * 1e6
         print(
-            f"| {k}, dt 1e-4 | {v['median_s']:.3f} s | {v['q1_s']:.3f}-{v['q3_s']:.3f} "
-            f"| {v['x_real_time']:.0f}x | {v['us_per_physics_step']:.2f} |"
+            f"| {k}{tag} | {fmt_dt(dt)} s | {v['median_s']:.3f} s"
+            f" | {v['q1_s']:.3f}-{v['q3_s']:.3f} | {v['x_real_time']:.0f}x"
+            f" | {v['us_per_physics_step']:.2f} |"
         )
+
+    headline = {k: v for k, v in res.items() if row_group[k] == "headline"}
+    fine = {k: v for k, v in res.items() if row_group[k] == "information"}
+    for k, v in headline.items():
+        row(k, v, row_dt[k], " (headline, the preset's default)")
+    for k, v in fine.items():
+        row(k, v, row_dt[k], " (information)")
     cont = {}
     if args.continuous_rounds > 0:
         lqg_c = sim.continuous_lqg(des.A, des.B, des.C, des.K, des.L, period=1e-5)
         cc = {}
         for b in BACKENDS:
-            fine = cfg_for(b, dt=1e-5)
-            fine_ref = trajectory.levelling(fine, dt=1e-4)
-            cc[f"{b}, continuous LQG at every step, dt 1e-5"] = case(b, lqg_c, fine, fine_ref)
+            fine_cfg = cfg_for(b, dt=1e-5)
+            fine_ref = trajectory.levelling(fine_cfg, dt=1e-4)
+            cc[f"{b}, continuous LQG at every step, dt 1e-5"] = case(b, lqg_c, fine_cfg, fine_ref)
         cont = round_robin(cc, args.continuous_rounds)
         for k, v in cont.items():
-            v["x_real_time"] = duration / v["median_s"]
-            v["us_per_physics_step"] = v["median_s"] / (duration / 1e-5) * 1e6
-            print(
-                f"| {k} | {v['median_s']:.3f} s | {v['q1_s']:.3f}-{v['q3_s']:.3f} "
-                f"| {v['x_real_time']:.0f}x | {v['us_per_physics_step']:.2f} |"
-            )
+            row(k, v, 1e-5, " (information)")
     report["levelling"] = {
         "duration_s": duration,
+        "default_dt": dt0,
         "rounds": args.run_rounds,
         "continuous_rounds": args.continuous_rounds,
         "RAYON_NUM_THREADS": os.environ["RAYON_NUM_THREADS"],
-        "results": res,
+        "results": headline,
+        "information": fine,
         "continuous": cont,
     }
 
@@ -397,6 +555,7 @@ def batch_worker(args):
                 "runs": len(runs),
                 "samples_per_run": len(runs[0].t),
                 "threads": os.environ.get("RAYON_NUM_THREADS"),
+                "dt": cfg["simulation"]["dt"],
                 "tip_end": runs[-1].tip[-1].tolist(),
             }
         )
@@ -405,11 +564,12 @@ def batch_worker(args):
 
 def part_batch(args, report):
     out = {}
+    dt0 = default_dt()
     uptime = Path("/proc/loadavg").read_text().split()[:3]
     print(
-        f"\n## 3. Batch scaling: {args.batch_runs} seeded runs, discrete LQG, first"
-        f" {args.batch_duration} s of the levelling pass, {args.batch_repeats} repeats (load"
-        f" average before: {' '.join(uptime)})\n"
+        f"\n## 3. Batch scaling: {args.batch_runs} seeded runs, discrete LQG at 1 kHz, physics dt"
+        f" {fmt_dt(dt0)} s (the preset's default), first {args.batch_duration} s of the levelling"
+        f" pass, {args.batch_repeats} repeats (load average before: {' '.join(uptime)})\n"
     )
     print(
         "| backend | repeat | 1 thread | 2 threads | speed-up | CPU s (1 / 2 threads) | load avg"
@@ -441,6 +601,7 @@ def part_batch(args, report):
                 ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 line = next(x for x in p.stdout.splitlines() if x.startswith("RESULT "))
                 res = json.loads(line[7:])
+                assert res["dt"] == dt0, (res["dt"], dt0)
                 res["process_wall_s"] = wall
                 # CPU seconds of the whole subprocess (user + sys): equal for 1 and 2 threads means
                 # no parallel overhead; wall / CPU shows how much of a second core it got.
@@ -464,6 +625,8 @@ def part_batch(args, report):
                         text=True,
                         check=True,
                     ).stdout
+                    printed = float(stdout.rsplit("dt = ", 1)[1].split(" s")[0])
+                    assert abs(printed - dt0) <= 1e-12 * dt0, (stdout, dt0)
                     row[f"rust_t{threads}"] = float(stdout.split(":")[1].split(" s ")[0])
                 row["rust_speedup"] = row["rust_t1"] / row["rust_t2"]
             row["speedup"] = row["t1"]["seconds"] / row["t2"]["seconds"]
@@ -505,6 +668,7 @@ def part_batch(args, report):
             f" {min(sp):.2f}x\n"
         )
     report["batch"] = {
+        "dt": dt0,
         "runs": args.batch_runs,
         "duration_s": args.batch_duration,
         "repeats": args.batch_repeats,
@@ -561,7 +725,9 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=41, help="rounds of part 1")
     ap.add_argument("--rust-bin", default=None, help="path of the built sim_bench example")
     ap.add_argument("--rust-steps", type=int, default=100_000)
-    ap.add_argument("--run-rounds", type=int, default=7, help="rounds of part 2 (dt 1e-4)")
+    ap.add_argument(
+        "--run-rounds", type=int, default=7, help="rounds of part 2 (default dt and dt 1e-4)"
+    )
     ap.add_argument("--continuous-rounds", type=int, default=3, help="rounds of the dt 1e-5 runs")
     ap.add_argument("--batch-runs", type=int, default=1000)
     ap.add_argument(

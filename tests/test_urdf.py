@@ -1,9 +1,12 @@
-"""Simulator.to_urdf: the exported arm, read back with xml.etree and loaded in MuJoCo.
+"""Simulator.to_urdf: the exported arm, read back with xml.etree and loaded in MuJoCo, Drake
+and pybullet (issue 3: "loadable by Drake, MuJoCo and pybullet").
 
 Oracles: the preset's numbers (joint limits in radians, masses, centres of mass, inertias,
 link lengths), a numpy model of the planar arm written here (frames, centres of mass, gravity
-torques, mass matrix from the kinetic energy), and MuJoCo's own multibody dynamics for a short
-passive motion compared with ``Simulator(passive=True)``.
+torques, mass matrix from the kinetic energy), each engine's own mass matrix and gravity
+torques at three poses, and MuJoCo's multibody dynamics for a short passive motion compared
+with ``Simulator(passive=True)``. Drake (``pip install drake``) and pybullet are in the test
+extra; each engine's tests skip if it is not installed.
 
 MuJoCo loads the URDF unmodified. Only for the tooth-tip check a ``<mujoco><compiler
 fusestatic="false"/></mujoco>`` element is inserted, so that MuJoCo keeps the massless
@@ -264,3 +267,104 @@ def test_short_passive_motion_matches_mujoco(mj, cfg, backend, q0):
     assert np.max(np.abs(s.q - q0)) > np.radians(2.0)  # it moved
     assert worst < 1e-3, f"max joint-angle difference {worst:.2e} rad"
     assert np.allclose(s.qd, data.qvel, atol=1e-3)  # measured 1.7e-4 rad/s (rapier)
+
+
+# --- Drake and pybullet ---------------------------------------------------------------------
+
+
+def test_drake_loads_the_urdf_and_matches_numpy(urdf, cfg):
+    """Drake's MultibodyPlant parses the URDF unmodified (its root link welded to the world, as
+    MuJoCo and pybullet do by default); joints, limits, masses, mass matrix and gravity torques
+    equal the numpy model."""
+    pytest.importorskip("pydrake")
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModelsFromString(urdf, "urdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link"))
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -cfg["simulation"]["gravity"]])
+    plant.Finalize()
+    assert (plant.num_positions(), plant.num_velocities()) == (3, 3)
+    joints = [plant.GetJointByName(n) for n in JOINTS]
+    assert [j.position_start() for j in joints] == [0, 1, 2]
+    limits = np.radians([cfg["joint_limits_deg"][n] for n in JOINTS])
+    assert np.allclose([j.position_lower_limits()[0] for j in joints], limits[:, 0], atol=1e-12)
+    assert np.allclose([j.position_upper_limits()[0] for j in joints], limits[:, 1], atol=1e-12)
+    masses = [plant.GetBodyByName(n).default_mass() for n in LINKS]
+    assert np.allclose(masses, [cfg["links"][n]["mass"] for n in LINKS])
+    arm = ArmOracle(cfg)
+    context = plant.CreateDefaultContext()
+    for q in POSES:
+        plant.SetPositions(context, q)
+        # Drake's gravity generalized force is -dV/dq; the holding torque is its negative.
+        gravity = -plant.CalcGravityGeneralizedForces(context)
+        assert np.allclose(gravity, arm.gravity_torque(q), rtol=1e-10, atol=1e-8)
+        assert np.allclose(plant.CalcMassMatrix(context), arm.mass_matrix(q), rtol=1e-10, atol=1e-8)
+        tip = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName("tooth_tip")).translation()
+        assert np.allclose(tip[[0, 2]], arm.tip(q), atol=1e-12)
+        assert abs(tip[1]) < 1e-12
+
+
+def test_pybullet_loads_the_urdf_and_moves_like_the_simulator(urdf, cfg, tmp_path):
+    """pybullet loads the URDF file unmodified with a fixed base and
+    ``flags=URDF_USE_INERTIA_FROM_FILE`` (without it pybullet replaces the inertias by those of
+    the collision shapes, which this arm has none of): its three revolute joints carry the
+    preset's names, limits, masses, centres of mass and inertias, and 0.2 s of free fall from a
+    pose matches the simulator's (both at 0.1 ms, pybullet's default joint motors and link
+    damping switched off). pybullet's mass-matrix and inverse-dynamics calls refuse this arm:
+    they demand an exactly symmetric inertia after their own parallel-axis shift, which rounding
+    breaks for the bucket (I(2,0) - I(0,2) = 1.8e-15); stepping the multibody does not."""
+    pb = pytest.importorskip("pybullet")
+    path = tmp_path / "backhoe.urdf"
+    path.write_text(urdf)
+    client = pb.connect(pb.DIRECT)
+    try:
+        flags = pb.URDF_USE_INERTIA_FROM_FILE
+        body = pb.loadURDF(str(path), useFixedBase=True, flags=flags, physicsClientId=client)
+        count = pb.getNumJoints(body, physicsClientId=client)
+        info = [pb.getJointInfo(body, j, physicsClientId=client) for j in range(count)]
+        revolute = [i[0] for i in info if i[2] == pb.JOINT_REVOLUTE]
+        assert [info[j][1].decode() for j in revolute] == list(JOINTS)
+        limits = np.radians([cfg["joint_limits_deg"][n] for n in JOINTS])
+        assert np.allclose([[info[j][8], info[j][9]] for j in revolute], limits, atol=1e-12)
+        for j, name in zip(revolute, LINKS, strict=True):
+            mass, _, inertia, com = pb.getDynamicsInfo(body, j, physicsClientId=client)[:4]
+            link = cfg["links"][name]
+            assert mass == pytest.approx(link["mass"])
+            assert np.allclose(com, [link["com"][0], 0.0, link["com"][1]], atol=1e-12)
+            # The planar arm turns about y: inertia_com is the URDF's iyy.
+            assert inertia[1] == pytest.approx(link["inertia_com"])
+        dt = 1e-4
+        pb.setTimeStep(dt, physicsClientId=client)
+        pb.setGravity(0.0, 0.0, -cfg["simulation"]["gravity"], physicsClientId=client)
+        pb.setJointMotorControlArray(
+            body, revolute, pb.VELOCITY_CONTROL, forces=[0.0] * 3, physicsClientId=client
+        )
+        for j in range(-1, count):
+            pb.changeDynamics(
+                body,
+                j,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                jointDamping=0.0,
+                physicsClientId=client,
+            )
+        q0 = np.radians([10.0, -70.0, -30.0])
+        for j, q in zip(revolute, q0, strict=True):
+            pb.resetJointState(body, j, q, 0.0, physicsClientId=client)
+        plant = sim.Simulator(cfg.replace({"simulation": {"dt": dt}}), passive=True)
+        plant.reset(q0)
+        worst = 0.0
+        for _ in range(20):
+            for _ in range(100):
+                pb.stepSimulation(physicsClientId=client)
+            plant.step(n=100)
+            states = pb.getJointStates(body, revolute, physicsClientId=client)
+            q = np.array([st[0] for st in states])
+            worst = max(worst, np.max(np.abs(q - plant.q)))
+        assert np.max(np.abs(plant.q - q0)) > np.radians(2.0)  # it moved
+        print(f"pybullet vs simulator: max joint-angle difference {worst:.2e} rad")
+        assert worst < 1e-3, f"max joint-angle difference {worst:.2e} rad"
+    finally:
+        pb.disconnect(client)

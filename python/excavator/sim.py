@@ -145,7 +145,12 @@ class Simulator:
 
     def to_urdf(self) -> str:
         """The arm as URDF (links with masses, centres of mass and inertias; revolute joints with
-        limits), whose joint positions equal this simulator's joint angles."""
+        limits), whose joint positions equal this simulator's joint angles.
+
+        Tested loading in MuJoCo, Drake (weld ``base_link`` to the world) and pybullet (with
+        ``useFixedBase=True`` and ``flags=pybullet.URDF_USE_INERTIA_FROM_FILE``: without that
+        flag pybullet takes the inertias from the collision shapes, which this arm has none of).
+        """
         return self._plant.to_urdf()
 
 

@@ -1,13 +1,15 @@
 //! Benchmark of the simulator in Rust (no Python): one physics step of the full active plant (arm + servo
 //! hydraulics + soil + noise) at the levelling start pose, tooth tip 0.1 m in the soil and held there (the cut is
 //! made in the first step, so the soil force is then zero), and while cutting (levelling 4-5 s under feedforward, soil
-//! force on), for both arm backends, and a 10 s closed-loop levelling run (discrete LQG at 1 kHz, PID at 1 kHz) for
-//! both backends. The things compared are timed interleaved (round-robin, order rotated each round) and reduced to
-//! medians over rounds, because the machine is shared. `benchmarks/sim.py` runs the same cases from Python and
-//! against MuJoCo.
+//! force on), for both arm backends, each at physics steps of 1e-4 s and 1e-3 s (the `paper` preset's default); and
+//! a 10 s closed-loop levelling run (discrete LQG at 1 kHz, PID at 1 kHz) for both backends at the preset's default
+//! step. The things compared are timed interleaved (round-robin, order rotated each round) and reduced to medians
+//! over rounds, because the machine is shared. `benchmarks/sim.py` runs the same cases from Python and against
+//! MuJoCo.
 //!
 //! Run with `cargo run --release -p excavator_sim --example sim_bench` (`-- --quick` for a smoke run,
-//! `-- --only step rapier 100000` or `-- --only cut rapier` to run one case once, e.g. under callgrind).
+//! `-- --only step rapier 100000` or `-- --only cut rapier` to run one case once, e.g. under callgrind; `--dt DT`
+//! sets the physics step of an `--only` case, default the preset's).
 
 use std::time::Instant;
 
@@ -15,6 +17,9 @@ use excavator_sim::config::{ArmBackend, Config};
 use excavator_sim::controller::{ControllerSpec, Reference};
 use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
 use excavator_sim::Plant;
+
+/// The physics steps at which one step is timed: the preset's old default and its default since the sampled servo.
+const STEP_DTS: [f64; 2] = [1e-4, 1e-3];
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -33,9 +38,14 @@ fn quartiles(v: &[f64]) -> (f64, f64) {
     (q(0.25), q(0.75))
 }
 
-fn config(backend: ArmBackend) -> excavator_sim::Result<Config> {
+/// The `paper` preset with the given backend, at physics step `dt` (None: the preset's default).
+fn config(backend: ArmBackend, dt: Option<f64>) -> excavator_sim::Result<Config> {
     let mut cfg = Config::preset("paper")?;
     cfg.simulation.backend = backend;
+    if let Some(dt) = dt {
+        cfg.simulation.dt = dt;
+        cfg.validate()?;
+    }
     Ok(cfg)
 }
 
@@ -75,7 +85,8 @@ fn cutting_window(cfg: &Config) -> excavator_sim::Result<Reference> {
 }
 
 /// Seconds per physics step while cutting, and the mean soil force x (N): feedforward (reference angles) at
-/// 1 kHz over the 1 s window, through the runner (plant construction and the per-sample recording included).
+/// 1 kHz over the 1 s window, through the runner (plant construction and the per-sample recording included; at
+/// dt = 1e-3 s a sample is recorded at every step).
 fn time_cutting(cfg: &Config, window: &Reference) -> excavator_sim::Result<(f64, f64)> {
     let mut ctl = ControllerSpec::Feedforward {
         period: 1e-3,
@@ -110,10 +121,17 @@ fn main() -> excavator_sim::Result<()> {
         ("rapier", ArmBackend::Rapier),
         ("analytic", ArmBackend::Analytic),
     ];
+    let default_dt = Config::preset("paper")?.simulation.dt;
 
     if let Some(i) = args.iter().position(|a| a == "--only") {
         // One case, once: `--only step rapier|analytic N`, `--only cut rapier|analytic`,
-        // `--only run rapier|analytic lqg|pid` or `--only batch rapier|analytic THREADS RUNS DURATION`.
+        // `--only run rapier|analytic lqg|pid` or `--only batch rapier|analytic THREADS RUNS DURATION`; `--dt DT`
+        // (before `--only`) sets the physics step, default the preset's. Each prints the dt it ran at.
+        let dt: Option<f64> = args.iter().position(|a| a == "--dt").map(|j| {
+            args.get(j + 1)
+                .and_then(|s| s.parse().ok())
+                .expect("--dt needs a number of seconds")
+        });
         let what = args.get(i + 1).map(String::as_str).unwrap_or("step");
         let b = args.get(i + 2).map(String::as_str).unwrap_or("rapier");
         let backend = if b == "analytic" {
@@ -121,7 +139,8 @@ fn main() -> excavator_sim::Result<()> {
         } else {
             ArmBackend::Rapier
         };
-        let cfg = config(backend)?;
+        let cfg = config(backend, dt)?;
+        let dt = cfg.simulation.dt;
         if what == "batch" {
             // `--only batch rapier|analytic THREADS RUNS DURATION`: run_batch on a pool of THREADS threads, discrete
             // LQG, the first DURATION s of the levelling pass; the batch's time in Rust (no conversion to Python).
@@ -154,12 +173,14 @@ fn main() -> excavator_sim::Result<()> {
             )?;
             let s = t0.elapsed().as_secs_f64();
             assert!(out.iter().all(|r| r.is_ok()));
-            println!("batch {b}: {s:.3} s for {runs} runs of {duration} s on {threads} thread(s)");
+            println!(
+                "batch {b}: {s:.3} s for {runs} runs of {duration} s on {threads} thread(s), dt = {dt:e} s"
+            );
         } else if what == "cut" {
             let window = cutting_window(&cfg)?;
             let (s, fx) = time_cutting(&cfg, &window)?;
             println!(
-                "cut {b}: {:.3} us per step, mean soil force x {fx:.0} N",
+                "cut {b}: {:.3} us per step, mean soil force x {fx:.0} N, dt = {dt:e} s",
                 s * 1e6
             );
         } else if what == "step" {
@@ -170,7 +191,10 @@ fn main() -> excavator_sim::Result<()> {
             let mut plant = Plant::new(&cfg, 0, false)?;
             let q0 = plant.q();
             let s = time_steps(&mut plant, &q0, n)?;
-            println!("step {b}: {:.3} us per step over {n} steps", s * 1e6);
+            println!(
+                "step {b}: {:.3} us per step over {n} steps, dt = {dt:e} s",
+                s * 1e6
+            );
         } else {
             let reference = Reference::levelling(&cfg, 1e-3)?;
             let spec = if args.get(i + 3).map(String::as_str) == Some("pid") {
@@ -182,84 +206,103 @@ fn main() -> excavator_sim::Result<()> {
                 }
             };
             let s = time_run(&cfg, &reference, &spec)?;
-            println!("run {b}: {s:.4} s wall, {:.0}x real time", 10.0 / s);
+            println!(
+                "run {b}: {s:.4} s wall, {:.0}x real time, dt = {dt:e} s",
+                10.0 / s
+            );
         }
         return Ok(());
     }
 
-    // 1. One physics step of the full plant, both backends interleaved.
+    // 1. One physics step of the full plant, both backends at both dts, all interleaved.
     let n = 10_000;
     let rounds = if quick { 5 } else { 41 };
     let mut plants = Vec::new();
-    for (name, b) in backends {
-        let cfg = config(b)?;
-        let plant = Plant::new(&cfg, 0, false)?;
-        let q0 = plant.q();
-        let tip = plant.tip();
-        println!(
-            "{name}: start pose q = [{:.4}, {:.4}, {:.4}] rad, tip = ({:.3}, {:.3}) m, ground z = {}",
-            q0[0], q0[1], q0[2], tip[0], tip[1], cfg.soil.terrain.ground_z
-        );
-        plants.push((name, plant, q0, Vec::new()));
+    for dt in STEP_DTS {
+        for (name, b) in backends {
+            let cfg = config(b, Some(dt))?;
+            let plant = Plant::new(&cfg, 0, false)?;
+            let q0 = plant.q();
+            if dt == STEP_DTS[0] {
+                let tip = plant.tip();
+                println!(
+                    "{name}: start pose q = [{:.4}, {:.4}, {:.4}] rad, tip = ({:.3}, {:.3}) m, ground z = {}",
+                    q0[0], q0[1], q0[2], tip[0], tip[1], cfg.soil.terrain.ground_z
+                );
+            }
+            plants.push((name, dt, plant, q0, Vec::new()));
+        }
     }
-    for (_, plant, q0, _) in plants.iter_mut() {
+    for (_, _, plant, q0, _) in plants.iter_mut() {
         time_steps(plant, q0, n)?; // warm-up
     }
     for r in 0..rounds {
         let k = plants.len();
         for j in 0..k {
-            let (_, plant, q0, times) = &mut plants[(r + j) % k];
+            let (_, _, plant, q0, times) = &mut plants[(r + j) % k];
             times.push(time_steps(plant, q0, n)?);
         }
     }
-    println!("\none physics step, full active plant ({rounds} rounds of {n} steps, median [IQR]):");
-    let mut med = Vec::new();
-    for (name, _, _, times) in plants.iter_mut() {
-        let (a, b) = quartiles(times);
-        let m = median(times);
-        med.push(m);
+    for dt in STEP_DTS {
         println!(
-            "  {name:9} {:.3} us  [{:.3}, {:.3}]",
-            m * 1e6,
-            a * 1e6,
-            b * 1e6
+            "\none physics step, full active plant, dt = {dt:e} s ({rounds} rounds of {n} steps, median [IQR]):"
         );
+        let mut med = Vec::new();
+        for (name, _, _, _, times) in plants.iter_mut().filter(|p| p.1 == dt) {
+            let (a, b) = quartiles(times);
+            let m = median(times);
+            med.push(m);
+            println!(
+                "  {name:9} {:.3} us  [{:.3}, {:.3}]",
+                m * 1e6,
+                a * 1e6,
+                b * 1e6
+            );
+        }
+        println!("  rapier / analytic = {:.2}x", med[0] / med[1]);
     }
-    println!("  rapier / analytic = {:.2}x", med[0] / med[1]);
 
-    // 1b. The same while cutting (soil force on at every step), both backends interleaved.
+    // 1b. The same while cutting (soil force on at every step), both backends at both dts, all interleaved.
     let mut cut = Vec::new();
-    for (name, b) in backends {
-        let cfg = config(b)?;
-        let window = cutting_window(&cfg)?;
-        time_cutting(&cfg, &window)?; // warm-up
-        cut.push((name, cfg, window, Vec::new(), 0.0));
+    for dt in STEP_DTS {
+        for (name, b) in backends {
+            let cfg = config(b, Some(dt))?;
+            let window = cutting_window(&cfg)?;
+            time_cutting(&cfg, &window)?; // warm-up
+            cut.push((name, dt, cfg, window, Vec::new(), 0.0));
+        }
     }
     for r in 0..rounds {
         let k = cut.len();
         for j in 0..k {
-            let (_, cfg, window, times, fx) = &mut cut[(r + j) % k];
+            let (_, _, cfg, window, times, fx) = &mut cut[(r + j) % k];
             let (s, f) = time_cutting(cfg, window)?;
             times.push(s);
             *fx = f;
         }
     }
-    println!("\none physics step while cutting (levelling 4-5 s, feedforward at 1 kHz, {rounds} rounds, median [IQR]):");
-    for (name, _, _, times, fx) in cut.iter_mut() {
-        let (a, b) = quartiles(times);
+    for dt in STEP_DTS {
         println!(
-            "  {name:9} {:.3} us  [{:.3}, {:.3}]  (mean soil force x {:.0} N)",
-            median(times) * 1e6,
-            a * 1e6,
-            b * 1e6,
-            fx
+            "\none physics step while cutting, dt = {dt:e} s (levelling 4-5 s, feedforward at 1 kHz, {rounds} rounds, \
+             median [IQR]):"
         );
+        for (name, _, _, _, times, fx) in cut.iter_mut().filter(|c| c.1 == dt) {
+            let (a, b) = quartiles(times);
+            println!(
+                "  {name:9} {:.3} us  [{:.3}, {:.3}]  (mean soil force x {:.0} N)",
+                median(times) * 1e6,
+                a * 1e6,
+                b * 1e6,
+                fx
+            );
+        }
     }
 
-    // 2. A 10 s levelling run, discrete LQG and PID at 1 kHz, physics dt 1e-4, both backends interleaved.
+    // 2. A 10 s levelling run, discrete LQG and PID at 1 kHz, at the preset's physics step, both backends
+    // interleaved.
     let mut cases = Vec::new();
     for (name, b) in backends {
-        let cfg = config(b)?;
+        let cfg = config(b, None)?;
         let reference = Reference::levelling(&cfg, 1e-3)?;
         for (cname, spec) in [
             (
@@ -288,7 +331,11 @@ fn main() -> excavator_sim::Result<()> {
             times.push(time_run(cfg, reference, spec)?);
         }
     }
-    println!("\n10 s levelling run, 1 kHz controller, dt = 1e-4 s, one thread ({rounds} rounds, median [IQR]):");
+    let steps = (10.0 / default_dt).round();
+    println!(
+        "\n10 s levelling run, 1 kHz controller, dt = {default_dt:e} s (the preset's default), one thread \
+         ({rounds} rounds, median [IQR]):"
+    );
     for (name, _, _, _, times) in cases.iter_mut() {
         let (a, b) = quartiles(times);
         let m = median(times);
@@ -298,7 +345,7 @@ fn main() -> excavator_sim::Result<()> {
             a,
             b,
             10.0 / m,
-            m / 100_000.0 * 1e6
+            m / steps * 1e6
         );
     }
     Ok(())

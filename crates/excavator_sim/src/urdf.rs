@@ -23,7 +23,12 @@ pub fn to_urdf(cfg: &Config) -> String {
     link(&mut s, "boom", &l.boom);
     link(&mut s, "stick", &l.stick);
     link(&mut s, "bucket", &l.bucket);
-    let _ = writeln!(s, "  <link name=\"tooth_tip\"/>");
+    // An explicit zero inertial: pybullet gives a link without one a mass of 1 kg.
+    let _ = writeln!(
+        s,
+        "  <link name=\"tooth_tip\">\n    <inertial>\n      <mass value=\"0\"/>\n      \
+         <inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"/>\n    </inertial>\n  </link>"
+    );
     // Effort and velocity limits are informational (the plant's actuators set the real ones).
     let joints = [
         ("theta1", "base_link", "boom", 0.0),

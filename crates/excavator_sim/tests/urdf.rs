@@ -57,7 +57,8 @@ fn urdf_has_links_joints_limits_and_matching_kinematics() {
         vec![
             cfg.links.boom.mass,
             cfg.links.stick.mass,
-            cfg.links.bucket.mass
+            cfg.links.bucket.mass,
+            0.0, // the tooth tip: an explicit zero (pybullet gives a link without inertial 1 kg)
         ]
     );
     let t = u.find("<joint name=\"tip\"").unwrap();
