@@ -163,6 +163,30 @@ impl RapierArm {
         Ok(())
     }
 
+    /// Add `dq`, `dqd` to the joint state without refreshing the link poses: rapier's step starts
+    /// with the forward kinematics of every multibody (`PhysicsPipeline::step`), and `q()` reads the
+    /// joint coordinates, which `apply_displacements` updates. A full `set_state` here cost 7 % of
+    /// a plant step (the process noise is applied every step).
+    fn disturb(&mut self, dq: &[f64; 3], dqd: &[f64; 3]) -> Result<()> {
+        let dof = self.dof;
+        let mut disp = [0.0; 3];
+        for i in 0..3 {
+            disp[dof[i]] = dq[i];
+        }
+        let handle = self.handle;
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(handle)
+            .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))?;
+        mb.apply_displacements(&disp);
+        let mut v = mb.generalized_velocity_mut();
+        for i in 0..3 {
+            v[dof[i]] += dqd[i];
+        }
+        Ok(())
+    }
+
     fn step(&mut self, dt: f64, tau: &[f64; 3]) {
         // A joint torque is a couple: +tau on the child, -tau on the parent; only that joint sees it.
         let mut body_torque = [0.0; 3];
@@ -264,6 +288,20 @@ impl Arm {
             Backend::Analytic(a) => {
                 a.q = *q;
                 a.qd = *qd;
+                Ok(())
+            }
+        }
+    }
+
+    /// Add a disturbance `dq` (rad), `dqd` (rad/s) to the joint state (the process noise).
+    pub fn disturb(&mut self, dq: &[f64; 3], dqd: &[f64; 3]) -> Result<()> {
+        match &mut self.backend {
+            Backend::Rapier(r) => r.disturb(dq, dqd),
+            Backend::Analytic(a) => {
+                for i in 0..3 {
+                    a.q[i] += dq[i];
+                    a.qd[i] += dqd[i];
+                }
                 Ok(())
             }
         }

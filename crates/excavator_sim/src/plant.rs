@@ -314,11 +314,7 @@ impl Plant {
         // The passive arm is the validation case (free arm under gravity): no process disturbance either.
         if !self.passive && self.noise.has_process() {
             let (dq, dqd) = self.noise.process_increment(dt);
-            let q1 = self.arm.q();
-            let qd1 = self.arm.qd();
-            let q2 = [0, 1, 2].map(|i| q1[i] + dq[i]);
-            let qd2 = [0, 1, 2].map(|i| qd1[i] + dqd[i]);
-            self.arm.set_state(&q2, &qd2)?;
+            self.arm.disturb(&dq, &dqd)?;
         }
         self.t += dt;
         self.check()
