@@ -10,9 +10,9 @@
 use nalgebra::DMatrix;
 
 use super::{
-    accept_maximal, blocks, diagnose, marginal_case, marginal_closed_loop, newton,
-    relative_residual, small, stable_closed_loop, NewtonPolicy, Problem, RiccatiSolution, Roles,
-    Scaled, SolveInfo, SolveOptions, Standard, Time,
+    accept_maximal, blocks, checked_closed_loop, diagnose, marginal_case, newton,
+    relative_residual, small, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveInfo,
+    SolveOptions, Standard, Time,
 };
 use crate::error::{NoSolution, Result};
 use crate::linalg;
@@ -117,7 +117,8 @@ pub(super) fn dense(
     let refinement_steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::REFINE);
     let y = scaled.unscale(&z);
     let k_standard = std.standard_gain(Time::Continuous, &y, roles)?;
-    let closed_loop_eigenvalues = stable_closed_loop(Time::Continuous, &std, &k_standard, roles)?;
+    let closed_loop_eigenvalues =
+        checked_closed_loop(Time::Continuous, &std, &k_standard, roles, false)?;
     finish(
         problem,
         options,
@@ -152,7 +153,8 @@ fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<R
     let steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::CONVERGE);
     let y = scaled.unscale(&z);
     let k_standard = std.standard_gain(Time::Continuous, &y, roles)?;
-    let closed_loop_eigenvalues = marginal_closed_loop(Time::Continuous, &std, &k_standard, roles)?;
+    let closed_loop_eigenvalues =
+        checked_closed_loop(Time::Continuous, &std, &k_standard, roles, true)?;
     let solution = finish(
         problem,
         options,

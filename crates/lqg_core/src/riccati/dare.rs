@@ -10,9 +10,9 @@
 use nalgebra::DMatrix;
 
 use super::{
-    accept_maximal, blocks, diagnose, marginal_case, marginal_closed_loop, newton,
-    relative_residual, small, stable_closed_loop, NewtonPolicy, Problem, RiccatiSolution, Roles,
-    Scaled, SolveInfo, SolveOptions, Standard, Time,
+    accept_maximal, blocks, checked_closed_loop, diagnose, marginal_case, newton,
+    relative_residual, small, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveInfo,
+    SolveOptions, Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
@@ -232,11 +232,8 @@ fn finish(
 ) -> Result<RiccatiSolution> {
     let y = scaled.unscale(z);
     let k_standard = std.standard_gain(Time::Discrete, &y, roles)?;
-    let closed_loop_eigenvalues = if marginal {
-        marginal_closed_loop(Time::Discrete, std, &k_standard, roles)?
-    } else {
-        stable_closed_loop(Time::Discrete, std, &k_standard, roles)?
-    };
+    let closed_loop_eigenvalues =
+        checked_closed_loop(Time::Discrete, std, &k_standard, roles, marginal)?;
     let gain = std.original_gain(&k_standard);
     let x = std.original_solution(y);
     let relative_residual = if with_residual {

@@ -593,45 +593,25 @@ pub(crate) fn diagnose(
     fallback.into()
 }
 
-/// The closed-loop eigenvalues of the standard problem, or the error if one is not stable.
-pub(crate) fn stable_closed_loop(
-    time: Time,
-    std: &Standard,
-    k_standard: &DMatrix<f64>,
-    roles: &Roles,
-) -> Result<Vec<Complex<f64>>> {
-    let closed = &std.a - &std.b * k_standard;
-    let eigenvalues = linalg::eigenvalues(&closed);
-    let unstable = eigenvalues.iter().find(|l| match time {
-        Time::Continuous => l.re >= 0.0,
-        Time::Discrete => l.norm() >= 1.0,
-    });
-    if eigenvalues.is_empty() || unstable.is_some() {
-        let (re, im) = unstable.map_or((f64::NAN, f64::NAN), |l| (l.re, l.im));
-        return Err(diagnose(
-            time,
-            std,
-            roles,
-            NoSolution::NotStabilizing { re, im },
-        ));
-    }
-    Ok(eigenvalues)
-}
-
-/// The closed-loop eigenvalues of an almost-stabilising solution: in the closed left half-plane
-/// (closed unit disc) up to 1e-6 of their size, which Newton's linear convergence to a marginal
+/// The closed-loop eigenvalues of the standard problem, or the error if one is not stable. With
+/// `marginal` (an almost-stabilising solution) the closed left half-plane / closed unit disc is
+/// accepted, up to 1e-6 of an eigenvalue's size, which Newton's linear convergence to a marginal
 /// solution leaves.
-pub(crate) fn marginal_closed_loop(
+pub(crate) fn checked_closed_loop(
     time: Time,
     std: &Standard,
     k_standard: &DMatrix<f64>,
     roles: &Roles,
+    marginal: bool,
 ) -> Result<Vec<Complex<f64>>> {
     let closed = &std.a - &std.b * k_standard;
     let eigenvalues = linalg::eigenvalues(&closed);
-    let unstable = eigenvalues.iter().find(|l| match time {
-        Time::Continuous => l.re > 1e-6 * (1.0 + l.norm()),
-        Time::Discrete => l.norm() > 1.0 + 1e-6,
+    let margin = if marginal { 1e-6 } else { 0.0 };
+    let unstable = eigenvalues.iter().find(|l| match (time, marginal) {
+        (Time::Continuous, false) => l.re >= 0.0,
+        (Time::Discrete, false) => l.norm() >= 1.0,
+        (Time::Continuous, true) => l.re > margin * (1.0 + l.norm()),
+        (Time::Discrete, true) => l.norm() > 1.0 + margin,
     });
     if eigenvalues.is_empty() || unstable.is_some() {
         let (re, im) = unstable.map_or((f64::NAN, f64::NAN), |l| (l.re, l.im));

@@ -189,7 +189,7 @@ where
             denominator.cholesky()?.solve(&(by * a_std))
         }
     };
-    // The closed-loop check (`stable_closed_loop`).
+    // The closed-loop check (`checked_closed_loop`).
     let closed = a_std - b * k_standard;
     let mut lambda = [Complex::new(0.0, 0.0); N];
     if !small_eigenvalues(closed.as_slice(), &mut lambda) {
