@@ -15,7 +15,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{matrix, rows, rows3, three};
+use crate::convert::{matrix, owned_rows, rows, rows3, three};
 use crate::errors::{IntoPyResult, ToPyErr};
 
 /// The names of the shipped presets.
@@ -319,25 +319,25 @@ fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Controller
     })
 }
 
-fn result_dict<'py>(py: Python<'py>, seed: u64, r: &RunResult) -> PyResult<Bound<'py, PyDict>> {
+fn result_dict(py: Python<'_>, seed: u64, r: RunResult) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("seed", seed)?;
     d.set_item("dt", r.dt)?;
     d.set_item("substeps", r.substeps)?;
-    d.set_item("t", r.t.clone().into_pyarray(py))?;
-    d.set_item("q", rows(py, &r.q))?;
-    d.set_item("q_measured", rows(py, &r.q_measured))?;
-    d.set_item("q_desired", rows(py, &r.q_desired))?;
-    d.set_item("qd", rows(py, &r.qd))?;
-    d.set_item("u", rows(py, &r.u))?;
-    d.set_item("tip", rows(py, &r.tip))?;
-    d.set_item("tip_desired", rows(py, &r.tip_desired))?;
-    d.set_item("cylinder_command", rows(py, &r.cylinder_command))?;
-    d.set_item("cylinder_length", rows(py, &r.cylinder_length))?;
-    d.set_item("pressures", rows(py, &r.pressures))?;
-    d.set_item("rod_force", rows(py, &r.rod_force))?;
-    d.set_item("soil_force", rows(py, &r.soil_force))?;
-    d.set_item("cut_depth", r.cut_depth.clone().into_pyarray(py))?;
+    d.set_item("t", r.t.into_pyarray(py))?;
+    d.set_item("q", owned_rows(py, r.q))?;
+    d.set_item("q_measured", owned_rows(py, r.q_measured))?;
+    d.set_item("q_desired", owned_rows(py, r.q_desired))?;
+    d.set_item("qd", owned_rows(py, r.qd))?;
+    d.set_item("u", owned_rows(py, r.u))?;
+    d.set_item("tip", owned_rows(py, r.tip))?;
+    d.set_item("tip_desired", owned_rows(py, r.tip_desired))?;
+    d.set_item("cylinder_command", owned_rows(py, r.cylinder_command))?;
+    d.set_item("cylinder_length", owned_rows(py, r.cylinder_length))?;
+    d.set_item("pressures", owned_rows(py, r.pressures))?;
+    d.set_item("rod_force", owned_rows(py, r.rod_force))?;
+    d.set_item("soil_force", owned_rows(py, r.soil_force))?;
+    d.set_item("cut_depth", r.cut_depth.into_pyarray(py))?;
     Ok(d)
 }
 
@@ -377,7 +377,7 @@ fn run_closed_loop<'py>(
     let mut out = Vec::with_capacity(results.len());
     for (seed, r) in seeds.iter().zip(results) {
         match r {
-            Ok(r) => out.push(result_dict(py, *seed, &r)?),
+            Ok(r) => out.push(result_dict(py, *seed, r)?),
             Err(SimError::Diverged { t, state }) => {
                 let error = SimError::Diverged {
                     t,
