@@ -327,10 +327,11 @@ impl Arm {
                 });
                 if crossing {
                     let (mass, _, _) = self.model.terms(&a.q, &a.qd);
+                    let factor = crate::dynamics::Cholesky3::new(&mass);
                     let inverse_columns = [0, 1, 2].map(|i| {
                         let mut e = [0.0; 3];
                         e[i] = 1.0;
-                        crate::dynamics::solve3(&mass, &e)
+                        factor.solve(&e)
                     });
                     for _pass in 0..3 {
                         for i in 0..3 {

@@ -136,19 +136,38 @@ impl ArmModel {
     }
 }
 
+/// Cholesky factor of a symmetric positive definite 3x3 matrix (the mass matrix always is one),
+/// for several solves with one factorisation.
+pub struct Cholesky3 {
+    l: [[f64; 3]; 3],
+}
+
+impl Cholesky3 {
+    pub fn new(m: &[[f64; 3]; 3]) -> Self {
+        let l00 = m[0][0].sqrt();
+        let l10 = m[1][0] / l00;
+        let l20 = m[2][0] / l00;
+        let l11 = (m[1][1] - l10 * l10).sqrt();
+        let l21 = (m[2][1] - l20 * l10) / l11;
+        let l22 = (m[2][2] - l20 * l20 - l21 * l21).sqrt();
+        Cholesky3 {
+            l: [[l00, 0.0, 0.0], [l10, l11, 0.0], [l20, l21, l22]],
+        }
+    }
+
+    pub fn solve(&self, b: &[f64; 3]) -> [f64; 3] {
+        let l = &self.l;
+        let y0 = b[0] / l[0][0];
+        let y1 = (b[1] - l[1][0] * y0) / l[1][1];
+        let y2 = (b[2] - l[2][0] * y0 - l[2][1] * y1) / l[2][2];
+        let x2 = y2 / l[2][2];
+        let x1 = (y1 - l[2][1] * x2) / l[1][1];
+        let x0 = (y0 - l[1][0] * x1 - l[2][0] * x2) / l[0][0];
+        [x0, x1, x2]
+    }
+}
+
 /// Solve a symmetric positive definite 3x3 system by Cholesky (the mass matrix always is one).
 pub fn solve3(m: &[[f64; 3]; 3], b: &[f64; 3]) -> [f64; 3] {
-    let l00 = m[0][0].sqrt();
-    let l10 = m[1][0] / l00;
-    let l20 = m[2][0] / l00;
-    let l11 = (m[1][1] - l10 * l10).sqrt();
-    let l21 = (m[2][1] - l20 * l10) / l11;
-    let l22 = (m[2][2] - l20 * l20 - l21 * l21).sqrt();
-    let y0 = b[0] / l00;
-    let y1 = (b[1] - l10 * y0) / l11;
-    let y2 = (b[2] - l20 * y0 - l21 * y1) / l22;
-    let x2 = y2 / l22;
-    let x1 = (y1 - l21 * x2) / l11;
-    let x0 = (y0 - l10 * x1 - l20 * x2) / l00;
-    [x0, x1, x2]
+    Cholesky3::new(m).solve(b)
 }

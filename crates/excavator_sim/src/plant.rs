@@ -5,7 +5,7 @@
 
 use crate::arm::Arm;
 use crate::config::{Config, HydraulicsModel};
-use crate::dynamics::{solve3, ArmModel};
+use crate::dynamics::{ArmModel, Cholesky3};
 use crate::error::{Result, SimError};
 use crate::hydraulics::{ActuatorContext, Hydraulics};
 use crate::kinematics::Kinematics;
@@ -310,7 +310,8 @@ impl Plant {
             }
         }
         self.arm.step(dt, &tau);
-        self.check()?;
+        // One divergence check per step, at its end: a non-finite or runaway state after the arm's
+        // step stays one after the (finite) process disturbance.
         // The passive arm is the validation case (free arm under gravity): no process disturbance either.
         if !self.passive && self.noise.has_process() {
             let (dq, dqd) = self.noise.process_increment(dt);
@@ -376,8 +377,9 @@ fn linearly_implicit_force(
     mass: &[[f64; 3]; 3],
     free: &[f64; 3],
 ) -> [f64; 2] {
-    let minv_jt = [0, 1].map(|k| solve3(mass, &[jac[k][0], jac[k][1], jac[k][2]]));
-    let minv_free = solve3(mass, free);
+    let factor = Cholesky3::new(mass);
+    let minv_jt = [0, 1].map(|k| factor.solve(&jac[k]));
+    let minv_free = factor.solve(free);
     let dot = |a: &[f64; 3], b: &[f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
     let g = [0, 1].map(|i| [0, 1].map(|k| dot(&jac[i], &minv_jt[k])));
     let a = [0, 1].map(|i| dot(&jac[i], &minv_free));
