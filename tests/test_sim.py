@@ -775,3 +775,44 @@ def test_paper_servo_step_is_table1_zoh_response(backend, tol, dt):
         _, expected, _ = signal.lsim(signal.lti([c], [m, b, c]), np.full(n, step), t, interp=False)
         err = np.max(np.abs(y - expected)) / step
         assert err < tol, f"{joint}: {err:.2e} of the step"
+
+
+def _rod_step(cfg, cylinder, step, duration=1.0):
+    """A rod-length step of one cylinder from the levelling start pose (the others held), noise and
+    soil off: (omega = 1 / t63 in rad/s, overshoot, final displacement in m)."""
+    cfg = cfg.replace({"noise": {"enabled": False}, "soil": {"model": "none"}})
+    q0 = trajectory.levelling(cfg, dt=1.0).q[0]
+    s = sim.Simulator(cfg)
+    s.reset(q0)
+    s.step(n=int(round(0.2 / s.dt)))
+    y0 = np.array(s.cylinder_lengths())
+    u = y0.copy()
+    u[cylinder] += step
+    chunk = int(round(1e-3 / s.dt))
+    t, y = [], []
+    for _ in range(int(round(duration / 1e-3))):
+        s.step(u, n=chunk)
+        t.append(s.t)
+        y.append((s.cylinder_lengths()[cylinder] - y0[cylinder]) / step)
+    t = np.array(t) - t[0] + 1e-3
+    y = np.array(y)
+    final = float(np.mean(y[-100:]))
+    t63 = t[np.argmax(y >= 0.632 * final)]
+    return 1.0 / t63, float(y.max() / final - 1.0), final * step
+
+
+@pytest.mark.parametrize("step", [5e-3, -5e-3], ids=["extend", "retract"])
+def test_realistic_rod_position_loops(step):
+    """Issue 3: the realistic preset's closed rod-position loops of about 15-30 rad/s. Met by the
+    stick and the bucket (valve-limited, their resonances are 81 / 149 rad/s at this pose); the
+    boom's loop is 6-9 rad/s, limited by its valve-cylinder resonance of about 22 rad/s with little
+    damping (docs/results.md): asserted here only to be stable and accurate."""
+    cfg = config.load("realistic")
+    for cylinder in (1, 2):
+        omega, overshoot, final = _rod_step(cfg, cylinder, step)
+        assert 15.0 <= omega <= 30.0, f"cylinder {cylinder}: {omega:.1f} rad/s"
+        assert overshoot < 0.1
+        assert final == pytest.approx(step, rel=0.05)
+    omega, overshoot, final = _rod_step(cfg, 0, step, duration=2.0)
+    assert 4.0 < omega < 15.0 and overshoot < 0.6
+    assert final == pytest.approx(step, rel=0.05)
