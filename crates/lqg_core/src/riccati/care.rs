@@ -10,9 +10,9 @@
 use nalgebra::DMatrix;
 
 use super::{
-    accept_maximal, blocks, checked_closed_loop, diagnose, marginal_case, newton,
-    relative_residual, small, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveInfo,
-    SolveOptions, Standard, Time,
+    accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
+    newton, relative_residual, small, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
+    SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{NoSolution, Result};
 use crate::linalg;
@@ -189,7 +189,7 @@ fn finish(
     };
     let condition_estimate = options
         .condition_estimate
-        .then(|| condition_estimate(std, &k_standard, &x, problem));
+        .then(|| condition_estimate(Time::Continuous, std, &k_standard, &x, problem));
     Ok(RiccatiSolution {
         x,
         gain,
@@ -219,22 +219,4 @@ fn newton_kleinman(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> us
         |z| (z * &s.a).norm() * 2.0 + (z * &s.g * z).norm() + s.q.norm(),
         |z, res, _| linalg::lyapunov(&(&s.a - &s.g * z), res).ok(),
     )
-}
-
-/// Byers' condition estimate: (||Q|| + 2||A|| ||X|| + ||G|| ||X||^2) ||Omega^-1|| / ||X||, with
-/// Omega the closed-loop Lyapunov operator and ||Omega^-1|| = ||Omega^-1(I)||.
-fn condition_estimate(
-    std: &Standard,
-    k_standard: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-    p: &Problem,
-) -> f64 {
-    let closed = &std.a - &std.b * k_standard;
-    let n = x.nrows();
-    let Ok(inverse_at_identity) = linalg::lyapunov(&closed, &DMatrix::identity(n, n)) else {
-        return f64::INFINITY;
-    };
-    let x_norm = x.norm().max(f64::MIN_POSITIVE);
-    let numerator = p.q.norm() + 2.0 * p.a.norm() * x_norm + std.g().norm() * x_norm * x_norm;
-    numerator * inverse_at_identity.norm() / x_norm
 }

@@ -10,9 +10,9 @@
 use nalgebra::DMatrix;
 
 use super::{
-    accept_maximal, blocks, checked_closed_loop, diagnose, marginal_case, newton,
-    relative_residual, small, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveInfo,
-    SolveOptions, Standard, Time,
+    accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
+    newton, relative_residual, small, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
+    SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
@@ -243,7 +243,7 @@ fn finish(
     };
     let condition_estimate = options
         .condition_estimate
-        .then(|| condition_estimate(std, &k_standard, &x, problem));
+        .then(|| condition_estimate(Time::Discrete, std, &k_standard, &x, problem));
     Ok(RiccatiSolution {
         x,
         gain,
@@ -317,23 +317,4 @@ fn newton_hewer(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize
         |z| 2.0 * (s.a.transpose() * z * &s.a).norm() + z.norm() + s.q.norm(),
         |_, res, k| linalg::stein(&(&s.a - &s.b * k), res).ok(),
     )
-}
-
-/// Condition estimate as for the CARE, with the closed-loop Stein operator.
-fn condition_estimate(
-    std: &Standard,
-    k_standard: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-    p: &Problem,
-) -> f64 {
-    let closed = &std.a - &std.b * k_standard;
-    let n = x.nrows();
-    let Ok(inverse_at_identity) = linalg::stein(&closed, &DMatrix::identity(n, n)) else {
-        return f64::INFINITY;
-    };
-    let x_norm = x.norm().max(f64::MIN_POSITIVE);
-    let a_norm = p.a.norm();
-    let numerator =
-        p.q.norm() + a_norm * a_norm * x_norm + std.g().norm() * a_norm * a_norm * x_norm * x_norm;
-    numerator * inverse_at_identity.norm() / x_norm
 }

@@ -661,3 +661,33 @@ pub(crate) fn marginal_case(result: &Result<RiccatiSolution>) -> bool {
         ))
     )
 }
+
+/// Byers' condition estimate of X, with the closed-loop operator's inverse measured at the identity
+/// (||Omega^-1|| = ||Omega^-1(I)||): CARE (Lyapunov operator)
+/// (||Q|| + 2||A|| ||X|| + ||G|| ||X||^2) ||Omega^-1|| / ||X||; DARE (Stein operator)
+/// (||Q|| + ||A||^2 ||X|| + ||G|| ||A||^2 ||X||^2) ||Omega^-1|| / ||X||.
+pub(crate) fn condition_estimate(
+    time: Time,
+    std: &Standard,
+    k_standard: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+    p: &Problem,
+) -> f64 {
+    let closed = &std.a - &std.b * k_standard;
+    let identity = DMatrix::identity(x.nrows(), x.ncols());
+    let inverse_at_identity = match time {
+        Time::Continuous => linalg::lyapunov(&closed, &identity),
+        Time::Discrete => linalg::stein(&closed, &identity),
+    };
+    let Ok(inverse_at_identity) = inverse_at_identity else {
+        return f64::INFINITY;
+    };
+    let x_norm = x.norm().max(f64::MIN_POSITIVE);
+    let a_norm = p.a.norm();
+    let (linear, quadratic) = match time {
+        Time::Continuous => (2.0 * a_norm, 1.0),
+        Time::Discrete => (a_norm * a_norm, a_norm * a_norm),
+    };
+    let numerator = p.q.norm() + linear * x_norm + std.g().norm() * quadratic * x_norm * x_norm;
+    numerator * inverse_at_identity.norm() / x_norm
+}
