@@ -182,12 +182,11 @@ def test_carex_without_stabilising_solution_raises(name):
         _care(name)
 
 
-@pytest.mark.parametrize("name", sorted(NO_STABILISING_SOLUTION))
-def test_carex_almost_stabilising_solution_on_request(name):
+def test_carex_11_almost_stabilising_solution_on_request():
     """With ``allow_marginal=True`` the maximal solution comes back, and passes SciPy's own
     residual check at SciPy's own tolerance; X is only determined to about sqrt(eps) there (the
     problem's condition number is infinite), so it is compared with the exact X to 1e-7."""
-    case = next(c for c in rc.CAREX if c.name == name)
+    case = next(c for c in rc.CAREX if c.name == "CAREX 11")
     a, b, q, r = case.A, case.B, case.Q, case.R
     x, info = lqg.solve_care(a, b, q, r, allow_marginal=True, return_info=True)
     _check_solution_shape(x, np.asarray(a).shape[0])

@@ -351,7 +351,7 @@ def test_cylinder_command_drives_the_arm_to_that_pose(preset, q_tol, len_tol):
     s = sim.Simulator(cfg)
     target = s.q + np.radians([3.0, -4.0, 5.0])
     u = arm.cylinder_lengths(target)
-    s.step(u, n=20000)
+    s.step(u, n=int(round(2.0 / s.dt)))
     assert np.max(np.abs(s.q - target)) < q_tol
     assert np.max(np.abs(s.cylinder_lengths() - u)) < len_tol
     # a command beyond the stroke is clipped to the end stop, not an error
@@ -368,7 +368,7 @@ def test_static_rod_forces_balance_gravity(preset, k):
     arm = ArmOracle(cfg)
     s = sim.Simulator(cfg)
     s.reset(POSES[k])
-    s.step(n=20000)  # 2 s holding the reset pose
+    s.step(n=int(round(2.0 / s.dt)))  # 2 s holding the reset pose
     q = s.q
     assert np.max(np.abs(s.qd)) < 1e-3
     torque = s.rod_forces() * arm.moment_arms(q)

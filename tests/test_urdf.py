@@ -365,6 +365,7 @@ def test_pybullet_loads_the_urdf_and_moves_like_the_simulator(urdf, cfg, tmp_pat
             worst = max(worst, np.max(np.abs(q - plant.q)))
         assert np.max(np.abs(plant.q - q0)) > np.radians(2.0)  # it moved
         print(f"pybullet vs simulator: max joint-angle difference {worst:.2e} rad")
-        assert worst < 1e-3, f"max joint-angle difference {worst:.2e} rad"
+        # measured 9.5e-6 rad (both semi-implicit Euler at 0.1 ms)
+        assert worst < 1e-4, f"max joint-angle difference {worst:.2e} rad"
     finally:
         pb.disconnect(client)

@@ -155,10 +155,11 @@ def solve_care(A, B, Q, R, *, S=None, E=None, return_info=False, allow_marginal=
         :func:`solve_dare`), so that no stabilising solution exists, return the maximal
         (almost-stabilising) solution instead of raising, when one exists: its closed loop has
         eigenvalues on the axis (circle), so a regulator built from it is not asymptotically
-        stable. This is the solution SciPy returns in that case (CAREX 11). Computed by
-        Newton's method from a stabilising start (linear convergence); it is returned only if
-        its relative residual is at most ``sqrt(eps)``. Default ``False``: such problems raise
-        :class:`excavator.RiccatiError`.
+        stable (SciPy returns this solution for CAREX 11). Computed by Newton's method from a
+        stabilising start (linear convergence); it is returned only if its relative residual
+        is at most ``sqrt(eps)`` and its closed-loop eigenvalues lie within 1e-6 (relative)
+        of the boundary; X itself is then determined to about ``sqrt(eps)`` only. Default
+        ``False``: such problems raise :class:`excavator.RiccatiError`.
 
     Returns
     -------

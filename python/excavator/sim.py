@@ -253,7 +253,9 @@ def run(
 ) -> list[RunResult]:
     """Run the manoeuvre ``reference`` under ``controller`` once per seed, in parallel in Rust.
 
-    Raises :class:`excavator.SimulationError` (when and in which state) if a run diverges.
+    Raises :class:`excavator.SimulationError` (when and in which state) if a run diverges, and
+    ``ValueError`` if the controller's period is not a whole number of physics steps
+    (``simulation.dt``; :func:`excavator.study.at_controller_period` refines the step).
     """
     cfg = load(config)
     raw = _core.run_closed_loop(

@@ -92,6 +92,8 @@ pub struct Hydraulics {
 /// the ZOH zero), so the joint's response to its desired angle has Table 1's dynamics at the samples whatever the
 /// step. The continuous gains omega^2 and 2 zeta omega applied explicitly would not: the identified natural
 /// frequency comes out 9 % high at a 1 ms step. All three tend to (omega^2, 2 zeta omega, 1/2) as dt -> 0.
+/// Exact with `simulation.joint_damping` = 0 (the paper preset): the inverse dynamics cancel the mass matrix,
+/// Coriolis and gravity terms but not a joint damping.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampledServo {
     pub k_p: f64,
@@ -103,19 +105,29 @@ impl SampledServo {
     pub fn new(omega: f64, zeta: f64, dt: f64) -> Self {
         let sigma = zeta * omega;
         let decay = (-sigma * dt).exp();
-        // omega_s: the damped (zeta < 1) or overdamped (zeta > 1) frequency; the step response is
-        // 1 - exp(-sigma t) (c(omega_s t) + sigma s(omega_s t) / omega_s) with (c, s) = (cos, sin) or (cosh, sinh).
+        // omega_s: the damped (zeta < 1) or overdamped (zeta > 1) frequency. sum and product are those of the
+        // sampled poles; first_sample the step response at dt.
         let omega_s = omega * (zeta * zeta - 1.0).abs().sqrt();
         let x = omega_s * dt;
-        let (c, s_over) = if zeta < 1.0 {
-            (x.cos(), if x > 1e-9 { x.sin() / omega_s } else { dt })
+        let (sum, first_sample) = if zeta < 1.0 {
+            // 1 - exp(-sigma t) (cos(omega_s t) + sigma sin(omega_s t) / omega_s)
+            let s_over = if x > 1e-9 { x.sin() / omega_s } else { dt };
+            (
+                2.0 * decay * x.cos(),
+                1.0 - decay * (x.cos() + sigma * s_over),
+            )
+        } else if x > 1e-9 {
+            // Real poles s1,2 = -sigma +- omega_s, from their exponentials (cosh would overflow where the decay
+            // underflows): 1 + (s2 e^{s1 t} - s1 e^{s2 t}) / (s1 - s2).
+            let (s1, s2) = (-sigma + omega_s, -sigma - omega_s);
+            let (e1, e2) = ((s1 * dt).exp(), (s2 * dt).exp());
+            (e1 + e2, 1.0 + (s2 * e1 - s1 * e2) / (s1 - s2))
         } else {
-            (x.cosh(), if x > 1e-9 { x.sinh() / omega_s } else { dt })
+            // Critical damping: 1 - exp(-omega t) (1 + omega t).
+            (2.0 * decay, 1.0 - decay * (1.0 + sigma * dt))
         };
-        let sum = 2.0 * decay * c;
         let product = decay * decay;
         let dc = 1.0 - sum + product;
-        let first_sample = 1.0 - decay * (c + sigma * s_over);
         SampledServo {
             k_p: dc / (dt * dt),
             k_d: (1.0 - product) / dt,

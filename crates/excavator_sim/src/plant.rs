@@ -302,6 +302,12 @@ impl Plant {
                 let damping = &self.cfg.simulation.joint_damping;
                 let free = [0, 1, 2].map(|i| tau[i] - c[i] - g[i] - damping[i] * qd[i]);
                 fs = linearly_implicit_force(dt, fs, &d, &jac, &m, &free);
+                // The linearisation can step past the smoothing's saturation; the model never gives more.
+                let magnitude = fs[0].hypot(fs[1]);
+                let bound = self.soil.force_bound();
+                if magnitude > bound {
+                    fs = [fs[0] * bound / magnitude, fs[1] * bound / magnitude];
+                }
             }
             self.soil_force = fs;
             for j in 0..3 {

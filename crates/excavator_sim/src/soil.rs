@@ -99,6 +99,8 @@ pub struct Soil {
     force: [f64; 2],
     /// d force / d tip velocity at the last step (depth and swept area held), N s/m.
     velocity_jacobian: [[f64; 2]; 2],
+    /// The largest force the model gives at the last step's depth (its smoothing saturated), N.
+    force_bound: f64,
 }
 
 impl Soil {
@@ -129,6 +131,7 @@ impl Soil {
             depth: 0.0,
             force: [0.0; 2],
             velocity_jacobian: [[0.0; 2]; 2],
+            force_bound: 0.0,
         })
     }
 
@@ -142,6 +145,7 @@ impl Soil {
         self.depth = 0.0;
         self.force = [0.0; 2];
         self.velocity_jacobian = [[0.0; 2]; 2];
+        self.force_bound = 0.0;
     }
 
     /// Current cut depth at the tip, m.
@@ -154,7 +158,8 @@ impl Soil {
         self.swept_area
     }
 
-    /// Last force on the tooth tip (x, z), N.
+    /// Last force on the tooth tip (x, z), N, at the step's start velocity (explicit); the plant applies
+    /// it linearly implicitly (`Plant::soil_force` is the force applied).
     pub fn force(&self) -> [f64; 2] {
         self.force
     }
@@ -164,6 +169,12 @@ impl Soil {
     /// is why the plant applies the force linearly implicitly (see `Plant`).
     pub fn velocity_jacobian(&self) -> [[f64; 2]; 2] {
         self.velocity_jacobian
+    }
+
+    /// The magnitude the last step's force tends to as the speed grows (the smoothing saturated), N:
+    /// a bound for the force applied implicitly.
+    pub fn force_bound(&self) -> f64 {
+        self.force_bound
     }
 
     /// One step: the force on the tooth tip at `tip` moving with `vel` (bucket pin at `pin`), then the cut.
@@ -177,12 +188,14 @@ impl Soil {
         let prev = self.last_tip.replace(tip);
         let mut f = [0.0; 2];
         let mut d = [[0.0; 2]; 2];
+        let mut bound = 0.0;
         if h > 0.0 && self.model != SoilModel::None {
             let speed = vel[0].hypot(vel[1]);
             match self.model {
                 SoilModel::Paper => {
-                    (f, d) =
-                        tangential_normal(self.k_c * self.width * h, self.psi, vel, self.smoothing);
+                    let ft = self.k_c * self.width * h;
+                    (f, d) = tangential_normal(ft, self.psi, vel, self.smoothing);
+                    bound = ft * self.psi.hypot(1.0);
                 }
                 SoilModel::Swept => {
                     if let Some(p) = prev {
@@ -192,6 +205,7 @@ impl Soil {
                     self.swept_area = self.swept_area.min(cap);
                     let ft = self.k_s * self.width * self.swept_area;
                     (f, d) = tangential_normal(ft, self.swept_psi, vel, self.smoothing);
+                    bound = ft * self.swept_psi.hypot(1.0);
                 }
                 SoilModel::Fee => {
                     if let Some((soil, q, offset)) = self.fee {
@@ -205,6 +219,7 @@ impl Soil {
                         self.fee_beta = Some(r.beta);
                         let (sm, dsm) = smoothed_sign(speed, self.smoothing);
                         let dir = [-self.dir * r.f_h, -r.f_v];
+                        bound = r.f_h.hypot(r.f_v);
                         f = [dir[0] * sm, dir[1] * sm];
                         // Only the smoothing depends on the velocity: dF/dv = dir (dsm t)'.
                         // At rest, the limit along the direction of travel.
@@ -224,6 +239,7 @@ impl Soil {
         }
         self.force = f;
         self.velocity_jacobian = d;
+        self.force_bound = bound;
         f
     }
 }

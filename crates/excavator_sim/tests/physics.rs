@@ -300,6 +300,14 @@ fn sampled_servo_places_the_exact_poles_and_first_sample() {
                 dt * dt * g.k_p * g.alpha
             );
         }
+        // Finite at the far end of the configuration's ranges (cosh would overflow there).
+        for (w, z) in [(1e4, 10.0), (1e4, 0.01), (1e-2, 10.0)] {
+            let g = SampledServo::new(w, z, 1e-2);
+            assert!(
+                g.k_p.is_finite() && g.k_d.is_finite() && g.alpha.is_finite(),
+                "{w} {z}: {g:?}"
+            );
+        }
         // The continuous limit.
         let g = SampledServo::new(omega, zeta, 1e-6);
         assert!((g.k_p / (omega * omega) - 1.0).abs() < 1e-3, "{g:?}");

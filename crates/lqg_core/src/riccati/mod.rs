@@ -29,7 +29,7 @@ use crate::validate;
 /// A stabilising solution with the gain it implies.
 #[derive(Debug, Clone)]
 pub struct RiccatiSolution {
-    /// The stabilising solution X (symmetric).
+    /// The stabilising solution X (symmetric); the maximal one with `SolveOptions::allow_marginal`.
     pub x: DMatrix<f64>,
     /// K = R^-1 (B' X E + S') for the CARE, (R + B' X B)^-1 (B' X A + S') for the DARE.
     pub gain: DMatrix<f64>,
@@ -92,7 +92,8 @@ impl NewtonPolicy {
 
 /// Newton's method on a Riccati equation, shared by the CARE (Lyapunov steps) and the DARE
 /// (Stein steps): `evaluate(z)` gives the residual and what the step needs (the gain), `step`
-/// the correction, `scale(z)` the size of the equation's terms at z. Returns the steps taken.
+/// the correction, `scale(z)` the size of the equation's terms at z. Returns the steps that led to
+/// the iterate left in `z`.
 pub(crate) fn newton<T>(
     z: &mut DMatrix<f64>,
     policy: NewtonPolicy,
@@ -108,6 +109,8 @@ pub(crate) fn newton<T>(
     let mut best_norm = res_norm;
     let mut stale = 0;
     let mut steps = 0;
+    // Steps that led to the iterate returned (later ones without improvement are discarded).
+    let mut best_steps = 0;
     for _ in 0..policy.max_steps {
         if res_norm <= f64::EPSILON * scale(&current) {
             break;
@@ -131,6 +134,7 @@ pub(crate) fn newton<T>(
         if res_norm < best_norm {
             best_norm = res_norm;
             z.copy_from(&current);
+            best_steps = steps;
             stale = 0;
         } else {
             stale += 1;
@@ -139,7 +143,7 @@ pub(crate) fn newton<T>(
             }
         }
     }
-    steps
+    best_steps
 }
 
 /// The names the caller gave the matrices, for messages.
@@ -629,11 +633,14 @@ pub(crate) fn checked_closed_loop(
 /// sqrt(eps) (Newton's method stalls far from it where no solution exists).
 pub(crate) fn accept_maximal(
     time: Time,
-    solution: RiccatiSolution,
+    mut solution: RiccatiSolution,
     std: &Standard,
     roles: &Roles,
 ) -> Result<RiccatiSolution> {
     if solution.info.relative_residual <= f64::EPSILON.sqrt() {
+        // A marginal solution's condition number is infinite (the Lyapunov / Stein operator of its
+        // closed loop is singular); the estimate would only measure how close Newton stopped.
+        solution.info.condition_estimate = solution.info.condition_estimate.map(|_| f64::INFINITY);
         Ok(solution)
     } else {
         Err(diagnose(
