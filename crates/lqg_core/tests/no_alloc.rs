@@ -12,11 +12,8 @@ use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-const TABLE1: [(f64, f64, f64); 3] = [
-    (1.1285e-4, 0.020057, 1.0),
-    (1.0065e-4, 0.020011, 1.0),
-    (1.0001e-4, 0.020000, 1.0),
-];
+#[path = "support/paper.rs"]
+mod paper;
 
 fn fixed<const R: usize, const C: usize>(m: &DMatrix<f64>) -> SMatrix<f64, R, C> {
     SMatrix::<f64, R, C>::from_column_slice(m.as_slice())
@@ -24,16 +21,7 @@ fn fixed<const R: usize, const C: usize>(m: &DMatrix<f64>) -> SMatrix<f64, R, C>
 
 #[test]
 fn fixed_kalman_filter_does_not_allocate_per_step() {
-    let mut a = DMatrix::zeros(6, 6);
-    let mut b = DMatrix::zeros(6, 3);
-    let mut c = DMatrix::zeros(3, 6);
-    for (j, (m, damping, stiffness)) in TABLE1.iter().enumerate() {
-        a[(2 * j, 2 * j + 1)] = 1.0;
-        a[(2 * j + 1, 2 * j)] = -stiffness / m;
-        a[(2 * j + 1, 2 * j + 1)] = -damping / m;
-        b[(2 * j + 1, j)] = 1.0 / m;
-        c[(j, 2 * j)] = 1.0;
-    }
+    let (a, b, c) = paper::paper_model();
     let (ad, bd) = c2d(&a, &b, 1e-3).unwrap();
     let w = DMatrix::from_diagonal_element(6, 6, 0.1);
     let v = DMatrix::from_diagonal_element(3, 3, 0.02);

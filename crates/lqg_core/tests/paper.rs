@@ -1,32 +1,11 @@
 //! The paper's design (Table 1, section 4) against its printed gains, and closed forms.
 
 use lqg_core::{dlqr, lqe, lqr, solve_care, solve_dare, LqgError, NoSolution, SolveOptions};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
-/// Table 1 of the paper: (m, b, c) per joint.
-const TABLE1: [(f64, f64, f64); 3] = [
-    (1.1285e-4, 0.020057, 1.0),
-    (1.0065e-4, 0.020011, 1.0),
-    (1.0001e-4, 0.020000, 1.0),
-];
-
-fn paper_model() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let mut a = DMatrix::zeros(6, 6);
-    let mut b = DMatrix::zeros(6, 3);
-    let mut c = DMatrix::zeros(3, 6);
-    for (j, (m, damping, stiffness)) in TABLE1.iter().enumerate() {
-        a[(2 * j, 2 * j + 1)] = 1.0;
-        a[(2 * j + 1, 2 * j)] = -stiffness / m;
-        a[(2 * j + 1, 2 * j + 1)] = -damping / m;
-        b[(2 * j + 1, j)] = 1.0 / m;
-        c[(j, 2 * j)] = 1.0;
-    }
-    (a, b, c)
-}
-
-fn diag(values: &[f64]) -> DMatrix<f64> {
-    DMatrix::from_diagonal(&DVector::from_column_slice(values))
-}
+#[path = "support/paper.rs"]
+mod paper;
+use paper::{diag, paper_model};
 
 #[test]
 fn paper_regulator_gain_matches_print() {
