@@ -16,6 +16,8 @@ Conventions assumed (issue 2 and the API brief):
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import control
 import numpy as np
@@ -25,6 +27,10 @@ import scipy.signal
 from excavator import lqg
 from numpy.testing import assert_allclose
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from spectra import assert_same_spectrum  # noqa: E402
+
 SIZES = [1, 2, 5, 10, 30]
 
 
@@ -33,17 +39,6 @@ def rel(X, Y) -> float:
     Y = np.asarray(Y, dtype=float)
     assert X.shape == Y.shape, (X.shape, Y.shape)
     return float(np.linalg.norm(X - Y) / np.linalg.norm(Y))
-
-
-def assert_same_spectrum(E, E_ref, rtol=1e-9, atol=1e-12):
-    """Equal spectra: each reference eigenvalue is matched to the nearest unused eigenvalue."""
-    E = list(np.asarray(E, dtype=complex).ravel())
-    E_ref = np.asarray(E_ref, dtype=complex).ravel()
-    assert len(E) == len(E_ref)
-    for lam in E_ref:
-        k = int(np.argmin([abs(mu - lam) for mu in E]))
-        assert abs(E[k] - lam) <= atol + rtol * abs(lam), (E[k], lam)
-        E.pop(k)
 
 
 def random_system(n, seed, discrete=False):

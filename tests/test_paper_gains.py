@@ -32,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import mp_riccati as mpr  # noqa: E402
 from excavator import lqg  # noqa: E402
+from spectra import assert_same_spectrum  # noqa: E402
 
 REFERENCE_TOML = (
     Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "boreks2201.toml"
@@ -64,17 +65,6 @@ L_PRINTED_ENTRIES = [
 L_BOOM_FIRST_EXACT = 0.0642  # the exact value to 4 decimals; the paper prints 0.0651
 
 DT_DISCRETE = 1e-3  # 1 kHz
-
-
-def assert_same_spectrum(E, E_ref, rtol=1e-9, atol=0.0):
-    """Equal spectra: each reference eigenvalue is matched to the nearest unused eigenvalue."""
-    E = list(np.asarray(E, dtype=complex).ravel())
-    E_ref = np.asarray(E_ref, dtype=complex).ravel()
-    assert len(E) == len(E_ref)
-    for lam in E_ref:
-        k = int(np.argmin([abs(mu - lam) for mu in E]))
-        assert abs(E[k] - lam) <= atol + rtol * abs(lam), (E[k], lam)
-        E.pop(k)
 
 
 def paper_model():
@@ -205,7 +195,7 @@ def test_lqr_extended_precision(model, lqr_reference):
     assert err_K <= 1e-12, f"rel. error of K {err_K:.2e} (SciPy: 5.5e-11)"
     assert err_S <= 1e-12, f"rel. error of S {err_S:.2e} (SciPy: 7.5e-14)"
     E_ref = np.linalg.eigvals(A - B @ lqr_reference.K)
-    assert_same_spectrum(E, E_ref, rtol=1e-9)
+    assert_same_spectrum(E, E_ref, rtol=1e-9, atol=0.0)
     assert np.all(np.asarray(E).real < 0)
 
 
@@ -218,7 +208,7 @@ def test_lqe_extended_precision(model, lqe_reference):
     assert err_L <= 1e-12, f"rel. error of L {err_L:.2e}"
     assert err_P <= 1e-12, f"rel. error of P {err_P:.2e}"
     E_ref = np.linalg.eigvals(A - lqe_reference.K @ C)
-    assert_same_spectrum(E, E_ref, rtol=1e-9)
+    assert_same_spectrum(E, E_ref, rtol=1e-9, atol=0.0)
 
 
 def test_lqr_and_lqe_reference_reproduce_the_paper(lqr_reference, lqe_reference):

@@ -15,11 +15,17 @@ fusestatic="false"/></mujoco>`` element is inserted, so that MuJoCo keeps the ma
 
 from __future__ import annotations
 
+import sys
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
 from excavator import config, sim
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from arm_oracle import ArmOracle  # noqa: E402
 
 try:
     import mujoco
@@ -31,60 +37,6 @@ needs_mujoco = pytest.mark.skipif(mujoco is None, reason="mujoco not installed")
 LINKS = ("boom", "stick", "bucket")
 JOINTS = ("theta1", "theta2", "theta3")
 POSES = [np.radians(p) for p in ([20.0, -80.0, -40.0], [0.0, -60.0, 10.0], [30.0, -110.0, -60.0])]
-
-
-def rot(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s], [s, c]])
-
-
-class ArmOracle:
-    def __init__(self, cfg: config.Config):
-        links = cfg["links"]
-        self.length = np.array([links[n]["length"] for n in LINKS])
-        self.mass = np.array([links[n]["mass"] for n in LINKS])
-        self.com = np.array([links[n]["com"] for n in LINKS])
-        self.inertia = np.array([links[n]["inertia_com"] for n in LINKS])
-        self.g = cfg["simulation"]["gravity"]
-
-    def frames(self, q):
-        angles = np.cumsum(q)
-        origins = [np.zeros(2)]
-        for i in range(2):
-            origins.append(origins[-1] + rot(angles[i]) @ np.array([self.length[i], 0.0]))
-        return np.array(origins), angles
-
-    def coms(self, q):
-        o, a = self.frames(q)
-        return np.array([o[i] + rot(a[i]) @ self.com[i] for i in range(3)])
-
-    def tip(self, q):
-        o, a = self.frames(q)
-        return o[2] + rot(a[2]) @ np.array([self.length[2], 0.0])
-
-    def gravity_torque(self, q):
-        o, _ = self.frames(q)
-        c = self.coms(q)
-        return np.array(
-            [
-                self.g * sum(self.mass[i] * (c[i, 0] - o[j, 0]) for i in range(j, 3))
-                for j in range(3)
-            ]
-        )
-
-    def mass_matrix(self, q):
-        o, _ = self.frames(q)
-        c = self.coms(q)
-        M = np.zeros((3, 3))
-        for i in range(3):
-            jac = np.zeros((2, 3))
-            for j in range(i + 1):
-                r = c[i] - o[j]
-                jac[:, j] = [-r[1], r[0]]
-            w = np.zeros(3)
-            w[: i + 1] = 1.0
-            M += self.mass[i] * jac.T @ jac + self.inertia[i] * np.outer(w, w)
-        return M
 
 
 @pytest.fixture(scope="module")
