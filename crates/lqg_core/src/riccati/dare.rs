@@ -46,18 +46,15 @@ fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<R
     let scaled = Scaled::new(&std);
     let n = scaled.a.nrows();
     let weight = scaled.q.norm().max(scaled.g.norm()).max(1.0) / (n as f64).sqrt();
-    let start = Scaled {
-        q: DMatrix::identity(n, n) * weight,
-        ..scaled.clone()
-    };
-    let (mut z, iterations) = doubling(&start).map_err(|e| {
-        let fallback = NoSolution::NotConverged {
-            method: "doubling iteration",
-            iterations: e.iterations,
-        };
-        diagnose(Time::Discrete, &std, roles, fallback)
-    })?;
-    let steps = newton_hewer(&scaled, &mut z, NewtonPolicy::CONVERGE);
+    let start_q = DMatrix::identity(n, n) * weight;
+    let (z, iterations, steps) =
+        newton_from(&scaled, start_q, NewtonPolicy::CONVERGE).map_err(|e| {
+            let fallback = NoSolution::NotConverged {
+                method: "doubling iteration",
+                iterations: e.iterations,
+            };
+            diagnose(Time::Discrete, &std, roles, fallback)
+        })?;
     let solution = finish(
         problem, roles, options, &std, &scaled, &z, iterations, steps, true, true,
     )?;
@@ -160,18 +157,21 @@ pub(super) fn dense(
     };
     let (mut z, iterations) = doubling(&scaled).map_err(|e| not_converged(e.iterations))?;
     let refinement_steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
-    let first = finish(
-        problem,
-        roles,
-        options,
-        &std,
-        &scaled,
-        &z,
-        iterations,
-        refinement_steps,
-        with_residual,
-        false,
-    );
+    let finish_at = |z: &DMatrix<f64>, iterations, steps| {
+        finish(
+            problem,
+            roles,
+            options,
+            &std,
+            &scaled,
+            z,
+            iterations,
+            steps,
+            with_residual,
+            false,
+        )
+    };
+    let first = finish_at(&z, iterations, refinement_steps);
     // Only a solution that came out non-stabilising for no structural reason is retried.
     let Err(LqgError::NoStabilizingSolution(
         NoSolution::NotStabilizing { .. } | NoSolution::NotConverged { .. },
@@ -187,25 +187,10 @@ pub(super) fn dense(
         * linalg::norm1(&scaled.q)
             .max(linalg::norm1(&scaled.g))
             .max(1.0);
-    let regularised = Scaled {
-        q: &scaled.q + DMatrix::identity(scaled.q.nrows(), scaled.q.ncols()) * delta,
-        ..scaled.clone()
-    };
-    match doubling(&regularised) {
-        Ok((mut z, more)) => {
-            let steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
-            let second = finish(
-                problem,
-                roles,
-                options,
-                &std,
-                &scaled,
-                &z,
-                iterations + more,
-                refinement_steps + steps,
-                with_residual,
-                false,
-            );
+    let regularised = &scaled.q + DMatrix::identity(scaled.q.nrows(), scaled.q.ncols()) * delta;
+    match newton_from(&scaled, regularised, NewtonPolicy::REFINE) {
+        Ok((z, more, steps)) => {
+            let second = finish_at(&z, iterations + more, refinement_steps + steps);
             if second.is_ok() {
                 second
             } else {
@@ -214,6 +199,23 @@ pub(super) fn dense(
         }
         Err(_) => first,
     }
+}
+
+/// Doubling on the problem with `start_q` in place of Q (a start whose solution is stabilising),
+/// then Newton's method on the original equation from there: the regularised retry and the
+/// maximal solution. Returns the solution, the doubling iterations and the Newton steps.
+fn newton_from(
+    scaled: &Scaled,
+    start_q: DMatrix<f64>,
+    policy: NewtonPolicy,
+) -> std::result::Result<(DMatrix<f64>, usize, usize), linalg::NotConverged> {
+    let start = Scaled {
+        q: start_q,
+        ..scaled.clone()
+    };
+    let (mut z, iterations) = doubling(&start)?;
+    let steps = newton_hewer(scaled, &mut z, policy);
+    Ok((z, iterations, steps))
 }
 
 /// From the scaled solution to the checked solution of the original problem.
