@@ -37,12 +37,9 @@ Writes a markdown report to stdout and JSON to ``benchmarks/results/riccati.json
 from __future__ import annotations
 
 import argparse
-import gc
 import importlib.util
 import json
 import os
-import platform
-import statistics
 import subprocess
 import sys
 import time
@@ -51,7 +48,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-import scipy
 import scipy.linalg as sla
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,6 +57,7 @@ import excavator  # noqa: E402
 import excavator._core as _core  # noqa: E402
 import excavator.design  # noqa: E402
 import excavator.lqg as xlqg  # noqa: E402
+from _common import machine, package_versions, quartiles, rotated_rounds  # noqa: E402
 
 # --------------------------------------------------------------------------------------------
 # Optional competitors
@@ -217,34 +214,18 @@ def interleaved(
         numbers = {k: _calibrate(cases[k], batch_seconds) for k in names}
     else:  # large problems: one call per batch, the caller has already run each once
         numbers = {k: 1 for k in names}
-    samples: dict[str, list[float]] = {k: [] for k in names}
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        for r in range(rounds):
-            shift = r % len(names)
-            for k in names[shift:] + names[:shift]:
-                fn, number = cases[k], numbers[k]
-                t0 = time.perf_counter()
-                for _ in range(number):
-                    fn()
-                samples[k].append((time.perf_counter() - t0) / number)
-    finally:
-        if gc_was_enabled:
-            gc.enable()
-    out = {}
-    for k in names:
-        s = sorted(samples[k])
-        q = statistics.quantiles(s, n=4) if len(s) >= 2 else [s[0]] * 3
-        out[k] = {
-            "median_s": statistics.median(s),
-            "q1_s": q[0],
-            "q3_s": q[2],
-            "min_s": s[0],
-            "rounds": rounds,
-            "calls_per_batch": numbers[k],
-        }
-    return out
+
+    def sample(k: str) -> float:
+        fn, number = cases[k], numbers[k]
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        return (time.perf_counter() - t0) / number
+
+    samples = rotated_rounds(names, rounds, sample)
+    return {
+        k: {**quartiles(samples[k]), "rounds": rounds, "calls_per_batch": numbers[k]} for k in names
+    }
 
 
 def fmt_time(t: float) -> str:
@@ -370,48 +351,14 @@ def care_relative_residual(A, B, Q, R, X):
 
 
 def _versions():
-    v = {
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "excavator": getattr(excavator, "__version__", "0.1.0"),
-    }
-    for name in ("control", "slycot", "drake", "mpmath", "threadpoolctl"):
-        try:
-            from importlib.metadata import version
-
-            v[name] = version(name)
-        except Exception:  # noqa: BLE001
-            v[name] = None
-    return v
+    return package_versions(
+        ("numpy", "scipy", "excavator", "control", "slycot", "drake", "mpmath", "threadpoolctl")
+    )
 
 
 def _machine():
-    model = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=False,
-        ).stdout.strip()
-    except OSError:
-        commit = None
-    so = Path(_core.__file__)
     return {
-        "nproc": os.cpu_count(),
-        "cpu": model,
-        "platform": platform.platform(),
-        "git_commit": commit,
-        "extension": str(so.relative_to(ROOT)) if so.is_relative_to(ROOT) else str(so),
-        "extension_mtime_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(so.stat().st_mtime)),
+        **machine(_core.__file__),
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
         "OPENBLAS_L2_SIZE": os.environ.get("OPENBLAS_L2_SIZE"),
     }

@@ -65,7 +65,6 @@ os.environ.setdefault("RAYON_NUM_THREADS", "1")
 import argparse  # noqa: E402
 import gc  # noqa: E402
 import json  # noqa: E402
-import platform  # noqa: E402
 import resource  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
@@ -74,6 +73,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from _common import machine, package_versions, quartiles, rotated_rounds  # noqa: E402
 from excavator import _core, config, sim, study, trajectory  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,38 +87,20 @@ def cfg_for(backend: str, dt: float | None = None):
     return config.load("paper").replace(overrides)
 
 
-def stats(samples: list[float]) -> dict:
-    s = sorted(samples)
-    q = statistics.quantiles(s, n=4) if len(s) >= 2 else [s[0]] * 3
-    return {
-        "median_s": statistics.median(s),
-        "q1_s": q[0],
-        "q3_s": q[2],
-        "min_s": s[0],
-        "max_s": s[-1],
-        "n": len(s),
-    }
-
-
 def round_robin(cases: dict, rounds: int) -> dict[str, dict]:
     """Each case is a callable returning the seconds per unit it measured itself; round-robin,
     the order rotated every round; one warm-up call each first."""
     names = list(cases)
     for k in names:
         cases[k]()
-    samples: dict[str, list[float]] = {k: [] for k in names}
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        for r in range(rounds):
-            shift = r % len(names)
-            for k in names[shift:] + names[:shift]:
-                samples[k].append(cases[k]())
-                gc.collect()
-    finally:
-        if gc_was_enabled:
-            gc.enable()
-    return {k: stats(v) for k, v in samples.items()}
+
+    def sample(k: str) -> float:
+        seconds = cases[k]()
+        gc.collect()
+        return seconds
+
+    samples = rotated_rounds(names, rounds, sample)
+    return {k: quartiles(v) for k, v in samples.items()}
 
 
 # --- 1. one physics step ----------------------------------------------------------------------
@@ -680,14 +662,7 @@ def part_batch(args, report):
 
 
 def _versions():
-    from importlib.metadata import version
-
-    v = {"python": platform.python_version(), "numpy": np.__version__}
-    for name in ("excavator", "mujoco"):
-        try:
-            v[name] = version(name)
-        except Exception:  # noqa: BLE001
-            v[name] = None
+    v = package_versions(("numpy", "excavator", "mujoco"))
     try:
         v["rustc"] = subprocess.run(
             ["rustc", "--version"], capture_output=True, text=True
@@ -698,21 +673,8 @@ def _versions():
 
 
 def _machine():
-    model = "unknown"
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            model = line.split(":", 1)[1].strip()
-            break
-    commit = subprocess.run(
-        ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True
-    ).stdout.strip()
-    so = Path(_core.__file__)
     return {
-        "nproc": os.cpu_count(),
-        "cpu": model,
-        "platform": platform.platform(),
-        "git_commit": commit,
-        "extension_mtime_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(so.stat().st_mtime)),
+        **machine(_core.__file__),
         "loadavg_start": Path("/proc/loadavg").read_text().split()[:3],
     }
 
