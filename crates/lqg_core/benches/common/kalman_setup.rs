@@ -22,26 +22,38 @@ pub fn step_regrouped(
     u: &SVector<f64, 3>,
     y: &SVector<f64, 3>,
 ) -> bool {
-    f.x = f.a * f.x + f.b * u;
-    f.p = f.a * f.p * f.a.transpose() + f.w;
-    let pct = f.p * f.c.transpose();
-    let s = f.c * pct + f.v;
-    // Positive definiteness by Sylvester's criterion (leading minors; no square roots), and
-    // the gain through the closed-form 3 x 3 inverse: one division instead of nalgebra's
-    // Cholesky (3 square roots) and per-column triangular solves.
-    let minor2 = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
-    if !(s[(0, 0)] > 0.0 && minor2 > 0.0 && s.determinant() > 0.0) {
-        return false;
-    }
-    let Some(s_inv) = s.try_inverse() else {
+    let Some((k, pct, _)) = predict_and_gain(f, u, y) else {
         return false;
     };
-    let k = pct * s_inv;
-    f.x += k * (y - f.c * f.x);
     let m = f.p - k * pct.transpose();
     let p = m - (m * f.c.transpose()) * k.transpose() + k * (f.v * k.transpose());
     f.p = (p + p.transpose()) * 0.5;
     true
+}
+
+/// What both prototypes share: predict, the innovation covariance S = C P C' + V, its
+/// definiteness by Sylvester's criterion (leading minors; no square roots), the gain K = P C' S^-1
+/// through the closed-form 3 x 3 inverse (one division instead of nalgebra's Cholesky and
+/// per-column solves), and the state update. Returns (K, P C', S), or None if S is not positive
+/// definite.
+#[inline(always)]
+fn predict_and_gain(
+    f: &mut FixedKalmanFilter<6, 3, 3>,
+    u: &SVector<f64, 3>,
+    y: &SVector<f64, 3>,
+) -> Option<(SMatrix<f64, 6, 3>, SMatrix<f64, 6, 3>, SMatrix<f64, 3, 3>)> {
+    f.x = f.a * f.x + f.b * u;
+    f.p = f.a * f.p * f.a.transpose() + f.w;
+    let pct = f.p * f.c.transpose();
+    let s = f.c * pct + f.v;
+    let minor2 = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
+    if !(s[(0, 0)] > 0.0 && minor2 > 0.0 && s.determinant() > 0.0) {
+        return None;
+    }
+    let s_inv = s.try_inverse()?;
+    let k = pct * s_inv;
+    f.x += k * (y - f.c * f.x);
+    Some((k, pct, s))
 }
 
 /// Prototype B (bench-only): as `step_regrouped`, but the Joseph form expanded,
@@ -54,19 +66,9 @@ pub fn step_expanded(
     u: &SVector<f64, 3>,
     y: &SVector<f64, 3>,
 ) -> bool {
-    f.x = f.a * f.x + f.b * u;
-    f.p = f.a * f.p * f.a.transpose() + f.w;
-    let pct = f.p * f.c.transpose();
-    let s = f.c * pct + f.v;
-    let minor2 = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
-    if !(s[(0, 0)] > 0.0 && minor2 > 0.0 && s.determinant() > 0.0) {
-        return false;
-    }
-    let Some(s_inv) = s.try_inverse() else {
+    let Some((k, pct, s)) = predict_and_gain(f, u, y) else {
         return false;
     };
-    let k = pct * s_inv;
-    f.x += k * (y - f.c * f.x);
     let n = k * pct.transpose();
     let p = f.p - n - n.transpose() + (k * s) * k.transpose();
     f.p = (p + p.transpose()) * 0.5;
