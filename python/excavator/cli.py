@@ -3,6 +3,8 @@
 * ``excavator levelling`` — the paper's study (identification, LQG, levelling pass with soil and
   noise, PID baselines); prints a table, writes ``metrics.json``, the figures and the time series.
 * ``excavator identify`` — the identification alone.
+* ``excavator rod-loops`` — the inner rod-position loops (bandwidth, damping) at poses of the
+  levelling pass, by rod-length steps on the nonlinear plant (:mod:`excavator.rod_loops`).
 * ``excavator design`` — the paper's linear model, the gains K and L and the closed-loop poles,
   beside the numbers the paper prints.
 
@@ -91,11 +93,12 @@ def _design(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_config_arguments(parser: argparse.ArgumentParser) -> None:
+def _add_config_arguments(parser: argparse.ArgumentParser, default: str = "paper") -> None:
     group = parser.add_mutually_exclusive_group()
     group.add_argument(
-        "--preset", default=None, help="shipped preset: paper (default) or realistic"
+        "--preset", default=None, help=f"shipped preset: paper or realistic (default {default})"
     )
+    parser.set_defaults(default_preset=default)
     group.add_argument("--config", default=None, metavar="FILE", help="a configuration TOML file")
 
 
@@ -104,7 +107,7 @@ def _config_of(args: argparse.Namespace) -> str:
 
     if args.config is not None:
         return args.config
-    name = args.preset or "paper"
+    name = args.preset or args.default_preset
     if name not in presets():
         raise ConfigError(f"unknown preset {name!r}; allowed: {', '.join(presets())}")
     return name
@@ -193,6 +196,33 @@ def _identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rod_loops(args: argparse.Namespace) -> int:
+    from . import rod_loops, trajectory
+
+    cfg = load(_config_of(args))
+    path = trajectory.levelling(cfg.replace({"noise": {"enabled": False}}), dt=0.01).q
+    rows = []
+    for fraction in (0.0, 0.5, 1.0):
+        q = path[round(fraction * (len(path) - 1))]
+        for cylinder in (0, 1, 2):
+            for step in (1e-3, -1e-3, 5e-3, -5e-3):
+                r = rod_loops.measure(cfg, cylinder, step, q)
+                rows.append({"pass_fraction": fraction, **r.__dict__})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print("pass  cylinder  step mm  bandwidth  1/t63  overshoot  peak |H|  final  omega_n  zeta  fit %")
+    names = ("boom", "stick", "bucket")
+    for r in rows:
+        print(
+            f"{r['pass_fraction']:<6.1f}{names[r['cylinder']]:<10}{r['step'] * 1e3:>+7.0f}"
+            f"{r['bandwidth']:>11.1f}{r['omega_t63']:>7.1f}{r['overshoot'] * 100:>10.1f}%"
+            f"{r['peak']:>9.2f}{r['final']:>7.3f}{r['omega_n']:>9.1f}{r['zeta']:>6.2f}"
+            f"{r['fit_percent']:>7.1f}"
+        )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="excavator", description="LQG control of a hydraulic excavator")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -231,6 +261,13 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--json", action="store_true", help="print JSON instead of a table")
     ident.add_argument("--out", default=None, help="also write identification.json and Fig. 2")
     ident.set_defaults(run=_identify)
+
+    loops = sub.add_parser(
+        "rod-loops", help="measure the inner rod-position loops at three poses of the levelling pass"
+    )
+    _add_config_arguments(loops, default="realistic")
+    loops.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    loops.set_defaults(run=_rod_loops)
     return parser
 
 

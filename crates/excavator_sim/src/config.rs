@@ -210,6 +210,17 @@ pub struct ValveParams {
     pub pressure_feedback: [f64; 3],
     /// s: time constant of the high-pass of the pressure feedback (the static load passes unaffected)
     pub pressure_feedback_tau: f64,
+    /// s/m: rod-velocity feedback into the spool command, x_v -= k dy/dt. With the pressure feedback it makes the
+    /// inner loop a full state feedback (rod position, velocity, load pressure), which can place the loop's poles
+    /// near or above the valve-cylinder resonance instead of well below it. Default 0.
+    #[serde(default)]
+    #[serde(deserialize_with = "fixed")]
+    pub velocity_feedback: [f64; 3],
+    /// Scale the annulus-side (B) metering edges by the area ratio A_B / A_A, as valves built for differential
+    /// cylinders are, so that the rod moves at the same speed per spool opening in both directions and the
+    /// chamber pressures barely change between hold and slow motion. Default false (four equal edges).
+    #[serde(default)]
+    pub area_matched_edges: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -680,6 +691,14 @@ impl Config {
                     1e-4,
                     100.0,
                 )?;
+                for i in 0..3 {
+                    range(
+                        &format!("{k}.velocity_feedback[{i}]"),
+                        v.velocity_feedback[i],
+                        0.0,
+                        1e3,
+                    )?;
+                }
             }
         }
 

@@ -7,7 +7,7 @@
 //!   to what the bore and relief pressure allow. That is the paper's Table 1 with c = 1.
 //! - `valve` (preset `realistic`): valve-controlled double-acting cylinders (Merritt): orifice flows, chamber
 //!   pressures with the bulk modulus, port relief valves, the pump's flow limit, Coulomb and viscous friction, and
-//!   the inner rod-position loop x_v = kp (y_d - y), saturated at the spool stroke. The pressures are stiff, so each
+//!   the inner rod-position loop x_v = kp (y_d - y) - kv dy/dt - kpf highpass(p_L), saturated at the spool stroke. The pressures are stiff, so each
 //!   chamber is updated by backward Euler (a monotone scalar equation solved by safeguarded Newton), which is
 //!   stable at any step.
 //!
@@ -202,16 +202,8 @@ impl Hydraulics {
     /// the servo holding the joint angles `q_hold` (rad).
     pub fn reset_hold(&mut self, f: &[f64; 3], q_hold: &[f64; 3]) {
         for i in 0..3 {
+            let (p_a, p_b) = self.hold_pressures(i, f[i]);
             let g = self.geom[i];
-            let (p_a, p_b) = if f[i] >= 0.0 {
-                let p_b = self.tank;
-                ((f[i] + p_b * g.area_b) / g.area_a, p_b)
-            } else {
-                let p_a = self.tank;
-                (p_a, (p_a * g.area_a - f[i]) / g.area_b)
-            };
-            let p_a = p_a.clamp(0.0, self.relief);
-            let p_b = p_b.clamp(0.0, self.relief);
             self.chambers[i] = Chambers {
                 p_a,
                 p_b,
@@ -223,6 +215,29 @@ impl Hydraulics {
         self.spool = [0.0; 3];
         self.load_estimate = [0.0; 3];
         self.servo_prev_des = Some(*q_hold);
+    }
+
+    /// Chamber pressures that hold the rod force `f` of cylinder i at rest. A closed critically lapped valve traps
+    /// any pair with p_A A_A - p_B A_B = f; the one chosen is where a valve with a small symmetric underlap (or
+    /// null leakage) settles: each port balances its supply and tank edges, (p_S - p_A)(p_S - p_B) = (p_A - p_T)
+    /// (p_B - p_T), i.e. p_A + p_B = p_S + p_T, whatever the edges' sizes. It is also where an area-matched valve's
+    /// pressures stay in slow motion in either direction, so the loop starts at its small-signal operating point
+    /// rather than at one chamber's tank pressure, where the meter-out edge has no flow gain. Where that pair
+    /// leaves [p_T, relief], the low chamber sits at tank pressure.
+    fn hold_pressures(&self, i: usize, f: f64) -> (f64, f64) {
+        let g = self.geom[i];
+        let (pt, relief) = (self.tank, self.relief);
+        let sum = relief + pt;
+        let mut p_a = (f + sum * g.area_b) / (g.area_a + g.area_b);
+        let mut p_b = sum - p_a;
+        if p_b < pt {
+            p_b = pt;
+            p_a = (f + pt * g.area_b) / g.area_a;
+        } else if p_a < pt {
+            p_a = pt;
+            p_b = (pt * g.area_a - f) / g.area_b;
+        }
+        (p_a.clamp(0.0, relief), p_b.clamp(0.0, relief))
     }
 
     /// Chamber pressures (p_A, p_B) per cylinder, Pa. The servo model reports the pressures that would carry its
@@ -327,6 +342,7 @@ impl Hydraulics {
             let p_load = (ch.p_a * g.area_a - ch.p_b * g.area_b) / g.area_a;
             ch.p_load_lp += lp * (p_load - ch.p_load_lp);
             let cmd = (v.kp[i] * (ctx.y_des[i] - ctx.y[i])
+                - v.velocity_feedback[i] * ctx.y_dot[i]
                 - v.pressure_feedback[i] * (p_load - ch.p_load_lp))
                 .clamp(-1.0, 1.0);
             ch.spool = if v.spool_time_constant > 0.0 {
@@ -341,11 +357,22 @@ impl Hydraulics {
         // Pump flow limit: the supply edges share the pump's flow; if they would draw more (at the present
         // pressures), every supply edge is throttled by the same factor.
         let kv = [0, 1, 2].map(|i| v.valve_flow_nominal[i] / v.valve_dp_nominal.sqrt());
+        let kv_b = [0, 1, 2].map(|i| {
+            if v.area_matched_edges {
+                kv[i] * self.geom[i].area_b / self.geom[i].area_a
+            } else {
+                kv[i]
+            }
+        });
         let mut demand = 0.0;
         for i in 0..3 {
             let ch = self.chambers[i];
-            let p_in = if x[i] >= 0.0 { ch.p_a } else { ch.p_b };
-            demand += kv[i] * x[i].abs() * orifice(ps - p_in, v.laminar_dp).max(0.0);
+            let (k_in, p_in) = if x[i] >= 0.0 {
+                (kv[i], ch.p_a)
+            } else {
+                (kv_b[i], ch.p_b)
+            };
+            demand += k_in * x[i].abs() * orifice(ps - p_in, v.laminar_dp).max(0.0);
         }
         let share = if demand > self.pump_flow {
             self.pump_flow / demand
@@ -361,12 +388,12 @@ impl Hydraulics {
             let v_b = v.dead_volume[i] + g.area_b * (g.y_max - stroke);
             let yd = ctx.y_dot[i];
             let xi = x[i];
-            let k = kv[i] * xi.abs();
+            let (k_a, k_b) = (kv[i] * xi.abs(), kv_b[i] * xi.abs());
             // Metering: x > 0 connects A to supply and B to tank; x < 0 the reverse.
             let (ka_s, ka_t, kb_s, kb_t) = if xi >= 0.0 {
-                (k * share, 0.0, 0.0, k)
+                (k_a * share, 0.0, 0.0, k_b)
             } else {
-                (0.0, k, k * share, 0.0)
+                (0.0, k_a, k_b * share, 0.0)
             };
             let lam = v.laminar_dp;
             let leak = v.leakage;

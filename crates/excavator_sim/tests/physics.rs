@@ -315,3 +315,50 @@ fn sampled_servo_places_the_exact_poles_and_first_sample() {
         assert!((g.alpha - 0.5).abs() < 1e-3, "{g:?}");
     }
 }
+
+/// Boom pressures after `reset` and in the middle of a slow rod ramp (+1 extends), realistic preset, analytic arm.
+fn boom_pressures_hold_and_ramp(area_matched: bool, direction: f64) -> ([f64; 2], [f64; 2]) {
+    let mut cfg = quiet("realistic");
+    cfg.simulation.backend = ArmBackend::Analytic;
+    let valve = cfg.hydraulics.valve.as_mut().unwrap();
+    valve.area_matched_edges = area_matched;
+    valve.leakage = 0.0; // the leak across the piston shifts the balance by a few per cent of the flow
+    let mut plant = Plant::new(&cfg, 0, false).unwrap();
+    plant.reset(&[0.35, -1.3, -0.6], None).unwrap();
+    let p = plant.pressures();
+    let hold = [p[0], p[1]];
+    let mut u = plant.cylinder_lengths().unwrap();
+    let (speed, dt) = (0.02, plant.dt());
+    let steps = (1.0 / dt) as usize;
+    let mut mean = [0.0; 2];
+    for k in 0..steps {
+        u[0] += direction * speed * dt;
+        plant.step(Some(&u), 1).unwrap();
+        // the last 0.3 s, once the loop follows the ramp at constant speed
+        if k >= steps * 7 / 10 {
+            let p = plant.pressures();
+            mean[0] += p[0] / (steps - steps * 7 / 10) as f64;
+            mean[1] += p[1] / (steps - steps * 7 / 10) as f64;
+        }
+    }
+    (hold, mean)
+}
+
+#[test]
+fn valve_holds_at_the_null_pressures_and_area_matched_edges_keep_them_in_slow_motion() {
+    // The hold: p_A + p_B = p_S + p_T (the null of a valve whose ports balance their supply and tank edges), with
+    // the force balance. In steady motion an area-matched valve keeps exactly that sum (A_A v = K x sqrt(p_S - p_A)
+    // and A_B v = (A_B / A_A) K x sqrt(p_B - p_T) give p_S - p_A = p_B - p_T), so the pressures move only by the
+    // friction force; four equal edges push both chambers up by several MPa in one direction of motion.
+    let cfg = quiet("realistic");
+    let sum = cfg.hydraulics.relief_pressure + cfg.hydraulics.tank_pressure;
+    for direction in [1.0, -1.0] {
+        let (hold, moving) = boom_pressures_hold_and_ramp(true, direction);
+        eprintln!("matched, direction {direction}: hold {hold:?}, moving {moving:?}");
+        assert!((hold[0] + hold[1] - sum).abs() < 1e-6 * sum, "{hold:?}");
+        assert!((moving[0] + moving[1] - sum).abs() < 0.2e6, "{moving:?}");
+    }
+    let (_, moving) = boom_pressures_hold_and_ramp(false, -1.0);
+    eprintln!("equal edges, retracting: {moving:?}");
+    assert!(moving[0] + moving[1] - sum > 2e6, "{moving:?}");
+}
