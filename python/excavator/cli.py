@@ -211,7 +211,10 @@ def _rod_loops(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
-    print("pass  cylinder  step mm  bandwidth  1/t63  overshoot  peak |H|  final  omega_n  zeta  fit %")
+    print(
+        "pass  cylinder  step mm  bandwidth  1/t63  overshoot  peak |H|  final  omega_n  zeta"
+        "  fit %"
+    )
     names = ("boom", "stick", "bucket")
     for r in rows:
         print(
@@ -263,7 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     ident.set_defaults(run=_identify)
 
     loops = sub.add_parser(
-        "rod-loops", help="measure the inner rod-position loops at three poses of the levelling pass"
+        "rod-loops", help="measure the inner rod-position loops at three poses of the pass"
     )
     _add_config_arguments(loops, default="realistic")
     loops.add_argument("--json", action="store_true", help="print JSON instead of a table")

@@ -125,7 +125,8 @@ def measure(
         m0, m1 = mag[k - 1], mag[k]
         bandwidth = float(w[k - 1] + (w[k] - w[k - 1]) * (m0 - 1 / np.sqrt(2)) / (m0 - m1))
     t63 = t[np.argmax(y >= 0.632 * final)]
-    fit = fit_second_order(np.concatenate([[0.0], t]), np.ones(len(t) + 1), np.concatenate([[0.0], y]))
+    t0, y0 = np.concatenate([[0.0], t]), np.concatenate([[0.0], y])
+    fit = fit_second_order(t0, np.ones(len(t0)), y0)
     return RodLoop(
         cylinder=cylinder,
         step=step,

@@ -1,0 +1,95 @@
+"""The realistic preset's inner rod-position loops (issue 3: "closed position loop of roughly
+15-30 rad/s, load-dependent") and the measurement behind them (excavator.rod_loops): the frequency
+response from a step against exact first- and second-order responses and against a direct sine
+test on the nonlinear plant."""
+
+import numpy as np
+import pytest
+from excavator import config, rod_loops, sim, trajectory
+
+
+def test_frequency_response_from_exact_step_responses():
+    t = np.arange(1, 3001) * 1e-3
+    w = np.array([1.0, 10.0, 25.0, 60.0])
+    a = 20.0
+    h = rod_loops.frequency_response(t, 1.0 - np.exp(-a * t), w)
+    np.testing.assert_allclose(h, a / (a + 1j * w), atol=2e-3)
+    wn, z = 30.0, 0.6
+    wd = wn * np.sqrt(1 - z * z)
+    y = 1 - np.exp(-z * wn * t) * (np.cos(wd * t) + z * wn / wd * np.sin(wd * t))
+    exact = wn**2 / (wn**2 - w**2 + 2j * z * wn * w)
+    np.testing.assert_allclose(rod_loops.frequency_response(t, y, w), exact, atol=3e-3)
+
+
+def _sine_gain(cfg, cylinder, amplitude, w, q):
+    """Steady-state amplitude ratio of the rod to a sinusoidal rod command (least-squares sine fit
+    over the last four periods)."""
+    cfg = cfg.replace({"noise": {"enabled": False}, "soil": {"model": "none"}})
+    s = sim.Simulator(cfg)
+    s.reset(q)
+    s.step(n=round(0.2 / s.dt))
+    y0 = np.array(s.cylinder_lengths())
+    u = y0.copy()
+    settle, n = 1.0, round((1.0 + 8 * np.pi / w) / 1e-3)
+    chunk = round(1e-3 / s.dt)
+    t = np.arange(1, n + 1) * 1e-3
+    y = np.empty(n)
+    for k in range(n):
+        u[cylinder] = y0[cylinder] + amplitude * np.sin(w * (k + 0.5) * 1e-3)
+        s.step(u, n=chunk)
+        y[k] = s.cylinder_lengths()[cylinder] - y0[cylinder]
+    m = t > settle
+    basis = np.column_stack([np.sin(w * t[m]), np.cos(w * t[m]), np.ones(m.sum())])
+    c = np.linalg.lstsq(basis, y[m], rcond=None)[0]
+    return np.hypot(c[0], c[1]) / amplitude
+
+
+def test_step_derived_gain_matches_a_sine_test_on_the_nonlinear_plant():
+    cfg = config.load("realistic").replace({"simulation": {"backend": "analytic"}})
+    q = trajectory.levelling(cfg, dt=1.0).q[0]
+    t, y = rod_loops.step_response(cfg, 0, 1e-3, q)
+    for w in (8.0, 20.0, 40.0):
+        from_step = abs(rod_loops.frequency_response(t, y, [w])[0])
+        direct = _sine_gain(cfg, 0, 1e-3, w, q)
+        assert from_step == pytest.approx(direct, abs=0.06), w
+
+
+POSES = (0.0, 0.5, 1.0)  # start, middle and end of the levelling pass
+
+
+@pytest.fixture(scope="module")
+def realistic_loops():
+    cfg = config.load("realistic")
+    path = trajectory.levelling(cfg.replace({"noise": {"enabled": False}}), dt=0.01).q
+    return {
+        (f, c, s): rod_loops.measure(cfg, c, s, path[round(f * (len(path) - 1))])
+        for f in POSES
+        for c in (0, 1, 2)
+        for s in (1e-3, -1e-3, 5e-3, -5e-3)
+    }
+
+
+@pytest.mark.parametrize("cylinder", [0, 1, 2], ids=["boom", "stick", "bucket"])
+def test_realistic_rod_position_loops(realistic_loops, cylinder):
+    """Every loop at every pose and step: -3 dB bandwidth of at least 15 rad/s, well damped (no
+    resonance peak, overshoot at most 10 %), the step reached to 5 % (Coulomb friction). Upper end:
+    roughly 30 (here 36) for boom and bucket; the stick's bandwidth reaches 55 rad/s at the end of
+    the pass, where its response rises fast to about 3/4 of the step before settling at
+    1/t63 = 19-26 rad/s (docs/results.md)."""
+    upper = 60.0 if cylinder == 1 else 36.0
+    for (f, c, s), r in realistic_loops.items():
+        if c != cylinder:
+            continue
+        where = f"pass {f}, step {s * 1e3:+.0f} mm: {r}"
+        assert 15.0 <= r.bandwidth <= upper, where
+        assert r.overshoot <= 0.10 and r.peak <= 1.05, where
+        assert abs(r.final - 1.0) <= 0.05, where
+
+
+def test_rod_loops_reject_bad_arguments():
+    with pytest.raises(ValueError, match="cylinder"):
+        rod_loops.step_response("realistic", 3, 1e-3)
+    with pytest.raises(ValueError, match="step"):
+        rod_loops.step_response("realistic", 0, 0.0)
+    with pytest.raises(ValueError, match="duration"):
+        rod_loops.step_response("realistic", 0, 1e-3, duration=0.1)
