@@ -55,35 +55,53 @@ def test_step_derived_gain_matches_a_sine_test_on_the_nonlinear_plant():
 
 
 POSES = (0.0, 0.5, 1.0)  # start, middle and end of the levelling pass
+STEPS = (1e-3, -1e-3, 5e-3, -5e-3)
 
 
-@pytest.fixture(scope="module")
-def realistic_loops():
-    cfg = config.load("realistic")
+def _loops(cfg):
     path = trajectory.levelling(cfg.replace({"noise": {"enabled": False}}), dt=0.01).q
     return {
         (f, c, s): rod_loops.measure(cfg, c, s, path[round(f * (len(path) - 1))])
         for f in POSES
         for c in (0, 1, 2)
-        for s in (1e-3, -1e-3, 5e-3, -5e-3)
+        for s in STEPS
     }
+
+
+@pytest.fixture(scope="module")
+def realistic_loops():
+    return _loops(config.load("realistic"))
 
 
 @pytest.mark.parametrize("cylinder", [0, 1, 2], ids=["boom", "stick", "bucket"])
 def test_realistic_rod_position_loops(realistic_loops, cylinder):
     """Every loop at every pose and step: -3 dB bandwidth of at least 15 rad/s, well damped (no
-    resonance peak, overshoot at most 10 %), the step reached to 5 % (Coulomb friction). Upper end:
-    roughly 30 (here 36) for boom and bucket; the stick's bandwidth reaches 55 rad/s at the end of
-    the pass, where its response rises fast to about 3/4 of the step before settling at
-    1/t63 = 19-26 rad/s (docs/results.md)."""
-    upper = 60.0 if cylinder == 1 else 36.0
+    resonance peak, overshoot at most 10 %), the step reached to 3 %. Upper end: roughly 30 (here
+    36) for boom and bucket; the stick's bandwidth reaches 41 rad/s at the end of the pass, where
+    its response rises fast before settling at 1/t63 = 17-22 rad/s (docs/results.md)."""
+    upper = 45.0 if cylinder == 1 else 36.0
     for (f, c, s), r in realistic_loops.items():
         if c != cylinder:
             continue
         where = f"pass {f}, step {s * 1e3:+.0f} mm: {r}"
         assert 15.0 <= r.bandwidth <= upper, where
         assert r.overshoot <= 0.10 and r.peak <= 1.05, where
-        assert abs(r.final - 1.0) <= 0.05, where
+        assert abs(r.final - 1.0) <= 0.03, where
+
+
+def test_realistic_rod_loops_tolerate_a_twice_slower_spool():
+    """Robustness: with the spool's time constant doubled (5 -> 10 ms) every loop stays stable and
+    damped (resonance peak <= 1.3, overshoot <= 25 %) and keeps 15 rad/s of bandwidth."""
+    cfg = config.load("realistic")
+    lag = cfg["hydraulics"]["valve"]["spool_time_constant"]
+    slow = cfg.replace(
+        {
+            "simulation": {"backend": "analytic"},
+            "hydraulics": {"valve": {"spool_time_constant": 2.0 * lag}},
+        }
+    )
+    for key, r in _loops(slow).items():
+        assert r.bandwidth >= 15.0 and r.peak <= 1.3 and r.overshoot <= 0.25, (key, r)
 
 
 def test_rod_loops_reject_bad_arguments():

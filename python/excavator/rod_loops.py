@@ -60,8 +60,9 @@ def step_response(
     duration: float = 1.5,
 ) -> tuple[Array, Array]:
     """Rod-length step of ``cylinder`` (0 boom, 1 stick, 2 bucket) by ``step`` metres from the pose
-    ``q`` (rad; default the levelling start), soil and noise off. Returns ``(t, y)``: time since
-    the step (s) and the rod displacement divided by ``step``."""
+    ``q`` (rad; default the levelling start), soil and noise off: the command holds the lengths of
+    the reset pose for 0.2 s, then that cylinder's steps by ``step``. Returns ``(t, y)``: time
+    since the step (s) and the rod displacement since the step divided by ``step``."""
     if cylinder not in (0, 1, 2):
         raise ValueError(f"cylinder must be 0, 1 or 2, got {cylinder!r}")
     if not np.isfinite(step) or step == 0.0:
@@ -78,9 +79,12 @@ def step_response(
     chunk = round(_SAMPLE / s.dt)
     if chunk < 1 or abs(chunk * s.dt - _SAMPLE) > 1e-9 * _SAMPLE:
         raise ValueError(f"simulation.dt = {s.dt} s must divide the 1 ms sampling of the response")
-    s.step(n=round(_SETTLE / s.dt))
+    # The command steps from the lengths held at the reset; the rod is measured from where it
+    # settled, which is below them by the loop's static error under load and leakage (about 0.1 mm
+    # on the boom). Stepping from the settled rod instead would count that error against the step.
+    u = np.array(s.cylinder_lengths())
+    s.step(u, n=round(_SETTLE / s.dt))
     y0 = np.array(s.cylinder_lengths())
-    u = y0.copy()
     u[cylinder] += step
     n = round(duration / _SAMPLE)
     y = np.empty(n)
