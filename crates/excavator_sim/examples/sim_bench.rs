@@ -9,7 +9,7 @@
 //!
 //! Run with `cargo run --release -p excavator_sim --example sim_bench` (`-- --quick` for a smoke run,
 //! `-- --only step rapier 100000` or `-- --only cut rapier` to run one case once, e.g. under callgrind; `--dt DT`
-//! sets the physics step of an `--only` case, default the preset's).
+//! sets the physics step of an `--only` case, default the preset's; `--preset realistic` its preset).
 
 use std::time::Instant;
 
@@ -139,7 +139,19 @@ fn main() -> excavator_sim::Result<()> {
         } else {
             ArmBackend::Rapier
         };
-        let cfg = config(backend, dt)?;
+        // `--preset NAME` (before `--only`): the preset of the case, default `paper`.
+        let cfg = match args.iter().position(|a| a == "--preset") {
+            Some(j) => {
+                let mut cfg = Config::preset(args.get(j + 1).map_or("paper", String::as_str))?;
+                cfg.simulation.backend = backend;
+                if let Some(dt) = dt {
+                    cfg.simulation.dt = dt;
+                    cfg.validate()?;
+                }
+                cfg
+            }
+            None => config(backend, dt)?,
+        };
         let dt = cfg.simulation.dt;
         if what == "batch" {
             // `--only batch rapier|analytic THREADS RUNS DURATION`: run_batch on a pool of THREADS threads, discrete

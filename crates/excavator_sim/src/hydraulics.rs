@@ -336,6 +336,11 @@ impl Hydraulics {
         // Spool positions from the inner rod-position loop.
         let mut x = [0.0; 3];
         let lp = 1.0 - (-dt / v.pressure_feedback_tau).exp();
+        let spool_decay = if v.spool_time_constant > 0.0 {
+            (-dt / v.spool_time_constant).exp()
+        } else {
+            0.0
+        };
         for i in 0..3 {
             let g = self.geom[i];
             let ch = &mut self.chambers[i];
@@ -345,13 +350,8 @@ impl Hydraulics {
                 - v.velocity_feedback[i] * ctx.y_dot[i]
                 - v.pressure_feedback[i] * (p_load - ch.p_load_lp))
                 .clamp(-1.0, 1.0);
-            ch.spool = if v.spool_time_constant > 0.0 {
-                // Exact first-order update: stable at any step.
-                let a = (-dt / v.spool_time_constant).exp();
-                cmd + (ch.spool - cmd) * a
-            } else {
-                cmd
-            };
+            // Exact first-order update of the spool: stable at any step (an ideal spool has decay 0).
+            ch.spool = cmd + (ch.spool - cmd) * spool_decay;
             x[i] = ch.spool;
         }
         // Pump flow limit: the supply edges share the pump's flow; if they would draw more (at the present
@@ -389,34 +389,23 @@ impl Hydraulics {
             let yd = ctx.y_dot[i];
             let xi = x[i];
             let (k_a, k_b) = (kv[i] * xi.abs(), kv_b[i] * xi.abs());
-            // Metering: x > 0 connects A to supply and B to tank; x < 0 the reverse.
-            let (ka_s, ka_t, kb_s, kb_t) = if xi >= 0.0 {
-                (k_a * share, 0.0, 0.0, k_b)
+            // Metering: x > 0 connects A to supply and B to tank; x < 0 the reverse. Each chamber sees one
+            // edge, with flow k orifice(p_port - p) into it (orifice is odd, so a tank edge drains it).
+            let ((ka, port_a), (kb, port_b)) = if xi >= 0.0 {
+                ((k_a * share, ps), (k_b, pt))
             } else {
-                (0.0, k_a, k_b * share, 0.0)
+                ((k_a, pt), (k_b * share, ps))
             };
             let lam = v.laminar_dp;
             let leak = v.leakage;
             let (pa_old, pb_old) = (ch.p_a, ch.p_b);
             // Chamber A: dp/dt = beta/V (Q_in(p) - A ydot - leak (p - p_B)); backward Euler in p_A.
-            let qa = |p: f64| {
-                ka_s * orifice(ps - p, lam)
-                    - ka_t * orifice(p - pt, lam)
-                    - g.area_a * yd
-                    - leak * (p - pb_old)
-            };
-            let dqa = |p: f64| {
-                -ka_s * orifice_slope(ps - p, lam) - ka_t * orifice_slope(p - pt, lam) - leak
-            };
-            let p_a = implicit_pressure(pa_old, dt * self.beta / v_a, &qa, &dqa, self.relief);
-            let qb = |p: f64| {
-                kb_s * orifice(ps - p, lam) - kb_t * orifice(p - pt, lam) + g.area_b * yd
-                    - leak * (p - pa_old)
-            };
-            let dqb = |p: f64| {
-                -kb_s * orifice_slope(ps - p, lam) - kb_t * orifice_slope(p - pt, lam) - leak
-            };
-            let p_b = implicit_pressure(pb_old, dt * self.beta / v_b, &qb, &dqb, self.relief);
+            let qa = |p: f64| ka * orifice(port_a - p, lam) - g.area_a * yd - leak * (p - pb_old);
+            let dqa = |p: f64| -ka * orifice_slope(port_a - p, lam) - leak;
+            let p_a = implicit_pressure(pa_old, dt * self.beta / v_a, qa, dqa, self.relief);
+            let qb = |p: f64| kb * orifice(port_b - p, lam) + g.area_b * yd - leak * (p - pa_old);
+            let dqb = |p: f64| -kb * orifice_slope(port_b - p, lam) - leak;
+            let p_b = implicit_pressure(pb_old, dt * self.beta / v_b, qb, dqb, self.relief);
             let ch = &mut self.chambers[i];
             ch.p_a = p_a;
             ch.p_b = p_b;
@@ -446,8 +435,8 @@ fn orifice_slope(dp: f64, lam: f64) -> f64 {
 fn implicit_pressure(
     p_old: f64,
     c: f64,
-    q: &dyn Fn(f64) -> f64,
-    dq: &dyn Fn(f64) -> f64,
+    q: impl Fn(f64) -> f64,
+    dq: impl Fn(f64) -> f64,
     relief: f64,
 ) -> f64 {
     let r = |p: f64| p - p_old - c * q(p);
