@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 from _common import ROOT, machine, package_versions, quartiles, rotated_rounds
-from excavator import config, sim
+from excavator import _core, config, sim
 from sim import mujoco_model
 
 
@@ -87,7 +87,7 @@ def main(argv=None) -> int:
                     "rounds": args.rounds,
                     "stats": stats,
                     "ratio_to_mujoco": {k: s["median_s"] / ref for k, s in stats.items()},
-                    "machine": machine(),
+                    "machine": machine(_core.__file__),
                     "versions": package_versions(("excavator", "mujoco", "numpy")),
                 },
                 indent=2,
