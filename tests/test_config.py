@@ -195,6 +195,47 @@ def test_replace_rejects_bad_values_naming_the_key(case):
     assert key in str(info.value), str(info.value)
 
 
+# The valve section exists in the realistic preset.
+VALVE_BAD = {
+    "negative velocity feedback": (
+        {"velocity_feedback": [-1.0, 0.0, 0.0]},
+        "hydraulics.valve.velocity_feedback[0]",
+    ),
+    "velocity feedback of two cylinders": ({"velocity_feedback": [1.0, 2.0]}, "velocity_feedback"),
+    "area-matched edges not a boolean": ({"area_matched_edges": "yes"}, "area_matched_edges"),
+    "negative spool time constant": (
+        {"spool_time_constant": -0.005},
+        "hydraulics.valve.spool_time_constant",
+    ),
+    "huge pressure feedback": (
+        {"pressure_feedback": [1.0, 0.0, 0.0]},
+        "hydraulics.valve.pressure_feedback[0]",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(VALVE_BAD), ids=list(VALVE_BAD))
+def test_valve_values_rejected_naming_the_key(case):
+    overrides, key = VALVE_BAD[case]
+    with pytest.raises(excavator.ConfigError) as info:
+        config.load("realistic").replace({"hydraulics": {"valve": overrides}})
+    assert key in str(info.value), str(info.value)
+
+
+def test_valve_defaults_for_the_new_keys():
+    """A valve section written before velocity_feedback and area_matched_edges existed still
+    loads: no velocity feedback, four equal metering edges."""
+    text = config.load("realistic").toml
+    kept = [
+        line
+        for line in text.splitlines()
+        if not line.startswith(("velocity_feedback", "area_matched_edges"))
+    ]
+    valve = config.Config("\n".join(kept))["hydraulics"]["valve"]
+    assert valve["velocity_feedback"] == [0.0, 0.0, 0.0]
+    assert valve["area_matched_edges"] is False
+
+
 def test_range_errors_state_the_allowed_range():
     with pytest.raises(excavator.ConfigError) as info:
         config.load("paper").replace({"links": {"boom": {"mass": -1.0}}})
