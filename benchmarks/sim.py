@@ -154,6 +154,50 @@ def mujoco_model(plant: sim.Simulator, integrator: str = "euler"):
     return model, q0, joints
 
 
+def mujoco_start_state(model, data, q0) -> np.ndarray:
+    """Put ``data`` at rest at ``q0`` with the actuators' targets there; its full physics state."""
+    import mujoco
+
+    data.qpos[:] = q0
+    data.ctrl[:] = q0
+    mujoco.mj_forward(model, data)
+    kind = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, kind))
+    mujoco.mj_getState(model, data, state, kind)
+    return state
+
+
+def rollout_timer(model, q0, n: int):
+    """A callable timing MuJoCo's C rollout of ``n`` steps from rest at ``q0`` (seconds per
+    step), and the rollout's state array (the last call's trajectory)."""
+    import mujoco
+    from mujoco import rollout
+
+    data = mujoco.MjData(model)
+    state0 = mujoco_start_state(model, mujoco.MjData(model), q0)
+    control = np.tile(q0, (1, n, 1))
+    out = np.empty((1, n, state0.size))
+
+    def f():
+        t0 = time.perf_counter()
+        rollout.rollout(model, data, state0[None], control, nstep=n, state=out)
+        return (time.perf_counter() - t0) / n
+
+    return f, out
+
+
+def held_step_timer(plant: sim.Simulator, q0, n: int):
+    """A callable timing ``plant.step(n=n)`` from a reset at ``q0`` (seconds per step)."""
+
+    def f():
+        plant.reset(q0)
+        t0 = time.perf_counter()
+        plant.step(n=n)
+        return (time.perf_counter() - t0) / n
+
+    return f
+
+
 def mujoco_holds(model, q0, n: int) -> tuple[bool, np.ndarray]:
     """Step n times from q0 with the actuators' targets at q0: does the arm stay there (finite, no
     MuJoCo instability warning, within HOLD_TOL_RAD)?"""
@@ -189,7 +233,6 @@ def _rust_us(stdout: str, dt: float) -> float:
 def step_cases(args, dt: float, cases: dict, labels: dict) -> dict:
     """Part 1's cases at one physics step dt, added to ``cases`` (labels[key] = (dt, row name))."""
     import mujoco
-    from mujoco import rollout
 
     n = args.steps
     lab = f"dt {fmt_dt(dt)}"
@@ -222,31 +265,13 @@ def step_cases(args, dt: float, cases: dict, labels: dict) -> dict:
             print(f"NOTE: implicitfast does not hold it either (q {np.round(q_if, 4)})")
     mj_tag = "" if integrator == "euler" else ", implicitfast (Euler unstable at this dt)"
     data = mujoco.MjData(model)
-    data.qpos[:] = mq0
-    data.ctrl[:] = mq0
-    mujoco.mj_forward(model, data)
     spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state0 = np.empty(mujoco.mj_stateSize(model, spec_state))
-    mujoco.mj_getState(model, data, state0, spec_state)
-    control = np.tile(mq0, (1, n, 1))
-    out_state = np.empty((1, n, state0.size))
-    rdata = mujoco.MjData(model)
+    state0 = mujoco_start_state(model, data, mq0)
 
     def ours(b):
-        p, q = plants[b], q0[b]
+        return held_step_timer(plants[b], q0[b], n)
 
-        def f():
-            p.reset(q)
-            t0 = time.perf_counter()
-            p.step(n=n)
-            return (time.perf_counter() - t0) / n
-
-        return f
-
-    def mj_rollout():
-        t0 = time.perf_counter()
-        rollout.rollout(model, rdata, state0[None], control, nstep=n, state=out_state)
-        return (time.perf_counter() - t0) / n
+    mj_rollout, out_state = rollout_timer(model, mq0, n)
 
     def mj_loop():
         mujoco.mj_setState(model, data, state0, spec_state)

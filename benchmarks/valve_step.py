@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import numpy as np
 from _common import ROOT, machine, package_versions, quartiles, rotated_rounds
 from excavator import _core, config, sim
-from sim import mujoco_model
+from sim import held_step_timer, mujoco_model, rollout_timer
 
 
 def main(argv=None) -> int:
@@ -27,9 +26,6 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--no-json", action="store_true")
     args = parser.parse_args(argv)
-    import mujoco
-    from mujoco import rollout
-
     dt = float(config.load("realistic")["simulation"]["dt"])
     n = args.steps
     plants = {
@@ -40,33 +36,11 @@ def main(argv=None) -> int:
     # MuJoCo's position actuators take the servo's gains, so the model comes from the paper plant;
     # the arm (URDF) is the same in both presets.
     model, mq0, _ = mujoco_model(plants["paper"])
-    data = mujoco.MjData(model)
-    data.qpos[:] = mq0
-    data.ctrl[:] = mq0
-    mujoco.mj_forward(model, data)
-    kind = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state0 = np.empty(mujoco.mj_stateSize(model, kind))
-    mujoco.mj_getState(model, data, state0, kind)
-    control = np.tile(mq0, (1, n, 1))
-    out = np.empty((1, n, state0.size))
-
-    def ours(name):
-        p, q = plants[name], q0[name]
-
-        def f():
-            p.reset(q)
-            t0 = time.perf_counter()
-            p.step(n=n)
-            return (time.perf_counter() - t0) / n
-
-        return f
-
-    def mj():
-        t0 = time.perf_counter()
-        rollout.rollout(model, data, state0[None], control, nstep=n, state=out)
-        return (time.perf_counter() - t0) / n
-
-    cases = {"paper (servo)": ours("paper"), "realistic (valve)": ours("realistic"), "mujoco": mj}
+    cases = {
+        "paper (servo)": held_step_timer(plants["paper"], q0["paper"], n),
+        "realistic (valve)": held_step_timer(plants["realistic"], q0["realistic"], n),
+        "mujoco": rollout_timer(model, mq0, n)[0],
+    }
     for f in cases.values():
         f()
     samples = rotated_rounds(list(cases), args.rounds, lambda k: cases[k]())
