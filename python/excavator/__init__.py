@@ -4,8 +4,9 @@ Modules: :mod:`excavator.lqg` (Riccati solvers, LQR / LQI / Kalman gains, discre
 Kalman filters), :mod:`excavator.config` (presets and validated TOML configurations),
 :mod:`excavator.sim` (the nonlinear backhoe, controllers, closed-loop runs),
 :mod:`excavator.trajectory` (the levelling pass), :mod:`excavator.identification`,
-:mod:`excavator.metrics`, :mod:`excavator.plotting`, :mod:`excavator.study` (the paper's study)
-and the ``excavator`` command line. The numerics live in the compiled Rust core
+:mod:`excavator.metrics`, :mod:`excavator.plotting`, :mod:`excavator.study` (the paper's study),
+:mod:`excavator.rod_loops` (the valve hydraulics' inner loops, measured) and the ``excavator``
+command line. The numerics live in the compiled Rust core
 :mod:`excavator._core`.
 """
 
