@@ -1,11 +1,11 @@
 """The realistic preset's inner rod-position loops (issue 3: "closed position loop of roughly
 15-30 rad/s, load-dependent") and the measurement behind them (excavator.rod_loops): the frequency
 response from a step against exact first- and second-order responses and against a direct sine
-test on the nonlinear plant."""
+test on the nonlinear plant; and what the study makes of that plant (identification, levelling)."""
 
 import numpy as np
 import pytest
-from excavator import config, rod_loops, sim, trajectory
+from excavator import config, rod_loops, sim, study, trajectory
 
 
 def test_frequency_response_from_exact_step_responses():
@@ -111,3 +111,26 @@ def test_rod_loops_reject_bad_arguments():
         rod_loops.step_response("realistic", 0, 0.0)
     with pytest.raises(ValueError, match="duration"):
         rod_loops.step_response("realistic", 0, 1e-3, duration=0.1)
+
+
+def test_realistic_identification_waits_for_the_boom_to_settle():
+    """The study's identification on the valve plant: a position loop holds its position, so each
+    joint's static gain 1/c is 1 to within the loops' few per cent; the boom's identified natural
+    frequency and damping agree with its rod loop's second-order fit (12-17 rad/s, 0.6-0.9)."""
+    fits = study.identify("realistic")
+    for joint, f in fits.items():
+        assert 1.0 / f.c == pytest.approx(1.0, abs=0.05), joint
+    boom = fits["boom"]
+    wn, zeta = np.sqrt(boom.c / boom.m), boom.b / (2 * np.sqrt(boom.m * boom.c))
+    assert 12.0 <= wn <= 17.0 and 0.6 <= zeta <= 0.9, (wn, zeta)
+
+
+def test_realistic_levelling_with_the_discrete_lqg():
+    """The paper's design on the identified valve plant, discrete at 1 kHz, with soil and noise:
+    every joint tracks its reference (fit above 95 %) and the levelling error stays within the
+    paper's 4 cm along x (measured 2.5 cm; z 2.2 cm against the paper's 1.5 cm)."""
+    result = study.levelling_study("realistic", controller="lqg-discrete")
+    metrics = result.metrics
+    assert min(metrics["fit_percent"].values()) > 95.0, metrics["fit_percent"]
+    assert metrics["levelling_error_m"]["x_max_abs"] < 0.04, metrics["levelling_error_m"]
+    assert metrics["levelling_error_m"]["z_max_abs"] < 0.03, metrics["levelling_error_m"]

@@ -72,7 +72,7 @@ def identify(
     config: Config | str = "paper",
     *,
     step_deg: float = 1.0,
-    duration: float = 0.3,
+    duration: float | None = None,
     settle: float = 0.01,
     on_joint: Callable[[str], None] | None = None,
 ) -> dict[str, JointFit]:
@@ -81,8 +81,15 @@ def identify(
     From the start pose of the levelling pass, at rest and held, the desired angle of one joint
     steps by ``step_deg`` after ``settle`` s while the others are held; the actual angle is
     sampled at the physics step for ``duration`` s. Noise and soil are switched off.
+
+    ``duration`` defaults to the window the plant needs to settle: 0.3 s for the idealised servo
+    (Table 1's 94-100 rad/s joints settle in about 0.1 s), 1.0 s for the valve hydraulics, whose
+    boom loop settles in about 0.5 s; in 0.3 s it is still rising and the fit returns a static
+    gain of 0.65 for it instead of 0.97.
     """
     cfg = _quiet(load(config))
+    if duration is None:
+        duration = 1.0 if cfg["hydraulics"]["model"] == "valve" else 0.3
     q0 = trajectory.levelling(cfg, dt=cfg["levelling"]["duration"] / 10).q[0]
     step = np.radians(step_deg)
     fits: dict[str, JointFit] = {}
