@@ -7,9 +7,10 @@
 //!   to what the bore and relief pressure allow. That is the paper's Table 1 with c = 1.
 //! - `valve` (preset `realistic`): valve-controlled double-acting cylinders (Merritt): orifice flows, chamber
 //!   pressures with the bulk modulus, port relief valves, the pump's flow limit, Coulomb and viscous friction, and
-//!   the inner rod-position loop x_v = kp (y_d - y) - kv dy/dt - kpf highpass(p_L), saturated at the spool stroke. The pressures are stiff, so each
-//!   chamber is updated by backward Euler (a monotone scalar equation solved by safeguarded Newton), which is
-//!   stable at any step.
+//!   the inner rod-position loop x_v = kp (y_d - y) - kv dy/dt - kpf highpass(p_L), saturated at the spool stroke,
+//!   through a first-order spool. The pressures are stiff, so each chamber is updated by backward Euler (a
+//!   monotone scalar equation solved by safeguarded Newton), which is stable at any step. A hold starts at the
+//!   valve's null pressures (`hold_pressures`).
 //!
 //! The rod force F of a cylinder acts equal and opposite on its two pins; the plant maps it to the joint torque
 //! F dL/dtheta by virtual work (through the four-bar for the bucket).
