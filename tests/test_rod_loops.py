@@ -75,16 +75,13 @@ def realistic_loops():
 
 @pytest.mark.parametrize("cylinder", [0, 1, 2], ids=["boom", "stick", "bucket"])
 def test_realistic_rod_position_loops(realistic_loops, cylinder):
-    """Every loop at every pose and step: -3 dB bandwidth of at least 15 rad/s, well damped (no
-    resonance peak, overshoot at most 10 %), the step reached to 3 %. Upper end: roughly 30 (here
-    36) for boom and bucket; the stick's bandwidth reaches 41 rad/s at the end of the pass, where
-    its response rises fast before settling at 1/t63 = 17-22 rad/s (docs/results.md)."""
-    upper = 45.0 if cylinder == 1 else 36.0
+    """Every loop at every pose and step: -3 dB bandwidth in 15-30 rad/s (issue 3), well damped
+    (no resonance peak, overshoot at most 10 %), the step reached to 3 %."""
     for (f, c, s), r in realistic_loops.items():
         if c != cylinder:
             continue
         where = f"pass {f}, step {s * 1e3:+.0f} mm: {r}"
-        assert 15.0 <= r.bandwidth <= upper, where
+        assert 15.0 <= r.bandwidth <= 30.0, where
         assert r.overshoot <= 0.10 and r.peak <= 1.05, where
         assert abs(r.final - 1.0) <= 0.03, where
 
