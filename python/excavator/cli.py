@@ -15,6 +15,7 @@ that diverges gives one line and exit status 1.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -207,7 +208,7 @@ def _rod_loops(args: argparse.Namespace) -> int:
         for cylinder in (0, 1, 2):
             for step in (1e-3, -1e-3, 5e-3, -5e-3):
                 r = rod_loops.measure(cfg, cylinder, step, q)
-                rows.append({"pass_fraction": fraction, **r.__dict__})
+                rows.append({"pass_fraction": fraction, **dataclasses.asdict(r)})
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0

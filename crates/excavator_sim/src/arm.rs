@@ -27,6 +27,21 @@ struct RapierArm {
     link_ids: [usize; 3],
 }
 
+fn vanished() -> SimError {
+    SimError::Kinematics("multibody vanished".into())
+}
+
+/// The arm's multibody, mutably (a free function so that the caller can borrow the body set beside it).
+fn multibody_mut(
+    joints: &mut MultibodyJointSet,
+    handle: MultibodyJointHandle,
+) -> Result<&mut Multibody> {
+    joints
+        .get_mut(handle)
+        .map(|(mb, _)| mb)
+        .ok_or_else(vanished)
+}
+
 impl RapierArm {
     fn new(model: &ArmModel, limits: &[[f64; 2]; 3], damping: &[f64; 3]) -> Result<Self> {
         let mut world = PhysicsWorld::new();
@@ -73,12 +88,7 @@ impl RapierArm {
             link_ids: [0; 3],
         };
         {
-            let handle = arm.handle;
-            let (mb, _) = arm
-                .world
-                .multibody_joints
-                .get_mut(handle)
-                .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))?;
+            let mb = multibody_mut(&mut arm.world.multibody_joints, arm.handle)?;
             // The root starts as a free joint; forward kinematics collapses it onto the fixed base body.
             mb.forward_kinematics(&arm.world.bodies, true);
             if mb.ndofs() != 3 {
@@ -115,7 +125,7 @@ impl RapierArm {
         self.world
             .multibody_joints
             .get(self.handle)
-            .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))
+            .ok_or_else(vanished)
     }
 
     fn q(&self) -> [f64; 3] {
@@ -150,12 +160,7 @@ impl RapierArm {
             disp[dof[i]] = q[i] - cur[i];
             vel[dof[i]] = qd[i];
         }
-        let handle = self.handle;
-        let (mb, _) = self
-            .world
-            .multibody_joints
-            .get_mut(handle)
-            .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))?;
+        let mb = multibody_mut(&mut self.world.multibody_joints, self.handle)?;
         mb.apply_displacements(&disp);
         mb.generalized_velocity_mut().copy_from_slice(&vel);
         mb.forward_kinematics(&self.world.bodies, false);
@@ -173,12 +178,7 @@ impl RapierArm {
         for i in 0..3 {
             disp[dof[i]] = dq[i];
         }
-        let handle = self.handle;
-        let (mb, _) = self
-            .world
-            .multibody_joints
-            .get_mut(handle)
-            .ok_or_else(|| SimError::Kinematics("multibody vanished".into()))?;
+        let mb = multibody_mut(&mut self.world.multibody_joints, self.handle)?;
         mb.apply_displacements(&disp);
         let mut v = mb.generalized_velocity_mut();
         for i in 0..3 {

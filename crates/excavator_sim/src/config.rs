@@ -684,14 +684,6 @@ impl Config {
                         0.0,
                         1e-5,
                     )?;
-                }
-                pos(
-                    &format!("{k}.pressure_feedback_tau"),
-                    v.pressure_feedback_tau,
-                    1e-4,
-                    100.0,
-                )?;
-                for i in 0..3 {
                     range(
                         &format!("{k}.velocity_feedback[{i}]"),
                         v.velocity_feedback[i],
@@ -699,6 +691,12 @@ impl Config {
                         1e3,
                     )?;
                 }
+                pos(
+                    &format!("{k}.pressure_feedback_tau"),
+                    v.pressure_feedback_tau,
+                    1e-4,
+                    100.0,
+                )?;
             }
         }
 

@@ -72,6 +72,9 @@ pub struct Hydraulics {
     model: HydraulicsModel,
     servo: Option<ServoParams>,
     valve: Option<ValveParams>,
+    /// Valve model: flow coefficient K_v of the bore-side and the annulus-side metering edges per cylinder,
+    /// m^3/(s Pa^0.5) at full spool stroke (constants of the configuration).
+    edge_gains: [[f64; 2]; 3],
     chambers: [Chambers; 3],
     /// Last rod forces, N.
     force: [f64; 3],
@@ -148,7 +151,7 @@ impl Hydraulics {
             y_max: r[1],
         };
         let h = &cfg.hydraulics;
-        let hy = Hydraulics {
+        let mut hy = Hydraulics {
             geom: [
                 mk(c.boom.bore, c.boom.rod_diameter, c.boom.length_range),
                 mk(c.stick.bore, c.stick.rod_diameter, c.stick.length_range),
@@ -161,6 +164,7 @@ impl Hydraulics {
             model: h.model,
             servo: h.servo.clone(),
             valve: h.valve.clone(),
+            edge_gains: [[0.0; 2]; 3],
             chambers: [Chambers {
                 p_a: h.tank_pressure,
                 p_b: h.tank_pressure,
@@ -173,6 +177,18 @@ impl Hydraulics {
             servo_gains: None,
             servo_prev_des: None,
         };
+        if let Some(v) = &hy.valve {
+            for i in 0..3 {
+                let g = hy.geom[i];
+                let k = v.valve_flow_nominal[i] / v.valve_dp_nominal.sqrt();
+                let k_b = if v.area_matched_edges {
+                    k * g.area_b / g.area_a
+                } else {
+                    k
+                };
+                hy.edge_gains[i] = [k, k_b];
+            }
+        }
         match hy.model {
             HydraulicsModel::Servo if hy.servo.is_none() => Err(SimError::config(
                 "hydraulics.servo",
@@ -329,7 +345,7 @@ impl Hydraulics {
     }
 
     fn valve_step(&mut self, dt: f64, ctx: &ActuatorContext) -> [f64; 3] {
-        let Some(v) = self.valve.clone() else {
+        let Some(v) = &self.valve else {
             return [0.0; 3];
         };
         let ps = self.relief;
@@ -357,21 +373,14 @@ impl Hydraulics {
         }
         // Pump flow limit: the supply edges share the pump's flow; if they would draw more (at the present
         // pressures), every supply edge is throttled by the same factor.
-        let kv = [0, 1, 2].map(|i| v.valve_flow_nominal[i] / v.valve_dp_nominal.sqrt());
-        let kv_b = [0, 1, 2].map(|i| {
-            if v.area_matched_edges {
-                kv[i] * self.geom[i].area_b / self.geom[i].area_a
-            } else {
-                kv[i]
-            }
-        });
         let mut demand = 0.0;
         for i in 0..3 {
             let ch = self.chambers[i];
+            let [k_a, k_b] = self.edge_gains[i];
             let (k_in, p_in) = if x[i] >= 0.0 {
-                (kv[i], ch.p_a)
+                (k_a, ch.p_a)
             } else {
-                (kv_b[i], ch.p_b)
+                (k_b, ch.p_b)
             };
             demand += k_in * x[i].abs() * orifice(ps - p_in, v.laminar_dp).max(0.0);
         }
@@ -389,7 +398,7 @@ impl Hydraulics {
             let v_b = v.dead_volume[i] + g.area_b * (g.y_max - stroke);
             let yd = ctx.y_dot[i];
             let xi = x[i];
-            let (k_a, k_b) = (kv[i] * xi.abs(), kv_b[i] * xi.abs());
+            let [k_a, k_b] = self.edge_gains[i].map(|k| k * xi.abs());
             // Metering: x > 0 connects A to supply and B to tank; x < 0 the reverse. Each chamber sees one
             // edge, with flow k orifice(p_port - p) into it (orifice is odd, so a tank edge drains it).
             let ((ka, port_a), (kb, port_b)) = if xi >= 0.0 {
