@@ -13,7 +13,7 @@
 use rapier2d_f64::prelude::*;
 
 use crate::config::{ArmBackend, Config};
-use crate::dynamics::ArmModel;
+use crate::dynamics::{accelerations, ArmModel, Cholesky3, Terms};
 use crate::error::{Result, SimError};
 
 struct RapierArm {
@@ -309,11 +309,20 @@ impl Arm {
 
     /// Advance by `dt` under joint torques `tau` (N m), gravity, joint damping and the joint stops.
     pub fn step(&mut self, dt: f64, tau: &[f64; 3]) {
+        self.step_with_terms(dt, tau, None);
+    }
+
+    /// `step`, given the equations of motion at the present state if the caller already has them (the analytic
+    /// backend then does not compute them again; rapier has its own).
+    pub fn step_with_terms(&mut self, dt: f64, tau: &[f64; 3], terms: Option<&Terms>) {
         match &mut self.backend {
             Backend::Rapier(r) => r.step(dt, tau),
             Backend::Analytic(a) => {
+                let terms = terms
+                    .copied()
+                    .unwrap_or_else(|| self.model.terms(&a.q, &a.qd));
                 let t = [0, 1, 2].map(|i| tau[i] - self.damping[i] * a.qd[i]);
-                let qdd = self.model.forward_dynamics(&a.q, &a.qd, &t);
+                let qdd = accelerations(&terms, &t);
                 for i in 0..3 {
                     a.qd[i] += dt * qdd[i];
                 }
@@ -326,8 +335,8 @@ impl Arm {
                     (next < lo && a.qd[i] < 0.0) || (next > hi && a.qd[i] > 0.0)
                 });
                 if crossing {
-                    let (mass, _, _) = self.model.terms(&a.q, &a.qd);
-                    let factor = crate::dynamics::Cholesky3::new(&mass);
+                    // The mass matrix depends on q only, which has not moved yet.
+                    let factor = Cholesky3::new(&terms.0);
                     let inverse_columns = [0, 1, 2].map(|i| {
                         let mut e = [0.0; 3];
                         e[i] = 1.0;

@@ -59,7 +59,7 @@ impl ArmModel {
     }
 
     /// Mass matrix, velocity-product forces c(q, qd) and gravity forces g(q) with M qdd + c + g = tau.
-    pub fn terms(&self, q: &[f64; 3], qd: &[f64; 3]) -> ([[f64; 3]; 3], [f64; 3], [f64; 3]) {
+    pub fn terms(&self, q: &[f64; 3], qd: &[f64; 3]) -> Terms {
         let a = Self::abs_angles(q);
         let w = [qd[0], qd[0] + qd[1], qd[0] + qd[1] + qd[2]];
         // Chain vectors: w_k = R(a_k) v_k; link i's COM is sum_{k<i} (l_k along link k) + R(a_i) c_i.
@@ -104,9 +104,7 @@ impl ArmModel {
 
     /// Joint accelerations for applied joint torques.
     pub fn forward_dynamics(&self, q: &[f64; 3], qd: &[f64; 3], tau: &[f64; 3]) -> [f64; 3] {
-        let (m, c, g) = self.terms(q, qd);
-        let rhs = [0, 1, 2].map(|i| tau[i] - c[i] - g[i]);
-        solve3(&m, &rhs)
+        accelerations(&self.terms(q, qd), tau)
     }
 
     /// Kinetic plus potential energy (potential zero at z = 0).
@@ -134,6 +132,16 @@ impl ArmModel {
         }
         tau
     }
+}
+
+/// The equations of motion at one state: mass matrix M, velocity-product forces c and gravity forces g.
+pub type Terms = ([[f64; 3]; 3], [f64; 3], [f64; 3]);
+
+/// Joint accelerations M^-1 (tau - c - g) from the terms at a state.
+pub fn accelerations(terms: &Terms, tau: &[f64; 3]) -> [f64; 3] {
+    let (m, c, g) = terms;
+    let rhs = [0, 1, 2].map(|i| tau[i] - c[i] - g[i]);
+    solve3(m, &rhs)
 }
 
 /// Cholesky factor of a symmetric positive definite 3x3 matrix (the mass matrix always is one),

@@ -261,6 +261,8 @@ impl Plant {
         let q = self.arm.q();
         let qd = self.arm.qd();
         let mut tau = [0.0; 3];
+        // The equations of motion at this state, once they are computed (servo, soil); the analytic arm reuses them.
+        let mut terms = None;
         if !self.passive {
             let (y, arms) = match self.kin.cylinders(&q) {
                 Ok(v) => v,
@@ -268,7 +270,7 @@ impl Plant {
             };
             let y_dot = [0, 1, 2].map(|i| arms[i] * qd[i]);
             let servo = self.hyd.model() == HydraulicsModel::Servo;
-            let mut terms = servo.then(|| self.model.terms(&q, &qd));
+            terms = servo.then(|| self.model.terms(&q, &qd));
             let (mass, coriolis, gravity) = terms.unwrap_or(([[0.0; 3]; 3], [0.0; 3], [0.0; 3]));
             let ctx = ActuatorContext {
                 q: &q,
@@ -315,7 +317,7 @@ impl Plant {
                 tau[j] += self.soil_torque[j];
             }
         }
-        self.arm.step(dt, &tau);
+        self.arm.step_with_terms(dt, &tau, terms.as_ref());
         // One divergence check per step, at its end: a non-finite or runaway state after the arm's
         // step stays one after the (finite) process disturbance.
         // The passive arm is the validation case (free arm under gravity): no process disturbance either.
