@@ -42,7 +42,7 @@ def levelling(config: Config | str = "paper", dt: float = 1e-3) -> Trajectory:
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt}")
     t, q, qd, qdd = _core.levelling_reference(cfg.toml, float(dt))
-    tip, _ = _core.path_points(cfg.toml, q)
+    tip, _ = _core.path_points(cfg.toml, q, lengths=False)
     return Trajectory(t=t, q=q, qd=qd, qdd=qdd, tip=tip)
 
 

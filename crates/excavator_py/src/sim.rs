@@ -418,24 +418,32 @@ fn arm_pose<'py>(py: Python<'py>, config_toml: &str, q: Vec<f64>) -> PyResult<Bo
     Ok(d)
 }
 
-/// Along joint angles q (n, 3) in rad: tooth-tip positions (n, 2) and cylinder lengths (n, 3), m.
+/// Along joint angles q (n, 3) in rad: tooth-tip positions (n, 2) and, if `lengths`, cylinder lengths (n, 3), m
+/// (None otherwise: a path may pass where the tip is defined but a cylinder length is not asked for).
 #[pyfunction]
+#[pyo3(signature = (config_toml, q, lengths=true))]
 #[allow(clippy::type_complexity)]
 fn path_points<'py>(
     py: Python<'py>,
     config_toml: &str,
     q: PyReadonlyArray2<'py, f64>,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    lengths: bool,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Option<Bound<'py, PyArray2<f64>>>)> {
     let cfg = Config::from_toml_str(config_toml).py_result(py)?;
     let kin = core::kinematics::Kinematics::from_config(&cfg).py_result(py)?;
     let qs = rows3(&q, "q")?;
     let tips: Vec<[f64; 2]> = qs.iter().map(|qk| kin.tip(qk).0).collect();
-    let lengths = qs
-        .iter()
-        .map(|qk| kin.cylinder_lengths(qk))
-        .collect::<core::Result<Vec<[f64; 3]>>>()
-        .py_result(py)?;
-    Ok((rows(py, &tips), rows(py, &lengths)))
+    let lengths = if lengths {
+        let l = qs
+            .iter()
+            .map(|qk| kin.cylinder_lengths(qk))
+            .collect::<core::Result<Vec<[f64; 3]>>>()
+            .py_result(py)?;
+        Some(rows(py, &l))
+    } else {
+        None
+    };
+    Ok((rows(py, &tips), lengths))
 }
 
 /// The paper's levelling reference from a configuration, sampled every dt: (t, q, qd, qdd).

@@ -96,7 +96,6 @@ pub struct Soil {
     last_tip: Option<[f64; 2]>,
     dir: f64,
     depth: f64,
-    force: [f64; 2],
     /// d force / d tip velocity at the last step (depth and swept area held), N s/m.
     velocity_jacobian: [[f64; 2]; 2],
     /// The largest force the model gives at the last step's depth (its smoothing saturated), N.
@@ -129,7 +128,6 @@ impl Soil {
             last_tip: None,
             dir: -1.0,
             depth: 0.0,
-            force: [0.0; 2],
             velocity_jacobian: [[0.0; 2]; 2],
             force_bound: 0.0,
         })
@@ -143,7 +141,6 @@ impl Soil {
         self.last_tip = None;
         self.dir = -1.0;
         self.depth = 0.0;
-        self.force = [0.0; 2];
         self.velocity_jacobian = [[0.0; 2]; 2];
         self.force_bound = 0.0;
     }
@@ -156,12 +153,6 @@ impl Soil {
     /// Soil swept into the prism so far, m^2 (swept model).
     pub fn swept_area(&self) -> f64 {
         self.swept_area
-    }
-
-    /// Last force on the tooth tip (x, z), N, at the step's start velocity (explicit); the plant applies
-    /// it linearly implicitly (`Plant::soil_force` is the force applied).
-    pub fn force(&self) -> [f64; 2] {
-        self.force
     }
 
     /// Derivative of the last force with respect to the tip velocity (depth and swept area held), N s/m:
@@ -237,7 +228,6 @@ impl Soil {
         if let Some(p) = prev {
             self.terrain.cut(p[0], p[1], tip[0], tip[1]);
         }
-        self.force = f;
         self.velocity_jacobian = d;
         self.force_bound = bound;
         f
