@@ -5,7 +5,7 @@
 //! `Arm` interface, kept because rapier's per-step pipeline costs several microseconds, see `arm.rs`).
 
 use crate::config::Config;
-use crate::linkage::{add, cross, perp, rot, V2};
+use crate::linkage::{add, cross, perp, rot, rot_sin_cos, V2};
 
 /// Inertial parameters of the three links.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,8 +63,10 @@ impl ArmModel {
         let a = Self::abs_angles(q);
         let w = [qd[0], qd[0] + qd[1], qd[0] + qd[1] + qd[2]];
         // Chain vectors: w_k = R(a_k) v_k; link i's COM is sum_{k<i} (l_k along link k) + R(a_i) c_i.
-        let seg: [V2; 3] = [0, 1, 2].map(|k| rot([self.lengths[k], 0.0], a[k]));
-        let com: [V2; 3] = [0, 1, 2].map(|k| rot(self.coms[k], a[k]));
+        // One sine and cosine per absolute angle serve both the segments and the centres of mass.
+        let sc = a.map(f64::sin_cos);
+        let seg: [V2; 3] = [0, 1, 2].map(|k| rot_sin_cos([self.lengths[k], 0.0], sc[k]));
+        let com: [V2; 3] = [0, 1, 2].map(|k| rot_sin_cos(self.coms[k], sc[k]));
         let mut m = [[0.0; 3]; 3];
         let mut c = [0.0; 3];
         let mut g = [0.0; 3];

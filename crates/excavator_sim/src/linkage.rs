@@ -39,7 +39,11 @@ pub(crate) fn cross(a: V2, b: V2) -> f64 {
 }
 #[inline]
 pub(crate) fn rot(a: V2, angle: f64) -> V2 {
-    let (s, c) = angle.sin_cos();
+    rot_sin_cos(a, angle.sin_cos())
+}
+/// `rot` with the angle's (sin, cos) already computed.
+#[inline]
+pub(crate) fn rot_sin_cos(a: V2, (s, c): (f64, f64)) -> V2 {
     [c * a[0] - s * a[1], s * a[0] + c * a[1]]
 }
 
