@@ -16,6 +16,9 @@ use crate::config::{ArmBackend, Config};
 use crate::dynamics::{accelerations, ArmModel, Cholesky3, Terms};
 use crate::error::{Result, SimError};
 
+/// Index of a 2-D revolute joint's angle among rapier's joint axes (x, y, angle).
+const ANGLE: usize = 2;
+
 struct RapierArm {
     world: PhysicsWorld,
     base: RigidBodyHandle,
@@ -25,6 +28,9 @@ struct RapierArm {
     /// Assembly (generalized-coordinate) index of each joint.
     dof: [usize; 3],
     link_ids: [usize; 3],
+    /// Arm rapier's joint limits only past a stop (see `arm_limits_past_stops`); false keeps them armed always,
+    /// rapier's own default, against which the tests check this.
+    lazy_limits: bool,
 }
 
 fn vanished() -> SimError {
@@ -86,6 +92,7 @@ impl RapierArm {
             handle,
             dof: [0; 3],
             link_ids: [0; 3],
+            lazy_limits: true,
         };
         {
             let mb = multibody_mut(&mut arm.world.multibody_joints, arm.handle)?;
@@ -133,7 +140,7 @@ impl RapierArm {
         if let Ok((mb, _)) = self.mb() {
             for i in 0..3 {
                 if let Some(l) = mb.link(self.link_ids[i]) {
-                    q[i] = l.joint().coords()[2];
+                    q[i] = l.joint().coords()[ANGLE];
                 }
             }
         }
@@ -187,6 +194,25 @@ impl RapierArm {
         Ok(())
     }
 
+    /// Switch each joint's rapier limit on only while the joint is past a stop. rapier's limit constraint pushes
+    /// only when the coordinate is outside [min, max] at the start of the step (`unit_joint_limit_constraint`:
+    /// impulse bounds [0, 0] inside the range), so this is the same physics, bit for bit; but an armed limit
+    /// costs a row in the solver (a mass-matrix solve and its passes) at every step, 12 % of a held step.
+    fn arm_limits_past_stops(&mut self) {
+        let Ok(mb) = multibody_mut(&mut self.world.multibody_joints, self.handle) else {
+            return;
+        };
+        for id in self.link_ids {
+            if let Some(link) = mb.link_mut(id) {
+                let q = link.joint.coords()[ANGLE];
+                let data = &mut link.joint.data;
+                let stop = &data.limits[ANGLE];
+                let past = q < stop.min || q > stop.max;
+                data.limit_axes.set(JointAxesMask::ANG_X, past);
+            }
+        }
+    }
+
     fn step(&mut self, dt: f64, tau: &[f64; 3]) {
         // A joint torque is a couple: +tau on the child, -tau on the parent; only that joint sees it.
         let mut body_torque = [0.0; 3];
@@ -203,6 +229,9 @@ impl RapierArm {
             }
         }
         let _ = self.base;
+        if self.lazy_limits {
+            self.arm_limits_past_stops();
+        }
         self.world.integration_parameters.dt = dt;
         self.world.step();
     }
@@ -365,5 +394,50 @@ impl Arm {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Arming the limits only past a stop gives rapier's own always-armed result bit for bit, through
+    /// hits on both stops of every joint.
+    #[test]
+    fn limits_armed_past_the_stops_only_match_rapiers_always_armed_limits() {
+        let cfg = Config::preset("paper").unwrap();
+        let model = ArmModel::from_config(&cfg);
+        let limits = cfg.joint_limits();
+        let damping = cfg.simulation.joint_damping;
+        let mut lazy = RapierArm::new(&model, &limits, &damping).unwrap();
+        let mut armed = RapierArm::new(&model, &limits, &damping).unwrap();
+        armed.lazy_limits = false;
+        let q0 = [0.2, -1.0, -1.5];
+        lazy.set_state(&q0, &[0.0; 3]).unwrap();
+        armed.set_state(&q0, &[0.0; 3]).unwrap();
+        let mut hits = [[false; 2]; 3];
+        for k in 0..6000 {
+            // Torques that drive every joint into one stop, then into the other.
+            let sign = if k < 3000 { 1.0 } else { -1.0 };
+            let tau = [sign * 4e5, sign * 1.5e5, sign * 3e4];
+            lazy.step(1e-3, &tau);
+            armed.step(1e-3, &tau);
+            let (q, qd) = (lazy.q(), lazy.qd());
+            assert_eq!(
+                q.map(f64::to_bits),
+                armed.q().map(f64::to_bits),
+                "q at step {k}"
+            );
+            assert_eq!(
+                qd.map(f64::to_bits),
+                armed.qd().map(f64::to_bits),
+                "qd at step {k}"
+            );
+            for i in 0..3 {
+                hits[i][0] |= q[i] < limits[i][0] + 1e-3;
+                hits[i][1] |= q[i] > limits[i][1] - 1e-3;
+            }
+        }
+        assert_eq!(hits, [[true; 2]; 3], "every stop reached");
     }
 }
