@@ -34,7 +34,11 @@ ratios from the same run):
    at 1 kHz (one ``sim.run`` call, 1 s of steps -- 10000 at 1e-4 s, 1000 at 1e-3 s -- soil force
    on throughout). That call includes the plant's construction and one recorded sample per
    1 ms; their cost is printed as the "sim.run fixed cost" (the same call over one 1 ms period),
-   a larger share of a step at 1e-3 s than at 1e-4 s.
+   a larger share of a step at 1e-3 s than at 1e-4 s, and at 1e-3 s the 1 kHz feedforward and the
+   recording run at every step. The plant alone while cutting is timed in Rust (``sim_bench --only
+   cut``): the same run's commands replayed into the plant with the runner's calls (measure, set
+   the joint command, step), the controller and the recording outside the timer, checked to end
+   bit for bit where the run ended; that row is the physics step while cutting.
 2. ``levelling``: the 10 s levelling pass in closed loop (``excavator.sim.run``, one seed,
    ``RAYON_NUM_THREADS=1``), paper preset, with the discrete LQG at 1 kHz
    (``study.design(cfg, None, rate=1000).discrete``) and the default PID at 1 kHz, both backends:
@@ -339,8 +343,8 @@ def step_cases(args, dt: float, cases: dict, labels: dict) -> dict:
 
         rows["excavator rapier, in Rust"] = rust("step", "rapier")
         rows["excavator analytic, in Rust"] = rust("step", "analytic")
-        rows["excavator rapier, cutting, in Rust"] = rust("cut", "rapier")
-        rows["excavator analytic, cutting, in Rust"] = rust("cut", "analytic")
+        rows["excavator rapier, cutting, plant only, in Rust"] = rust("cut", "rapier")
+        rows["excavator analytic, cutting, plant only, in Rust"] = rust("cut", "analytic")
     for name, f in rows.items():
         key = f"{lab}: {name}"
         cases[key] = f

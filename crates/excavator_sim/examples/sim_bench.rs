@@ -1,7 +1,7 @@
 //! Benchmark of the simulator in Rust (no Python): one physics step of the full active plant (arm + servo
 //! hydraulics + soil + noise) at the levelling start pose, tooth tip 0.1 m in the soil and held there (the cut is
-//! made in the first step, so the soil force is then zero), and while cutting (levelling 4-5 s under feedforward, soil
-//! force on), for both arm backends, each at physics steps of 1e-4 s and 1e-3 s (the `paper` preset's default); and
+//! made in the first step, so the soil force is then zero), and while cutting (levelling 4-5 s: the commands of a
+//! feedforward run replayed into the plant, soil force on, controller and recording not timed), for both arm backends, each at physics steps of 1e-4 s and 1e-3 s (the `paper` preset's default); and
 //! a 10 s closed-loop levelling run (discrete LQG at 1 kHz, PID at 1 kHz) for both backends at the preset's default
 //! step. The things compared are timed interleaved (round-robin, order rotated each round) and reduced to medians
 //! over rounds, because the machine is shared. `benchmarks/sim.py` runs the same cases from Python and against
@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use excavator_sim::config::{ArmBackend, Config};
 use excavator_sim::controller::{ControllerSpec, Reference};
-use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
+use excavator_sim::runner::{run, run_batch_with_threads, RunOptions, RunResult};
 use excavator_sim::Plant;
 
 /// The physics steps at which one step is timed: the preset's old default and its default since the sampled servo.
@@ -84,21 +84,51 @@ fn cutting_window(cfg: &Config) -> excavator_sim::Result<Reference> {
     )
 }
 
-/// Seconds per physics step while cutting, and the mean soil force x (N): feedforward (reference angles) at
-/// 1 kHz over the 1 s window, through the runner (plant construction and the per-sample recording included; at
-/// dt = 1e-3 s a sample is recorded at every step).
-fn time_cutting(cfg: &Config, window: &Reference) -> excavator_sim::Result<(f64, f64)> {
+/// The cutting manoeuvre: the feedforward's joint commands, one per 1 ms period, over the 1 s window, from one
+/// closed-loop run (with the run, to check a replay against it).
+struct Cut {
+    commands: Vec<[f64; 3]>,
+    substeps: usize,
+    q0: [f64; 3],
+    run: RunResult,
+}
+
+fn cutting_commands(cfg: &Config, window: &Reference) -> excavator_sim::Result<Cut> {
     let mut ctl = ControllerSpec::Feedforward {
         period: 1e-3,
         models: None,
     }
     .build(cfg)?;
+    let run = run(cfg, window, ctl.as_mut(), &RunOptions::default())?;
+    Ok(Cut {
+        commands: run.u.clone(),
+        substeps: run.substeps,
+        q0: run.q[0],
+        run,
+    })
+}
+
+/// Seconds per physics step while cutting, and the mean soil force x (N): the plant replays the run's commands
+/// with the runner's calls (measure, set the joint command, step), the controller and the recording left out;
+/// plant construction is outside the timer. The replay must end where the run ended, bit for bit.
+fn time_cutting(cfg: &Config, cut: &Cut) -> excavator_sim::Result<(f64, f64)> {
+    let mut plant = Plant::new(cfg, 0, false)?;
+    plant.reset(&cut.q0, None)?;
+    let last = cut.commands.len() - 1;
+    let mut fx = plant.soil_force()[0];
     let t0 = Instant::now();
-    let r = run(cfg, window, ctl.as_mut(), &RunOptions::default())?;
+    for u in &cut.commands[..last] {
+        plant.measure();
+        plant.set_joint_command(u)?;
+        plant.step(None, cut.substeps)?;
+        fx += plant.soil_force()[0];
+    }
     let s = t0.elapsed().as_secs_f64();
-    let steps = (r.len() - 1) * r.substeps;
-    let mean_fx = r.soil_force.iter().map(|f| f[0]).sum::<f64>() / r.len() as f64;
-    Ok((s / steps as f64, mean_fx))
+    assert_eq!(plant.q(), cut.run.q[last], "the replay left the run");
+    Ok((
+        s / (last * cut.substeps) as f64,
+        fx / cut.commands.len() as f64,
+    ))
 }
 
 fn time_run(
@@ -189,8 +219,8 @@ fn main() -> excavator_sim::Result<()> {
                 "batch {b}: {s:.3} s for {runs} runs of {duration} s on {threads} thread(s), dt = {dt:e} s"
             );
         } else if what == "cut" {
-            let window = cutting_window(&cfg)?;
-            let (s, fx) = time_cutting(&cfg, &window)?;
+            let cut = cutting_commands(&cfg, &cutting_window(&cfg)?)?;
+            let (s, fx) = time_cutting(&cfg, &cut)?;
             println!(
                 "cut {b}: {:.3} us per step, mean soil force x {fx:.0} N, dt = {dt:e} s",
                 s * 1e6
@@ -279,24 +309,24 @@ fn main() -> excavator_sim::Result<()> {
     for dt in STEP_DTS {
         for (name, b) in backends {
             let cfg = config(b, Some(dt))?;
-            let window = cutting_window(&cfg)?;
-            time_cutting(&cfg, &window)?; // warm-up
-            cut.push((name, dt, cfg, window, Vec::new(), 0.0));
+            let commands = cutting_commands(&cfg, &cutting_window(&cfg)?)?;
+            time_cutting(&cfg, &commands)?; // warm-up
+            cut.push((name, dt, cfg, commands, Vec::new(), 0.0));
         }
     }
     for r in 0..rounds {
         let k = cut.len();
         for j in 0..k {
-            let (_, _, cfg, window, times, fx) = &mut cut[(r + j) % k];
-            let (s, f) = time_cutting(cfg, window)?;
+            let (_, _, cfg, commands, times, fx) = &mut cut[(r + j) % k];
+            let (s, f) = time_cutting(cfg, commands)?;
             times.push(s);
             *fx = f;
         }
     }
     for dt in STEP_DTS {
         println!(
-            "\none physics step while cutting, dt = {dt:e} s (levelling 4-5 s, feedforward at 1 kHz, {rounds} rounds, \
-             median [IQR]):"
+            "\none physics step while cutting, dt = {dt:e} s (levelling 4-5 s, the feedforward's 1 kHz commands replayed, \
+             plant only, {rounds} rounds, median [IQR]):"
         );
         for (name, _, _, _, times, fx) in cut.iter_mut().filter(|c| c.1 == dt) {
             let (a, b) = quartiles(times);
