@@ -5,7 +5,7 @@
 //! `Arm` interface, kept because rapier's per-step pipeline costs several microseconds, see `arm.rs`).
 
 use crate::config::Config;
-use crate::linkage::{add, cross, perp, rot, rot_sin_cos, V2};
+use crate::linkage::{absolute_angles, add, cross, perp, rot, rot_sin_cos, V2};
 
 /// Inertial parameters of the three links.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,15 +36,9 @@ impl ArmModel {
         }
     }
 
-    /// Absolute link angles.
-    #[inline]
-    fn abs_angles(q: &[f64; 3]) -> [f64; 3] {
-        [q[0], q[0] + q[1], q[0] + q[1] + q[2]]
-    }
-
     /// World positions of the joints (O, A, L).
     pub fn joint_positions(&self, q: &[f64; 3]) -> [V2; 3] {
-        let a = Self::abs_angles(q);
+        let a = absolute_angles(q);
         let p1 = [0.0, 0.0];
         let p2 = rot([self.lengths[0], 0.0], a[0]);
         let p3 = add(p2, rot([self.lengths[1], 0.0], a[1]));
@@ -53,18 +47,21 @@ impl ArmModel {
 
     /// World positions of the centres of mass.
     pub fn com_positions(&self, q: &[f64; 3]) -> [V2; 3] {
-        let a = Self::abs_angles(q);
+        let a = absolute_angles(q);
         let p = self.joint_positions(q);
         [0, 1, 2].map(|i| add(p[i], rot(self.coms[i], a[i])))
     }
 
     /// Mass matrix, velocity-product forces c(q, qd) and gravity forces g(q) with M qdd + c + g = tau.
     pub fn terms(&self, q: &[f64; 3], qd: &[f64; 3]) -> Terms {
-        let a = Self::abs_angles(q);
+        self.terms_at(&absolute_angles(q).map(f64::sin_cos), qd)
+    }
+
+    /// `terms`, given the (sin, cos) of the absolute link angles (the plant has them from `Kinematics::tip_frame`).
+    pub fn terms_at(&self, sc: &[(f64, f64); 3], qd: &[f64; 3]) -> Terms {
         let w = [qd[0], qd[0] + qd[1], qd[0] + qd[1] + qd[2]];
         // Chain vectors: w_k = R(a_k) v_k; link i's COM is sum_{k<i} (l_k along link k) + R(a_i) c_i.
         // One sine and cosine per absolute angle serve both the segments and the centres of mass.
-        let sc = a.map(f64::sin_cos);
         let seg: [V2; 3] = [0, 1, 2].map(|k| rot_sin_cos([self.lengths[k], 0.0], sc[k]));
         let com: [V2; 3] = [0, 1, 2].map(|k| rot_sin_cos(self.coms[k], sc[k]));
         let mut m = [[0.0; 3]; 3];

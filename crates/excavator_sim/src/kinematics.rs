@@ -6,7 +6,9 @@
 
 use crate::config::Config;
 use crate::error::{Result, SimError};
-use crate::linkage::{add, dot, norm, perp, rot, sub, BucketLinkage, LinkageState, V2};
+use crate::linkage::{
+    absolute_angles, add, dot, norm, perp, rot, sub, BucketLinkage, LinkageState, V2,
+};
 
 /// The geometry of the arm (everything kinematics needs, extracted from the configuration).
 #[derive(Debug, Clone, PartialEq)]
@@ -48,6 +50,17 @@ pub struct ArmPose {
 }
 
 const NAMES: [&str; 3] = ["theta1", "theta2", "theta3"];
+
+/// What the plant needs of the arm's geometry at every step: the tooth tip (x, z), its Jacobian d(tip)/dq (rows x
+/// and z), the bucket pin L, and the (sin, cos) of the absolute link angles they came from (the equations of
+/// motion use the same ones, `ArmModel::terms_at`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TipFrame {
+    pub tip: V2,
+    pub jacobian: [[f64; 3]; 2],
+    pub bucket_pin: V2,
+    pub sin_cos: [(f64, f64); 3],
+}
 
 impl Kinematics {
     pub fn from_config(cfg: &Config) -> Result<Self> {
@@ -106,28 +119,30 @@ impl Kinematics {
 
     /// Tooth tip (x, z) and bucket angle.
     pub fn tip(&self, q: &[f64; 3]) -> (V2, f64) {
-        let [l1, l2, l3] = self.lengths;
-        let a1 = q[0];
-        let a2 = q[0] + q[1];
-        let a3 = a2 + q[2];
-        let x = l1 * a1.cos() + l2 * a2.cos() + l3 * a3.cos();
-        let z = l1 * a1.sin() + l2 * a2.sin() + l3 * a3.sin();
-        ([x, z], a3)
+        (self.tip_frame(q).tip, absolute_angles(q)[2])
     }
 
     /// d(tip x, z)/dq, rows x and z.
     pub fn tip_jacobian(&self, q: &[f64; 3]) -> [[f64; 3]; 2] {
+        self.tip_frame(q).jacobian
+    }
+
+    /// The tooth tip, its Jacobian and the bucket pin at q, from one sine and cosine per absolute link angle.
+    pub fn tip_frame(&self, q: &[f64; 3]) -> TipFrame {
         let [l1, l2, l3] = self.lengths;
-        let a1 = q[0];
-        let a2 = q[0] + q[1];
-        let a3 = a2 + q[2];
-        let (s1, c1) = a1.sin_cos();
-        let (s2, c2) = a2.sin_cos();
-        let (s3, c3) = a3.sin_cos();
-        [
+        let sin_cos = absolute_angles(q).map(f64::sin_cos);
+        let [(s1, c1), (s2, c2), (s3, c3)] = sin_cos;
+        let jacobian = [
             [-l1 * s1 - l2 * s2 - l3 * s3, -l2 * s2 - l3 * s3, -l3 * s3],
             [l1 * c1 + l2 * c2 + l3 * c3, l2 * c2 + l3 * c3, l3 * c3],
-        ]
+        ];
+        TipFrame {
+            // x = sum l_k cos a_k is the Jacobian's dz/dtheta1, z = sum l_k sin a_k minus its dx/dtheta1.
+            tip: [jacobian[1][0], -jacobian[0][0]],
+            jacobian,
+            bucket_pin: [l1 * c1 + l2 * c2, l1 * s1 + l2 * s2],
+            sin_cos,
+        }
     }
 
     /// Full forward kinematics (fails only if the four-bar cannot close).

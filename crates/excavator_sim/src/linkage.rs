@@ -41,6 +41,11 @@ pub(crate) fn cross(a: V2, b: V2) -> f64 {
 pub(crate) fn rot(a: V2, angle: f64) -> V2 {
     rot_sin_cos(a, angle.sin_cos())
 }
+/// Absolute link angles of the arm from its joint angles (boom absolute, stick and bucket relative).
+#[inline]
+pub(crate) fn absolute_angles(q: &[f64; 3]) -> [f64; 3] {
+    [q[0], q[0] + q[1], q[0] + q[1] + q[2]]
+}
 /// `rot` with the angle's (sin, cos) already computed.
 #[inline]
 pub(crate) fn rot_sin_cos(a: V2, (s, c): (f64, f64)) -> V2 {

@@ -269,8 +269,9 @@ impl Plant {
                 Err(e) => return Err(self.diverged(format!("{e}"))),
             };
             let y_dot = [0, 1, 2].map(|i| arms[i] * qd[i]);
+            let frame = self.kin.tip_frame(&q);
             let servo = self.hyd.model() == HydraulicsModel::Servo;
-            terms = servo.then(|| self.model.terms(&q, &qd));
+            terms = servo.then(|| self.model.terms_at(&frame.sin_cos, &qd));
             let (mass, coriolis, gravity) = terms.unwrap_or(([[0.0; 3]; 3], [0.0; 3], [0.0; 3]));
             let ctx = ActuatorContext {
                 q: &q,
@@ -290,17 +291,16 @@ impl Plant {
                 tau[i] = f[i] * arms[i];
             }
             // Soil at the tooth tip.
-            let (tip, _) = self.kin.tip(&q);
-            let jac = self.kin.tip_jacobian(&q);
+            let jac = frame.jacobian;
             let vel = [
                 jac[0][0] * qd[0] + jac[0][1] * qd[1] + jac[0][2] * qd[2],
                 jac[1][0] * qd[0] + jac[1][1] * qd[1] + jac[1][2] * qd[2],
             ];
-            let pin = self.model.joint_positions(&q)[2];
-            let mut fs = self.soil.step(tip, vel, pin);
+            let mut fs = self.soil.step(frame.tip, vel, frame.bucket_pin);
             let d = self.soil.velocity_jacobian();
             if d.iter().flatten().any(|x| *x != 0.0) {
-                let (m, c, g) = *terms.get_or_insert_with(|| self.model.terms(&q, &qd));
+                let (m, c, g) =
+                    *terms.get_or_insert_with(|| self.model.terms_at(&frame.sin_cos, &qd));
                 let damping = &self.cfg.simulation.joint_damping;
                 let free = [0, 1, 2].map(|i| tau[i] - c[i] - g[i] - damping[i] * qd[i]);
                 fs = linearly_implicit_force(dt, fs, &d, &jac, &m, &free);
