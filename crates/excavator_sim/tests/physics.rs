@@ -109,6 +109,39 @@ fn passive_frictionless_arm_conserves_energy() {
     eprintln!("analytic {:?} rapier {:?}", finals[0], finals[1]);
 }
 
+/// The energy error of the free swing is the integrator's, first order in the step: ten times the step gives
+/// about ten times the error on both backends (a modelling error, say a wrong velocity-product term, would not
+/// shrink with the step). At the paper preset's 1 ms default the drift is 0.23-0.26 % of the swing energy.
+#[test]
+fn passive_arm_energy_error_is_first_order_in_the_step() {
+    for backend in [ArmBackend::Analytic, ArmBackend::Rapier] {
+        let drift = |dt: f64| {
+            let mut cfg = quiet("paper");
+            free_limits(&mut cfg);
+            cfg.simulation.backend = backend;
+            cfg.simulation.dt = dt;
+            let mut plant = Plant::new(&cfg, 0, true).unwrap();
+            plant.reset(&[-1.0, 0.4, 0.3], None).unwrap();
+            let e0 = plant.energy();
+            let hang = plant
+                .arm_model()
+                .energy(&[-std::f64::consts::FRAC_PI_2, 0.0, 0.0], &[0.0; 3]);
+            let steps = (5.0 / dt).round() as usize;
+            let mut worst: f64 = 0.0;
+            for _ in 0..steps {
+                plant.step(None, 1).unwrap();
+                worst = worst.max((plant.energy() - e0).abs());
+            }
+            worst / (e0 - hang.min(e0))
+        };
+        let (coarse, fine) = (drift(1e-3), drift(1e-4));
+        let order = (coarse / fine).log10();
+        eprintln!("{backend:?}: energy drift {coarse:.2e} at 1 ms, {fine:.2e} at 0.1 ms, order {order:.3}");
+        assert!(fine < 5e-4, "{backend:?}: {fine}");
+        assert!((0.9..1.1).contains(&order), "{backend:?}: order {order}");
+    }
+}
+
 #[test]
 fn rapier_and_closed_form_model_agree() {
     // 0.3 s of free fall from a pose. At 0.1 ms the two backends agree to 1e-4 rad; at the paper preset's default
