@@ -3,9 +3,12 @@
 response from a step against exact first- and second-order responses and against a direct sine
 test on the nonlinear plant; and what the study makes of that plant (identification, levelling)."""
 
+import warnings
+
 import numpy as np
 import pytest
 from excavator import config, rod_loops, sim, study, trajectory
+from excavator.metrics import settling_time
 
 
 def test_frequency_response_from_exact_step_responses():
@@ -113,21 +116,40 @@ def test_rod_loops_reject_bad_arguments():
 def test_realistic_identification_waits_for_the_boom_to_settle():
     """The study's identification on the valve plant: a position loop holds its position, so each
     joint's static gain 1/c is 1 to within the loops' few per cent; the boom's identified natural
-    frequency and damping agree with its rod loop's second-order fit (12-17 rad/s, 0.6-0.9)."""
+    frequency and damping agree with its rod loop's second-order fit (12-17 rad/s, 0.6-0.9). Each
+    window ends once its response has stayed within 0.1 % of the step for as long as it took to
+    get there (measured: boom 3.5 s, stick 0.9 s, bucket 1.6 s); the servo's stay at 0.3 s."""
     fits = study.identify("realistic")
     for joint, f in fits.items():
         assert 1.0 / f.c == pytest.approx(1.0, abs=0.05), joint
+        settling = settling_time(f.t, f.y, 0.01, study.IDENTIFY_SETTLE_BAND * np.radians(1.0))
+        assert f.t[-1] - 0.01 >= 2.0 * settling, (joint, f.t[-1], settling)
     boom = fits["boom"]
+    assert boom.t[-1] > 2.0
     wn, zeta = np.sqrt(boom.c / boom.m), boom.b / (2 * np.sqrt(boom.m * boom.c))
     assert 12.0 <= wn <= 17.0 and 0.6 <= zeta <= 0.9, (wn, zeta)
+    for f in study.identify("paper").values():
+        assert len(f.t) == 300  # 0.3 s at the paper preset's 1 ms
+
+
+def test_identification_warns_when_a_joint_has_not_settled(monkeypatch):
+    monkeypatch.setattr(study, "IDENTIFY_MAX_WINDOW", 0.6)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fits = study.identify("realistic")
+    messages = [str(w.message) for w in caught if w.category is RuntimeWarning]
+    # all three need more than 0.6 s (boom 3.5 s, stick 0.9 s, bucket 1.6 s)
+    assert any("boom has not settled within 0.6 s (band 0.1% of the step)" in m for m in messages)
+    assert len(fits["boom"].t) == 6000
 
 
 def test_realistic_levelling_with_the_discrete_lqg():
     """The paper's design on the identified valve plant, discrete at 1 kHz, with soil and noise:
-    every joint tracks its reference (fit above 95 %) and the levelling error stays within the
-    paper's 4 cm along x (measured 2.5 cm; z 2.2 cm against the paper's 1.5 cm)."""
+    every joint tracks its reference (fit above 97 %) and the levelling error stays within 3 cm
+    along x and 2 cm along z (measured at seed 0: 1.98 / 1.47 cm against the paper's 4 / 1.5 cm;
+    seeds 1-3: 1.83-2.22 / 1.25-1.55 cm)."""
     result = study.levelling_study("realistic", controller="lqg-discrete")
     metrics = result.metrics
-    assert min(metrics["fit_percent"].values()) > 95.0, metrics["fit_percent"]
-    assert metrics["levelling_error_m"]["x_max_abs"] < 0.04, metrics["levelling_error_m"]
-    assert metrics["levelling_error_m"]["z_max_abs"] < 0.03, metrics["levelling_error_m"]
+    assert min(metrics["fit_percent"].values()) > 97.0, metrics["fit_percent"]
+    assert metrics["levelling_error_m"]["x_max_abs"] < 0.03, metrics["levelling_error_m"]
+    assert metrics["levelling_error_m"]["z_max_abs"] < 0.02, metrics["levelling_error_m"]

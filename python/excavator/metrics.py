@@ -13,6 +13,25 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 
+def final_value(y: ArrayLike) -> float:
+    """The final value of a settled step response: the mean of its last 10 % (at least one
+    sample)."""
+    y = np.asarray(y, dtype=float)
+    return float(np.mean(y[-max(1, len(y) // 10) :]))
+
+
+def settling_time(t: ArrayLike, y: ArrayLike, t_step: float, band: float) -> float:
+    """Time after ``t_step`` (s) at which the response ``y(t)`` last leaves ``final +- band``,
+    with the final value from the samples at or after ``t_step`` (:func:`final_value`); 0 if it
+    never does."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    after = t >= t_step
+    final = final_value(y[after])
+    outside = np.nonzero(after & (np.abs(y - final) > band))[0]
+    return float(t[outside[-1]] - t_step) if outside.size else 0.0
+
+
 def fit_percent(y: ArrayLike, y_hat: ArrayLike) -> float:
     """Normalised-RMSE fit in percent, as MATLAB's ``compare`` defines it.
 

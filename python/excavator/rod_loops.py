@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import config as _config
 from . import sim, trajectory
 from .identification import fit_second_order
+from .metrics import final_value
 
 Array = NDArray[np.float64]
 
@@ -94,17 +95,12 @@ def step_response(
     return np.arange(1, n + 1) * _SAMPLE, y
 
 
-def _final_value(y: Array) -> float:
-    """The mean of the last 10 % of a settled response."""
-    return float(np.mean(y[-max(1, len(y) // 10) :]))
-
-
 def frequency_response(t: ArrayLike, y: ArrayLike, w: ArrayLike) -> NDArray[np.complex128]:
     """``H(jw)`` of a loop from its unit step response ``y(t)`` sampled uniformly from ``t[0] = dt``
     (``y(0) = 0``), normalised by the mean of its last 10 % (the final value)."""
     t, y, w = (np.asarray(a, dtype=float) for a in (t, y, w))
     dt = t[1] - t[0]
-    err = np.concatenate([[-1.0], y / _final_value(y) - 1.0])
+    err = np.concatenate([[-1.0], y / final_value(y) - 1.0])
     tt = np.concatenate([[0.0], t])
     # trapezoidal rule on the sampled error
     weights = np.full(len(tt), dt)
@@ -121,7 +117,7 @@ def measure(
 ) -> RodLoop:
     """All figures of one step (see the module docstring)."""
     t, y = step_response(cfg, cylinder, step, q, duration)
-    final = _final_value(y)
+    final = final_value(y)
     w = np.linspace(0.25, 300.0, 1200)
     mag = np.abs(frequency_response(t, y, w))
     below = np.nonzero(mag < 1.0 / np.sqrt(2.0))[0]

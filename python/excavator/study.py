@@ -25,6 +25,7 @@ import json
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,7 @@ from . import paper, plotting, sim, trajectory
 from .config import Config, load, presets
 from .design import Design, design
 from .identification import JointFit, fit_second_order
-from .metrics import fit_percent, levelling_error
+from .metrics import fit_percent, levelling_error, settling_time
 
 CONTROLLERS = ("lqg", "lqg-discrete", "pid")
 
@@ -68,6 +69,25 @@ def _quiet(cfg: Config) -> Config:
     return cfg.replace({"noise": {"enabled": False}, "soil": {"model": "none"}})
 
 
+#: Identification window when ``identify(duration=None)``: at least ``IDENTIFY_MIN_WINDOW`` s, then
+#: extended in ``IDENTIFY_CHUNK`` s pieces until the response has stayed within
+#: ``IDENTIFY_SETTLE_BAND`` of the step around its final value for as long as it took to get there,
+#: at most ``IDENTIFY_MAX_WINDOW`` s. The band is an identification tolerance, not a control
+#: spec's 2 %: the LQG's feedforward inverts the fitted static gain, so the window must hold the
+#: final value to about 0.1 %. On the valve plant a 2 % band stopped the boom at 0.9 s with a
+#: static gain of 0.962 (levelling errors 3.0 / 2.4 cm); 0.1 % takes 3.5 s and 0.981
+#: (docs/results.md).
+IDENTIFY_MIN_WINDOW = 0.3
+IDENTIFY_CHUNK = 0.1
+IDENTIFY_MAX_WINDOW = 5.0
+IDENTIFY_SETTLE_BAND = 0.001
+
+
+def _settled(t: np.ndarray, y: np.ndarray, t_step: float, band: float) -> bool:
+    """Within the band for at least as long as it took to get into it."""
+    return t[-1] - t_step >= 2.0 * settling_time(t, y, t_step, band)
+
+
 def identify(
     config: Config | str = "paper",
     *,
@@ -82,14 +102,16 @@ def identify(
     steps by ``step_deg`` after ``settle`` s while the others are held; the actual angle is
     sampled at the physics step for ``duration`` s. Noise and soil are switched off.
 
-    ``duration`` defaults to the window the plant needs to settle: 0.3 s for the idealised servo
-    (Table 1's 94-100 rad/s joints settle in about 0.1 s), 1.0 s for the valve hydraulics, whose
-    boom loop settles in about 0.5 s; in 0.3 s it is still rising and the fit returns a static
-    gain of 0.65 for it instead of 0.97.
+    ``duration=None`` (default) lets each joint's response choose its window: at least 0.3 s,
+    then longer until the angle has stayed within 0.1 % of the step around its final value for
+    as long as it took to get there (at most 5 s; a joint that has not settled by then warns).
+    The idealised servo (Table 1's 94-100 rad/s joints settle in about 0.05 s) keeps 0.3 s; on
+    the valve hydraulics the boom takes 3.5 s, the stick 0.9 s and the bucket 1.6 s (slow modes
+    of the pressure feedback's high-pass and the leakage): in 0.3 s the boom is still rising and
+    the fit returned a static gain of 0.65 for it, with 3.5 s 0.981. ``JointFit.t`` holds the
+    window used.
     """
     cfg = _quiet(load(config))
-    if duration is None:
-        duration = 1.0 if cfg["hydraulics"]["model"] == "valve" else 0.3
     q0 = trajectory.levelling(cfg, dt=cfg["levelling"]["duration"] / 10).q[0]
     step = np.radians(step_deg)
     fits: dict[str, JointFit] = {}
@@ -97,19 +119,36 @@ def identify(
         plant = sim.Simulator(cfg, seed=0)
         plant.reset(q0)
         plant.set_joint_command(q0)
-        n = int(round(duration / plant.dt))
-        t = np.arange(n) * plant.dt
-        u = np.where(t >= settle, step, 0.0)
-        y = np.empty(n)
+        dt = plant.dt
+        fixed = duration is not None
+        n = int(round((duration if fixed else IDENTIFY_MIN_WINDOW) / dt))
+        chunk = max(1, int(round(IDENTIFY_CHUNK / dt)))
+        limit = int(round(IDENTIFY_MAX_WINDOW / dt))
+        band = IDENTIFY_SETTLE_BAND * abs(step)
+        y: list[float] = []
         command = q0.copy()
-        for k in range(n):
-            y[k] = plant.q[i] - q0[i]
-            if u[k] != 0.0 and command[i] == q0[i]:
-                command[i] = q0[i] + step
-                plant.set_joint_command(command)
-            plant.step()
+        while True:
+            for k in range(len(y), n):
+                y.append(plant.q[i] - q0[i])
+                if k * dt >= settle and command[i] == q0[i]:
+                    command[i] = q0[i] + step
+                    plant.set_joint_command(command)
+                plant.step()
+            t = np.arange(n) * dt
+            if fixed or _settled(t, np.asarray(y), settle, band):
+                break
+            if n >= limit:
+                warnings.warn(
+                    f"identify: {joint} has not settled within {IDENTIFY_MAX_WINDOW} s "
+                    f"(band {IDENTIFY_SETTLE_BAND:.1%} of the step); fitted on {n * dt:.2f} s",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+                break
+            n = min(n + chunk, limit)
+        u = np.where(t >= settle, step, 0.0)
         # y[k] is the angle at t[k]; u[k] is held over [t[k], t[k+1]]: the ZOH model's alignment.
-        fits[joint] = fit_second_order(t, u, y)
+        fits[joint] = fit_second_order(t, u, np.asarray(y))
         if on_joint is not None:
             on_joint(joint)
     return fits
