@@ -221,6 +221,45 @@ def test_short_passive_motion_matches_mujoco(mj, cfg, backend, q0):
     assert np.allclose(s.qd, data.qvel, atol=1e-3)  # measured 1.7e-4 rad/s (rapier)
 
 
+@pytest.mark.parametrize("backend", ["rapier", "analytic"])
+def test_free_swing_energy_error_at_the_default_step_is_mujocos(mj, cfg, backend):
+    """The frictionless free swing over 5 s at the paper preset's 1 ms step, against MuJoCo's
+    default (semi-implicit Euler) integrator on the same URDF at the same step: both lose or gain
+    the same 0.2-0.3 % of the swing energy (measured: MuJoCo 2.32e-3, analytic 2.32e-3, rapier
+    2.64e-3), first-order integration error, not the model's (MuJoCo's RK4 keeps it to 2e-9). The
+    issue's 0.1 % is met at a finer step (tests/test_sim.py, 0.1 ms)."""
+    free = {
+        "joint_limits_deg": {j: [-359.0, 359.0] for j in JOINTS},
+        "noise": {"enabled": False},
+        "soil": {"model": "none"},
+        "simulation": {"backend": backend, "joint_damping": [0.0] * 3},
+    }
+    c = cfg.replace(free)
+    assert c["simulation"]["dt"] == 1e-3
+    s = sim.Simulator(c, passive=True)
+    q0 = np.array([-1.0, 0.4, 0.3])
+    s.reset(q0)
+    arm = ArmOracle(c)
+    spec = mujoco.MjSpec.from_string(s.to_urdf())
+    spec.option.timestep = s.dt
+    for j in spec.joints:
+        j.limited = 0
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    data.qpos[:] = q0
+    scale = arm.energy(q0, np.zeros(3)) - arm.energy(np.array([-np.pi / 2, 0.0, 0.0]), np.zeros(3))
+    e0 = arm.energy(q0, np.zeros(3))
+    ours = theirs = 0.0
+    for _ in range(5000):
+        s.step()
+        mujoco.mj_step(model, data)
+        ours = max(ours, abs(arm.energy(s.q, s.qd) - e0))
+        theirs = max(theirs, abs(arm.energy(data.qpos, data.qvel) - e0))
+    ours, theirs = ours / scale, theirs / scale
+    assert 1e-3 < theirs < 5e-3, theirs
+    assert 0.8 < ours / theirs < 1.25, (ours, theirs)
+
+
 # --- Drake and pybullet ---------------------------------------------------------------------
 
 
