@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import excavator
+import numpy as np
 import pytest
 from excavator import config
 
@@ -393,3 +394,20 @@ def test_unknown_preset_name_is_an_error():
 def test_directory_is_not_a_config(tmp_path):
     with pytest.raises(excavator.ConfigError):
         config.load(tmp_path)
+
+
+def test_replace_keeps_every_float_bit_for_bit():
+    """Overrides travel to Rust as JSON and back as TOML: each value comes back as the same double
+    (serde_json's default float parser was off by one ulp for some, e.g. 1.8731423913063854e-08)."""
+    base = config.load("realistic")
+    rng = np.random.default_rng(0)
+    values = [1.8731423913063854e-08, *rng.uniform(1e-9, 1e-6, 500)]
+    for x in values:
+        c = base.replace(
+            {
+                "hydraulics": {"valve": {"pressure_feedback": [4.85e-8, float(x), 1e-7]}},
+                "links": {"boom": {"mass": float(x * 1e9)}},
+            }
+        )
+        assert c["hydraulics"]["valve"]["pressure_feedback"][1] == x
+        assert c["links"]["boom"]["mass"] == float(x * 1e9)
