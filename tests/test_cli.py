@@ -192,3 +192,35 @@ def test_gif_on_request(tmp_path):
     )
     gif = (tmp_path / "levelling.gif").read_bytes()
     assert gif[:6] in (b"GIF87a", b"GIF89a") and len(gif) > 10_000
+
+
+# --- rod loops ------------------------------------------------------------------------------
+
+
+def test_rod_loops_json_has_every_pose_cylinder_and_step(capsys):
+    assert cli.main(["rod-loops", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert len(rows) == 3 * 3 * 4
+    assert {(r["pass_fraction"], r["cylinder"]) for r in rows} == {
+        (f, c) for f in (0.0, 0.5, 1.0) for c in (0, 1, 2)
+    }
+    assert all(15.0 <= r["bandwidth"] for r in rows if abs(r["step"]) == 1e-3)
+
+
+def test_tune_rod_loop_prints_gains_for_one_cylinder(capsys):
+    assert cli.main(["tune-rod-loop", "--cylinder", "bucket", "--evaluations", "4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["cylinder"] == "bucket" and 4 <= out["evaluations"] <= 10
+    assert len(out["loops"]) == 6 and len(out["poses"]) == 3
+    assert all(out[k] > 0 for k in ("kp", "velocity_feedback", "pressure_feedback"))
+    assert cli.main(["tune-rod-loop", "--cylinder", "bucket", "--evaluations", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "[hydraulics.valve]" in text and "kp = [128, 100," in text
+
+
+def test_tune_rod_loop_rejects_the_servo_preset_and_unknown_cylinders(capsys):
+    assert cli.main(["tune-rod-loop", "--preset", "paper", "--cylinder", "boom"]) == 2
+    assert "valve" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["tune-rod-loop", "--cylinder", "arm"])
+    assert exit_info.value.code == 2

@@ -153,3 +153,51 @@ def test_realistic_levelling_with_the_discrete_lqg():
     assert min(metrics["fit_percent"].values()) > 97.0, metrics["fit_percent"]
     assert metrics["levelling_error_m"]["x_max_abs"] < 0.03, metrics["levelling_error_m"]
     assert metrics["levelling_error_m"]["z_max_abs"] < 0.02, metrics["levelling_error_m"]
+
+
+# --- tuning -------------------------------------------------------------------------------------
+
+
+def test_tune_brings_a_detuned_loop_into_the_band():
+    """The stick with a third of its gain and little damping feedback runs at 8-10 rad/s; 30
+    evaluations of the search at the start pose bring it to 15-30 rad/s (measured 28-31 after 40),
+    damped, on target, and only the stick's gains change."""
+    base = config.load("realistic")
+    detuned = base.replace(
+        {
+            "hydraulics": {
+                "valve": {
+                    "kp": [128.0, 30.0, 80.0],
+                    "velocity_feedback": [8.3, 0.5, 0.1],
+                    "pressure_feedback": [4.85e-8, 1e-8, 1e-7],
+                }
+            }
+        }
+    )
+    q = rod_loops.pass_poses(detuned, (0.0,))
+    before = min(rod_loops.measure(detuned, 1, s, q[0]).bandwidth for s in (1e-3, -1e-3))
+    assert before < 12.0
+    tuning = rod_loops.tune(detuned, 1, poses=q, max_evaluations=30)
+    assert tuning.evaluations <= 40
+    assert len(tuning.loops) == 2 and tuning.poses.shape == (1, 3)
+    assert 15.0 <= tuning.bandwidth and max(r.bandwidth for r in tuning.loops) <= 33.0
+    for r in tuning.loops:
+        assert r.overshoot <= 0.1 and r.peak <= 1.06 and abs(r.final - 1.0) <= 0.03, r
+    valve = detuned.replace(tuning.overrides(detuned))["hydraulics"]["valve"]
+    assert valve["kp"][0] == 128.0 and valve["kp"][2] == 80.0
+    assert valve["pressure_feedback"][0] == 4.85e-8 and valve["pressure_feedback"][2] == 1e-7
+    for key in rod_loops.GAINS:  # through the configuration's TOML: the last digit may round
+        assert valve[key][1] == pytest.approx(getattr(tuning, key), rel=1e-15), key
+
+
+def test_tune_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="valve"):
+        rod_loops.tune("paper", 0)
+    with pytest.raises(ValueError, match="cylinder"):
+        rod_loops.tune("realistic", 3)
+    with pytest.raises(ValueError, match="poses"):
+        rod_loops.tune("realistic", 0, poses=np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="max_evaluations"):
+        rod_loops.tune("realistic", 0, max_evaluations=0)
+    with pytest.raises(ValueError, match="max_bandwidth"):
+        rod_loops.tune("realistic", 0, max_bandwidth=float("nan"))

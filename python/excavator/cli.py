@@ -5,6 +5,8 @@
 * ``excavator identify`` — the identification alone.
 * ``excavator rod-loops`` — the inner rod-position loops (bandwidth, damping) at poses of the
   levelling pass, by rod-length steps on the nonlinear plant (:mod:`excavator.rod_loops`).
+* ``excavator tune-rod-loop`` — search one cylinder's valve gains for its rod-position loop on the
+  nonlinear plant (:func:`excavator.rod_loops.tune`); prints the gains as TOML.
 * ``excavator design`` — the paper's linear model, the gains K and L and the closed-loop poles,
   beside the numbers the paper prints.
 
@@ -26,6 +28,9 @@ from . import paper
 from .config import load
 from .design import design
 from .errors import ConfigError, ExcavatorError, SimulationError
+
+#: Cylinder names in index order: each joint is driven by the cylinder of its name.
+CYLINDERS = paper.JOINTS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -198,13 +203,12 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _rod_loops(args: argparse.Namespace) -> int:
-    from . import rod_loops, trajectory
+    from . import rod_loops
 
     cfg = load(_config_of(args))
-    path = trajectory.levelling(cfg.replace({"noise": {"enabled": False}}), dt=0.01).q
+    fractions = (0.0, 0.5, 1.0)
     rows = []
-    for fraction in (0.0, 0.5, 1.0):
-        q = path[round(fraction * (len(path) - 1))]
+    for fraction, q in zip(fractions, rod_loops.pass_poses(cfg, fractions), strict=True):
         for cylinder in (0, 1, 2):
             for step in (1e-3, -1e-3, 5e-3, -5e-3):
                 r = rod_loops.measure(cfg, cylinder, step, q)
@@ -216,14 +220,49 @@ def _rod_loops(args: argparse.Namespace) -> int:
         "pass  cylinder  step mm  bandwidth  1/t63  overshoot  peak |H|  final  omega_n  zeta"
         "  fit %"
     )
-    names = ("boom", "stick", "bucket")
     for r in rows:
         print(
-            f"{r['pass_fraction']:<6.1f}{names[r['cylinder']]:<10}{r['step'] * 1e3:>+7.0f}"
+            f"{r['pass_fraction']:<6.1f}{CYLINDERS[r['cylinder']]:<10}{r['step'] * 1e3:>+7.0f}"
             f"{r['bandwidth']:>11.1f}{r['omega_t63']:>7.1f}{r['overshoot'] * 100:>10.1f}%"
             f"{r['peak']:>9.2f}{r['final']:>7.3f}{r['omega_n']:>9.1f}{r['zeta']:>6.2f}"
             f"{r['fit_percent']:>7.1f}"
         )
+    return 0
+
+
+def _tune_rod_loop(args: argparse.Namespace) -> int:
+    from . import rod_loops
+
+    cfg = load(_config_of(args))
+    cylinder = CYLINDERS.index(args.cylinder)
+    tuning = rod_loops.tune(
+        cfg, cylinder, max_bandwidth=args.max_bandwidth, max_evaluations=args.evaluations
+    )
+    valve = tuning.overrides(cfg)["hydraulics"]["valve"]
+    if args.json:
+        out = {
+            "cylinder": args.cylinder,
+            **{k: getattr(tuning, k) for k in rod_loops.GAINS},
+            "evaluations": tuning.evaluations,
+            "poses": tuning.poses.tolist(),
+            "loops": [dataclasses.asdict(r) for r in tuning.loops],
+        }
+        print(json.dumps(out, indent=2))
+        return 0
+    print(
+        f"{args.cylinder}: {tuning.evaluations} evaluations, smallest bandwidth "
+        f"{tuning.bandwidth:.1f} rad/s"
+    )
+    per_pose = len(tuning.loops) // len(tuning.poses)
+    for i, r in enumerate(tuning.loops):
+        print(
+            f"  pose {i // per_pose}, step {r.step * 1e3:+.0f} mm: bandwidth {r.bandwidth:.1f} "
+            f"rad/s, overshoot {r.overshoot * 100:.1f} %, peak {r.peak:.2f}, final {r.final:.3f}, "
+            f"omega_n {r.omega_n:.1f}, zeta {r.zeta:.2f}"
+        )
+    print("[hydraulics.valve]")
+    for key, values in valve.items():
+        print(f"{key} = [{', '.join(f'{v:.4g}' for v in values)}]")
     return 0
 
 
@@ -272,6 +311,20 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_arguments(loops, default="realistic")
     loops.add_argument("--json", action="store_true", help="print JSON instead of a table")
     loops.set_defaults(run=_rod_loops)
+
+    tune = sub.add_parser(
+        "tune-rod-loop", help="search one cylinder's valve gains for its rod-position loop"
+    )
+    _add_config_arguments(tune, default="realistic")
+    tune.add_argument("--cylinder", choices=CYLINDERS, required=True)
+    tune.add_argument(
+        "--max-bandwidth", type=float, default=30.0, help="target bandwidth in rad/s (default 30)"
+    )
+    tune.add_argument(
+        "--evaluations", type=int, default=80, help="most plant evaluations (default 80)"
+    )
+    tune.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    tune.set_defaults(run=_tune_rod_loop)
     return parser
 
 

@@ -21,13 +21,15 @@ pump's flow limit, so they are slower — part of the load-dependent response is
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import config as _config
 from . import sim, trajectory
+from .errors import SimulationError
 from .identification import fit_second_order
 from .metrics import final_value
 
@@ -117,6 +119,12 @@ def measure(
 ) -> RodLoop:
     """All figures of one step (see the module docstring)."""
     t, y = step_response(cfg, cylinder, step, q, duration)
+    return _figures(cylinder, step, t, y, fit=True)
+
+
+def _figures(cylinder: int, step: float, t: Array, y: Array, *, fit: bool) -> RodLoop:
+    """The figures of a normalised step response; ``fit=False`` leaves out the second-order fit
+    (``omega_n``, ``zeta``, ``fit_percent`` NaN), the slow part, for a tuner's inner loop."""
     final = final_value(y)
     w = np.linspace(0.25, 300.0, 1200)
     mag = np.abs(frequency_response(t, y, w))
@@ -129,8 +137,13 @@ def measure(
         m0, m1 = mag[k - 1], mag[k]
         bandwidth = float(w[k - 1] + (w[k] - w[k - 1]) * (m0 - 1 / np.sqrt(2)) / (m0 - m1))
     t63 = t[np.argmax(y >= 0.632 * final)]
-    t0, y0 = np.concatenate([[0.0], t]), np.concatenate([[0.0], y])
-    fit = fit_second_order(t0, np.ones(len(t0)), y0)
+    omega_n = zeta = fit_pct = float("nan")
+    if fit:
+        t0, y0 = np.concatenate([[0.0], t]), np.concatenate([[0.0], y])
+        f = fit_second_order(t0, np.ones(len(t0)), y0)
+        omega_n = float(np.sqrt(f.c / f.m))
+        zeta = float(f.b / (2.0 * np.sqrt(f.m * f.c)))
+        fit_pct = f.fit_percent
     return RodLoop(
         cylinder=cylinder,
         step=step,
@@ -139,7 +152,152 @@ def measure(
         overshoot=float(max(0.0, y.max() / final - 1.0)),
         peak=float(mag.max()),
         final=final,
-        omega_n=float(np.sqrt(fit.c / fit.m)),
-        zeta=float(fit.b / (2.0 * np.sqrt(fit.m * fit.c))),
-        fit_percent=fit.fit_percent,
+        omega_n=omega_n,
+        zeta=zeta,
+        fit_percent=fit_pct,
+    )
+
+
+def pass_poses(cfg: _config.Config | str, fractions: Sequence[float] = (0.0, 0.5, 1.0)) -> Array:
+    """Joint angles (rad) at the given fractions of the levelling pass, one row per fraction."""
+    cfg = _config.load(cfg)
+    path = trajectory.levelling(cfg.replace({"noise": {"enabled": False}}), dt=0.01).q
+    return np.array([path[round(f * (len(path) - 1))] for f in fractions])
+
+
+# --- tuning ------------------------------------------------------------------------------------
+
+#: The valve keys a tuning sets, per cylinder, and the floor of each in the log-space search.
+GAINS = ("kp", "velocity_feedback", "pressure_feedback")
+_FLOORS = (1.0, 1e-3, 1e-10)
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """Gains found by :func:`tune` for one cylinder, and its loops measured at them: one per pose
+    (rad, rows of ``poses``) and step, steps varying fastest."""
+
+    cylinder: int
+    kp: float
+    velocity_feedback: float
+    pressure_feedback: float
+    loops: tuple[RodLoop, ...]
+    evaluations: int
+    poses: Array = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
+
+    @property
+    def bandwidth(self) -> float:
+        """The smallest -3 dB bandwidth over the tuned poses and steps (rad/s)."""
+        return min(r.bandwidth for r in self.loops)
+
+    def overrides(self, cfg: _config.Config | str) -> dict:
+        """``Config.replace`` overrides that put these gains into ``cfg``'s valve section."""
+        valve = _config.load(cfg)["hydraulics"]["valve"]
+        out = {}
+        for key in GAINS:
+            values = list(valve[key])
+            values[self.cylinder] = float(getattr(self, key))
+            out[key] = values
+        return {"hydraulics": {"valve": out}}
+
+
+def _gains(cfg: _config.Config, cylinder: int) -> np.ndarray:
+    valve = cfg["hydraulics"]["valve"]
+    return np.array([max(valve[k][cylinder], f) for k, f in zip(GAINS, _FLOORS, strict=True)])
+
+
+def tune(
+    cfg: _config.Config | str,
+    cylinder: int,
+    *,
+    poses: ArrayLike | None = None,
+    steps: Sequence[float] = (1e-3, -1e-3),
+    max_bandwidth: float = 30.0,
+    max_overshoot: float = 0.08,
+    max_peak: float = 1.05,
+    max_final_error: float = 0.03,
+    max_evaluations: int = 80,
+    duration: float = 1.5,
+) -> Tuning:
+    """Tune one cylinder's rod-position loop (``kp`` [1/m], ``velocity_feedback`` [s/m],
+    ``pressure_feedback`` [1/Pa]) on the nonlinear plant.
+
+    Nelder-Mead (SciPy) in the logarithms of the three gains, from the configuration's own,
+    maximises the smallest -3 dB bandwidth over ``poses`` (rad, one row per pose; default the
+    start, middle and end of the levelling pass) and rod steps ``steps`` (m), each capped at
+    ``max_bandwidth``, so that the search does not trade damping for speed beyond the target.
+    A loop faster than ``max_bandwidth``, or whose overshoot, resonance peak ``|H|`` or
+    final-value error exceeds its bound, is penalised in proportion to the excess; a run that
+    diverges is rejected. The figures of the
+    result are measured again with the second-order fit. The ``realistic`` preset's boom gains
+    came from a search of this kind (docs/results.md); ``excavator tune-rod-loop`` runs it.
+    """
+    from scipy.optimize import minimize
+
+    base = _config.load(cfg)
+    if base["hydraulics"]["model"] != "valve":
+        raise ValueError("tune needs the valve hydraulics (hydraulics.model = 'valve')")
+    if cylinder not in (0, 1, 2):
+        raise ValueError(f"cylinder must be 0, 1 or 2, got {cylinder!r}")
+    if not (np.isfinite(max_bandwidth) and max_bandwidth > 0):
+        raise ValueError(f"max_bandwidth must be a positive frequency (rad/s), got {max_bandwidth}")
+    if not isinstance(max_evaluations, int) or max_evaluations < 1:
+        raise ValueError(f"max_evaluations must be a positive integer, got {max_evaluations!r}")
+    q_all = pass_poses(base) if poses is None else np.atleast_2d(np.asarray(poses, dtype=float))
+    if q_all.ndim != 2 or q_all.shape[1] != 3:
+        raise ValueError(f"poses must have shape (n, 3) in rad, got {q_all.shape}")
+    steps = tuple(float(s) for s in steps)
+    evaluations = 0
+
+    def candidate(x: np.ndarray) -> tuple[_config.Config, Tuning]:
+        gains = np.exp(x)
+        t = Tuning(cylinder, *map(float, gains), loops=(), evaluations=0)
+        return base.replace(t.overrides(base)), t
+
+    def loops_at(c: _config.Config, fit: bool) -> list[RodLoop]:
+        out = []
+        for q in q_all:
+            for step in steps:
+                t, y = step_response(c, cylinder, step, q, duration)
+                out.append(_figures(cylinder, step, t, y, fit=fit))
+        return out
+
+    def cost(x: np.ndarray) -> float:
+        nonlocal evaluations
+        evaluations += 1
+        try:
+            c, _ = candidate(x)
+            loops = loops_at(c, fit=False)
+        except (SimulationError, ValueError):
+            return 1e3
+        worst = min(min(r.bandwidth, max_bandwidth) for r in loops)
+        penalty = sum(
+            max(0.0, r.bandwidth - max_bandwidth) / max_bandwidth
+            + max(0.0, r.overshoot - max_overshoot) / max_overshoot
+            + max(0.0, r.peak - max_peak) / (max_peak - 1.0 + 1e-3)
+            + max(0.0, abs(r.final - 1.0) - max_final_error) / max_final_error
+            for r in loops
+        )
+        if not np.isfinite(worst):
+            return 1e3
+        return -worst + max_bandwidth * penalty
+
+    x0 = np.log(_gains(base, cylinder))
+    simplex = np.vstack([x0] + [x0 + np.log(1.5) * np.eye(3)[k] for k in range(3)])
+    res = minimize(
+        cost,
+        x0,
+        method="Nelder-Mead",
+        options={"maxfev": max_evaluations, "initial_simplex": simplex, "xatol": 1e-3},
+    )
+    best = res.x if res.fun <= cost(x0) else x0
+    c, t = candidate(best)
+    return Tuning(
+        cylinder,
+        t.kp,
+        t.velocity_feedback,
+        t.pressure_feedback,
+        loops=tuple(loops_at(c, fit=True)),
+        evaluations=evaluations,
+        poses=q_all,
     )
