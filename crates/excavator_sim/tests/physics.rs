@@ -69,41 +69,46 @@ fn single_pendulum_small_angle_period() {
     }
 }
 
+/// The free, frictionless swing from [-1.0, 0.4, 0.3] rad over 5 s at step `dt`: the largest energy error over
+/// the swing energy (above the hanging rest state), sampled every `every` steps, and the final joint angles.
+fn free_swing_energy_drift(backend: ArmBackend, dt: f64, every: usize) -> (f64, [f64; 3]) {
+    let mut cfg = quiet("paper");
+    free_limits(&mut cfg);
+    cfg.simulation.backend = backend;
+    cfg.simulation.dt = dt;
+    let mut plant = Plant::new(&cfg, 0, true).unwrap();
+    plant.reset(&[-1.0, 0.4, 0.3], None).unwrap();
+    let e0 = plant.energy();
+    let hang = plant
+        .arm_model()
+        .energy(&[-std::f64::consts::FRAC_PI_2, 0.0, 0.0], &[0.0; 3]);
+    let scale = e0 - hang.min(e0);
+    let mut worst: f64 = 0.0;
+    while plant.t() < 5.0 - 0.5 * dt {
+        plant.step(None, every).unwrap();
+        worst = worst.max((plant.energy() - e0).abs());
+    }
+    (worst / scale, plant.q())
+}
+
 #[test]
 fn passive_frictionless_arm_conserves_energy() {
     let mut finals = Vec::new();
     for backend in [ArmBackend::Analytic, ArmBackend::Rapier] {
-        let mut cfg = quiet("paper");
-        free_limits(&mut cfg);
-        cfg.simulation.backend = backend;
         // The check is on the integrators at a stated step (semi-implicit Euler's energy error is O(dt)); the
         // paper preset's default step (1e-3 s) drifts more; docs/design.md, "Physics step", gives the numbers.
-        cfg.simulation.dt = if backend == ArmBackend::Rapier {
+        let dt = if backend == ArmBackend::Rapier {
             2.5e-4
         } else {
             1e-4
         };
-        let mut plant = Plant::new(&cfg, 0, true).unwrap();
-        plant.reset(&[-1.0, 0.4, 0.3], None).unwrap();
-        let e0 = plant.energy();
-        // Energy scale: the swing energy above the hanging rest state.
-        let hang = plant
-            .arm_model()
-            .energy(&[-std::f64::consts::FRAC_PI_2, 0.0, 0.0], &[0.0; 3]);
-        let hang = hang.min(e0);
-        let scale = e0 - hang;
-        let mut worst: f64 = 0.0;
-        while plant.t() < 5.0 {
-            plant.step(None, 4).unwrap();
-            worst = worst.max((plant.energy() - e0).abs());
-        }
-        let drift = worst / scale;
+        let (drift, q) = free_swing_energy_drift(backend, dt, 4);
         eprintln!(
-            "{backend:?}: max energy error {worst:.3} J of {scale:.1} J swing energy = {:.4} %",
+            "{backend:?}: max energy error {:.4} % of the swing energy",
             100.0 * drift
         );
         assert!(drift < 1e-3, "{backend:?}: drift {drift}");
-        finals.push(plant.q());
+        finals.push(q);
     }
     // The two backends integrate the same equations.
     eprintln!("analytic {:?} rapier {:?}", finals[0], finals[1]);
@@ -115,26 +120,8 @@ fn passive_frictionless_arm_conserves_energy() {
 #[test]
 fn passive_arm_energy_error_is_first_order_in_the_step() {
     for backend in [ArmBackend::Analytic, ArmBackend::Rapier] {
-        let drift = |dt: f64| {
-            let mut cfg = quiet("paper");
-            free_limits(&mut cfg);
-            cfg.simulation.backend = backend;
-            cfg.simulation.dt = dt;
-            let mut plant = Plant::new(&cfg, 0, true).unwrap();
-            plant.reset(&[-1.0, 0.4, 0.3], None).unwrap();
-            let e0 = plant.energy();
-            let hang = plant
-                .arm_model()
-                .energy(&[-std::f64::consts::FRAC_PI_2, 0.0, 0.0], &[0.0; 3]);
-            let steps = (5.0 / dt).round() as usize;
-            let mut worst: f64 = 0.0;
-            for _ in 0..steps {
-                plant.step(None, 1).unwrap();
-                worst = worst.max((plant.energy() - e0).abs());
-            }
-            worst / (e0 - hang.min(e0))
-        };
-        let (coarse, fine) = (drift(1e-3), drift(1e-4));
+        let (coarse, _) = free_swing_energy_drift(backend, 1e-3, 1);
+        let (fine, _) = free_swing_energy_drift(backend, 1e-4, 1);
         let order = (coarse / fine).log10();
         eprintln!("{backend:?}: energy drift {coarse:.2e} at 1 ms, {fine:.2e} at 0.1 ms, order {order:.3}");
         assert!(fine < 5e-4, "{backend:?}: {fine}");
