@@ -132,6 +132,15 @@ def test_realistic_identification_waits_for_the_boom_to_settle():
         assert len(f.t) == 300  # 0.3 s at the paper preset's 1 ms
 
 
+def test_identification_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="step_deg"):
+        study.identify("paper", step_deg=0.0)
+    with pytest.raises(ValueError, match="settle"):
+        study.identify("paper", settle=float("nan"))
+    with pytest.raises(ValueError, match="duration"):
+        study.identify("paper", duration=0.005)
+
+
 def test_identification_warns_when_a_joint_has_not_settled(monkeypatch):
     monkeypatch.setattr(study, "IDENTIFY_MAX_WINDOW", 0.6)
     with warnings.catch_warnings(record=True) as caught:

@@ -111,6 +111,12 @@ def identify(
     the fit returned a static gain of 0.65 for it, with 3.5 s 0.981. ``JointFit.t`` holds the
     window used.
     """
+    if not (math.isfinite(step_deg) and step_deg != 0.0):
+        raise ValueError(f"step_deg must be a finite non-zero angle in degrees, got {step_deg!r}")
+    if not (math.isfinite(settle) and settle >= 0.0):
+        raise ValueError(f"settle must be a finite time >= 0 in s, got {settle!r}")
+    if duration is not None and not (math.isfinite(duration) and duration > settle):
+        raise ValueError(f"duration must be a finite time (s) above settle, got {duration!r}")
     cfg = _quiet(load(config))
     q0 = trajectory.levelling(cfg, dt=cfg["levelling"]["duration"] / 10).q[0]
     step = np.radians(step_deg)
