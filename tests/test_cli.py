@@ -142,6 +142,15 @@ def test_discrete_lqg_study_runs(tmp_path, capsys):
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["design"]["discrete"]["regulator_spectral_radius"] < 1.0
     assert metrics["design"]["discrete"]["continuous_K_sampled_spectral_radius"] > 1.0
+    assert metrics["physics_dt_s"] == 1e-3 and metrics["controller_rate_hz"] == 1000.0
+
+
+def test_study_records_the_refined_physics_step(tmp_path):
+    # 3 kHz does not divide the paper preset's 1 ms step: the study runs at 1/3000 s and says so
+    argv = ["levelling", "--controller", "pid", "--rate", "3000", "--out", str(tmp_path)]
+    assert cli.main(argv) == 0
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["physics_dt_s"] == pytest.approx(1.0 / 3000.0, rel=1e-12)
 
 
 def _run_cli(*argv):

@@ -280,6 +280,9 @@ def levelling_study(
             },
         },
         "controller_rate_hz": (1.0 / continuous_dt) if controller == "lqg" else rate,
+        # the main run's physics step (s): the continuous LQG's own, or the preset's refined to a
+        # whole number of steps per controller period (at_controller_period)
+        "physics_dt_s": continuous_dt if controller == "lqg" else sampled["simulation"]["dt"],
         "wall_time_s": 0.0,
     }
     metrics["wall_time_s"] = time.perf_counter() - started
