@@ -183,7 +183,7 @@ class Tuning:
     pressure_feedback: float
     loops: tuple[RodLoop, ...]
     evaluations: int
-    poses: Array = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
+    poses: Array = field(repr=False)
 
     @property
     def bandwidth(self) -> float:
@@ -192,13 +192,19 @@ class Tuning:
 
     def overrides(self, cfg: _config.Config | str) -> dict:
         """``Config.replace`` overrides that put these gains into ``cfg``'s valve section."""
-        valve = _config.load(cfg)["hydraulics"]["valve"]
-        out = {}
-        for key in GAINS:
-            values = list(valve[key])
-            values[self.cylinder] = float(getattr(self, key))
-            out[key] = values
-        return {"hydraulics": {"valve": out}}
+        gains = [getattr(self, key) for key in GAINS]
+        return _gain_overrides(_config.load(cfg), self.cylinder, gains)
+
+
+def _gain_overrides(cfg: _config.Config, cylinder: int, gains: Sequence[float]) -> dict:
+    """Overrides setting ``cylinder``'s entries of the ``GAINS`` keys to ``gains``."""
+    valve = cfg["hydraulics"]["valve"]
+    out = {}
+    for key, gain in zip(GAINS, gains, strict=True):
+        values = list(valve[key])
+        values[cylinder] = float(gain)
+        out[key] = values
+    return {"hydraulics": {"valve": out}}
 
 
 def _gains(cfg: _config.Config, cylinder: int) -> np.ndarray:
@@ -228,9 +234,9 @@ def tune(
     ``max_bandwidth``, so that the search does not trade damping for speed beyond the target.
     A loop faster than ``max_bandwidth``, or whose overshoot, resonance peak ``|H|`` or
     final-value error exceeds its bound, is penalised in proportion to the excess; a run that
-    diverges is rejected. The figures of the
-    result are measured again with the second-order fit. The ``realistic`` preset's boom gains
-    came from a search of this kind (docs/results.md); ``excavator tune-rod-loop`` runs it.
+    diverges is rejected. The figures of the result are measured again with the second-order
+    fit. The ``realistic`` preset's boom gains came from a search of this kind
+    (docs/results.md); ``excavator tune-rod-loop`` runs it.
     """
     from scipy.optimize import minimize
 
@@ -249,10 +255,8 @@ def tune(
     steps = tuple(float(s) for s in steps)
     evaluations = 0
 
-    def candidate(x: np.ndarray) -> tuple[_config.Config, Tuning]:
-        gains = np.exp(x)
-        t = Tuning(cylinder, *map(float, gains), loops=(), evaluations=0)
-        return base.replace(t.overrides(base)), t
+    def candidate(x: np.ndarray) -> _config.Config:
+        return base.replace(_gain_overrides(base, cylinder, np.exp(x)))
 
     def loops_at(c: _config.Config, fit: bool) -> list[RodLoop]:
         out = []
@@ -266,8 +270,7 @@ def tune(
         nonlocal evaluations
         evaluations += 1
         try:
-            c, _ = candidate(x)
-            loops = loops_at(c, fit=False)
+            loops = loops_at(candidate(x), fit=False)
         except (SimulationError, ValueError):
             return 1e3
         worst = min(min(r.bandwidth, max_bandwidth) for r in loops)
@@ -290,14 +293,15 @@ def tune(
         method="Nelder-Mead",
         options={"maxfev": max_evaluations, "initial_simplex": simplex, "xatol": 1e-3},
     )
-    best = res.x if res.fun <= cost(x0) else x0
-    c, t = candidate(best)
+    # x0 is a vertex of the first simplex and Nelder-Mead keeps its best vertex: res.x is never
+    # worse than the start.
+    kp, velocity_feedback, pressure_feedback = map(float, np.exp(res.x))
     return Tuning(
         cylinder,
-        t.kp,
-        t.velocity_feedback,
-        t.pressure_feedback,
-        loops=tuple(loops_at(c, fit=True)),
+        kp,
+        velocity_feedback,
+        pressure_feedback,
+        loops=tuple(loops_at(candidate(res.x), fit=True)),
         evaluations=evaluations,
         poses=q_all,
     )

@@ -21,7 +21,6 @@ const ANGLE: usize = 2;
 
 struct RapierArm {
     world: PhysicsWorld,
-    base: RigidBodyHandle,
     bodies: [RigidBodyHandle; 3],
     /// Multibody joint handle of the bucket (any link's handle finds the multibody).
     handle: MultibodyJointHandle,
@@ -87,7 +86,6 @@ impl RapierArm {
         let handle = handle.ok_or_else(|| SimError::Kinematics("no joints".into()))?;
         let mut arm = RapierArm {
             world,
-            base,
             bodies,
             handle,
             dof: [0; 3],
@@ -228,7 +226,6 @@ impl RapierArm {
                 rb.add_torque(body_torque[i], false);
             }
         }
-        let _ = self.base;
         if self.lazy_limits {
             self.arm_limits_past_stops();
         }
