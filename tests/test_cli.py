@@ -108,19 +108,60 @@ def test_levelling_meets_the_papers_accuracy(levelling_out):
 
 
 def test_levelling_series_reproduce_the_metrics(levelling_out):
-    """The stored time series give the reported numbers (metric definitions recomputed here)."""
+    """The stored time series give the reported numbers (metric definitions recomputed here).
+
+    The PID baselines are stored at every controller sample, so their series give their metrics
+    exactly. The continuous LQG's metrics come from its full-rate recording (every 1e-5 s); what
+    is stored is that recording thinned to 1 kHz, so its error can only be at most the metric.
+    """
     import numpy as np
 
     out, m = levelling_out
     with np.load(out / "timeseries.npz") as series:
-        e = series["main/tip"] - series["main/tip_desired"]
-        q, qd = series["main/q"], series["main/q_desired"]
-    assert np.max(np.abs(e[:, 0])) == pytest.approx(m["levelling_error_m"]["x_max_abs"])
-    assert np.sqrt(np.mean(e[:, 1] ** 2)) == pytest.approx(m["levelling_error_m"]["z_rmse"])
+        e = series["pid/tip"] - series["pid/tip_desired"]
+        q, qd = series["pid/q"], series["pid/q_desired"]
+        e_main = series["main/tip"] - series["main/tip_desired"]
+        t_main = series["main/t"]
+    pid = m["baselines"]["pid"]
+    assert np.max(np.abs(e[:, 0])) == pytest.approx(pid["levelling_error_m"]["x_max_abs"])
+    assert np.sqrt(np.mean(e[:, 1] ** 2)) == pytest.approx(pid["levelling_error_m"]["z_rmse"])
     fit = 100 * (
         1 - np.linalg.norm(qd[:, 2] - q[:, 2]) / np.linalg.norm(qd[:, 2] - qd[:, 2].mean())
     )
-    assert fit == pytest.approx(m["fit_percent"]["bucket"])
+    assert fit == pytest.approx(pid["fit_percent"]["bucket"])
+    assert np.max(np.abs(e_main[:, 0])) <= m["levelling_error_m"]["x_max_abs"]
+    assert np.max(np.abs(e_main[:, 1])) <= m["levelling_error_m"]["z_max_abs"]
+    assert np.allclose(np.diff(t_main), 1e-3)
+
+
+def test_every_stored_series_ends_at_the_end_of_the_pass(levelling_out):
+    import numpy as np
+
+    out, m = levelling_out
+    with np.load(out / "timeseries.npz") as series:
+        for run in ("main", "pid_ideal", "pid"):
+            t = series[f"{run}/t"]
+            assert t[0] == 0.0 and t[-1] == pytest.approx(10.0, abs=1e-9), run
+            assert len(t) == 10001, run
+
+
+def test_rate_does_not_change_the_continuous_lqg_nor_its_baselines(levelling_out, tmp_path):
+    """``--rate`` applies to the discrete controllers only; each run reports the rate it used."""
+    _, default = levelling_out
+    result = subprocess.run(
+        [sys.executable, "-m", "excavator", "levelling", "--rate", "200", "--json"]
+        + ["--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "ignores the controller rate 200 Hz" in result.stderr
+    m = json.loads(result.stdout)
+    assert m["levelling_error_m"] == default["levelling_error_m"]
+    assert m["baselines"] == default["baselines"]
+    assert m["controller_rate_hz"] == 1e5
+    assert default["baselines"]["pid"]["controller_rate_hz"] == 1000.0
 
 
 def test_identify_json_matches_table1_within_the_issue_bounds(capsys):
@@ -211,8 +252,10 @@ def test_rod_loops_json_has_every_pose_cylinder_and_step(capsys):
     rows = json.loads(capsys.readouterr().out)
     assert len(rows) == 3 * 3 * 4
     assert {(r["pass_fraction"], r["cylinder"]) for r in rows} == {
-        (f, c) for f in (0.0, 0.5, 1.0) for c in (0, 1, 2)
+        (f, c) for f in (0.0, 0.5, 1.0) for c in ("boom", "stick", "bucket")
     }
+    # SI units: the steps are 1 and 5 mm in metres
+    assert {abs(r["step"]) for r in rows} == {1e-3, 5e-3}
     assert all(15.0 <= r["bandwidth"] for r in rows if abs(r["step"]) == 1e-3)
 
 

@@ -81,3 +81,62 @@ def test_bryson_rule():
     np.testing.assert_allclose(R, [[4.0]])
     with pytest.raises(ValueError, match="max_x"):
         bryson([0.0, 1.0], [1.0])
+
+
+# --- operating points -------------------------------------------------------------------------
+
+
+def test_absolute_angles_at_an_operating_point_fit_the_true_model():
+    """A joint resting at 0.3 rad, stepped by 1 deg: the fit is of the deviations."""
+    m, b, c = 1.0e-4, 0.02, 1.0
+    t = np.arange(0, 0.3, 1e-4)
+    u = 0.3 + _step(t)
+    y = 0.3 + simulate_joint_model(m, b, c, t, u - 0.3)
+    fit = fit_second_order(t, u, y)
+    assert fit.m == pytest.approx(m, rel=1e-6)
+    assert fit.b == pytest.approx(b, rel=1e-6)
+    assert fit.c == pytest.approx(c, rel=1e-6)
+    assert fit.fit_percent > 99.99
+    assert fit.y_offset == pytest.approx(0.3, abs=1e-9)
+    np.testing.assert_allclose(fit.y_model, y, atol=1e-9)
+
+
+def test_a_start_in_motion_is_fitted_with_initial_free():
+    m, b, c = 1.0e-4, 0.01, 1.0
+    t = np.arange(0, 0.3, 1e-4)
+    u = 0.3 + _step(t)
+    x0 = (0.002, -0.5)  # 2 mrad off the equilibrium of 0.3 rad, moving at -0.5 rad/s
+    y = 0.3 + simulate_joint_model(m, b, c, t, u - 0.3, x0)
+    fit = fit_second_order(t, u, y, initial="free")
+    assert fit.m == pytest.approx(m, rel=1e-6)
+    assert fit.b == pytest.approx(b, rel=1e-6)
+    assert fit.c == pytest.approx(c, rel=1e-6)
+    assert fit.initial_state == pytest.approx(x0, rel=1e-6)
+
+
+def test_the_free_response_matches_scipy_lsim_from_an_initial_state():
+    from scipy import signal
+
+    m, b, c = 1.0e-4, 0.01, 1.0
+    t = np.arange(0, 0.05, 1e-4)
+    u = _step(t)
+    A = np.array([[0.0, 1.0], [-c / m, -b / m]])
+    B = np.array([[0.0], [1.0 / m]])
+    system = signal.StateSpace(A, B, np.array([[1.0, 0.0]]), np.zeros((1, 1)))
+    _, expected, _ = signal.lsim(system, u, t, X0=[0.002, -0.5], interp=False)
+    ours = simulate_joint_model(m, b, c, t, u, (0.002, -0.5))
+    np.testing.assert_allclose(ours, expected, atol=1e-9)
+
+
+def test_a_poor_fit_warns_with_its_value():
+    t = np.arange(0, 0.3, 1e-3)
+    u = _step(t)
+    y = np.sin(200 * t)  # nothing like a second-order step response
+    with pytest.warns(RuntimeWarning, match=r"fit -?\d+\.\d %"):
+        fit_second_order(t, u, y)
+
+
+def test_an_input_that_never_moves_is_refused():
+    t = np.arange(0, 0.3, 1e-3)
+    with pytest.raises(ValueError, match="never moves"):
+        fit_second_order(t, np.full(t.size, 0.3), np.full(t.size, 0.3))

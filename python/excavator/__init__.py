@@ -10,15 +10,13 @@ command line. The numerics live in the compiled Rust core
 :mod:`excavator._core`.
 """
 
-from __future__ import annotations
-
-from importlib.metadata import PackageNotFoundError, version
+from importlib import metadata as _metadata
 
 from .errors import ConfigError, ExcavatorError, RiccatiError, SimulationError
 
 try:
-    __version__ = version("excavator")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = _metadata.version("excavator")
+except _metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0"
 
 __all__ = ["ConfigError", "ExcavatorError", "RiccatiError", "SimulationError", "__version__"]

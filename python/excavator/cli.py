@@ -3,15 +3,17 @@
 * ``excavator levelling`` — the paper's study (identification, LQG, levelling pass with soil and
   noise, PID baselines); prints a table, writes ``metrics.json``, the figures and the time series.
 * ``excavator identify`` — the identification alone.
+* ``excavator design`` — the linear joint models of a configuration, the continuous design (K, L
+  and poles; beside the paper's print on the ``paper`` preset's Table 1) and the discrete design
+  at ``--rate``.
 * ``excavator rod-loops`` — the inner rod-position loops (bandwidth, damping) at poses of the
   levelling pass, by rod-length steps on the nonlinear plant (:mod:`excavator.rod_loops`).
 * ``excavator tune-rod-loop`` — search one cylinder's valve gains for its rod-position loop on the
   nonlinear plant (:func:`excavator.rod_loops.tune`); prints the gains as TOML.
-* ``excavator design`` — the paper's linear model, the gains K and L and the closed-loop poles,
-  beside the numbers the paper prints.
 
 Bad arguments or a bad configuration give one line on stderr and exit status 2; a simulation
-that diverges gives one line and exit status 1.
+that diverges gives one line and exit status 1. Anything that takes more than a couple of seconds
+shows a progress bar on stderr when stderr is a terminal (and never with ``--json``).
 """
 
 from __future__ import annotations
@@ -21,16 +23,21 @@ import dataclasses
 import json
 import sys
 import time
+import warnings
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
-import numpy as np
-
-from . import paper
+from . import __version__, paper
+from .cli_design import run_design
 from .config import load
-from .design import design
 from .errors import ConfigError, ExcavatorError, SimulationError
 
 #: Cylinder names in index order: each joint is driven by the cylinder of its name.
 CYLINDERS = paper.JOINTS
+
+#: The rod-length steps (m) of ``excavator rod-loops``: 1 and 5 mm, extend and retract.
+ROD_STEPS = (1e-3, -1e-3, 5e-3, -5e-3)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,64 +46,30 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _poles(values) -> list[list[float]]:
-    return [[float(v.real), float(v.imag)] for v in sorted(values, key=lambda v: (v.real, v.imag))]
+@contextmanager
+def _progress(total: int, enabled: bool, unit: str = "step") -> Iterator[Callable[[str], None]]:
+    """A tqdm bar on stderr, drawn only when ``enabled`` and stderr is a terminal. Yields a
+    callback that advances it by one with a label."""
+    from tqdm import tqdm
 
+    bar = tqdm(
+        total=total,
+        disable=not (enabled and sys.stderr.isatty()),
+        file=sys.stderr,
+        unit=unit,
+        leave=False,
+        dynamic_ncols=True,
+    )
 
-def _design(args: argparse.Namespace) -> int:
-    d = design("paper")
-    weights = load("paper")["paper"]["design"]
-    if args.json:
-        out = {
-            "model": {j: dict(zip("mbc", d.models[j], strict=True)) for j in paper.JOINTS},
-            "A": d.A.tolist(),
-            "B": d.B.tolist(),
-            "C": d.C.tolist(),
-            **{key: weights[key] for key in ("Q_diag", "R_diag", "W_diag", "V_diag")},
-            "K": d.K.tolist(),
-            "L": d.L.tolist(),
-            "regulator_poles": _poles(d.regulator_poles),
-            "estimator_poles": _poles(d.estimator_poles),
-            "paper": {"K": paper.K_PRINTED, "L": paper.L_PRINTED},
-        }
-        print(json.dumps(out, indent=2))
-        return 0
-    np.set_printoptions(precision=5, suppress=False, linewidth=120)
-    print("Linear joint models 1/(m s^2 + b s + c) (Table 1):")
-    for j in paper.JOINTS:
-        m, b, c = d.models[j]
-        wn = np.sqrt(c / m)
-        print(
-            f"  {j:<7} m = {m:.4e}  b = {b:.6f}  c = {c:.3f}   "
-            f"wn = {wn:6.2f} rad/s  zeta = {b / (2 * np.sqrt(m * c)):.3f}"
-        )
-    print("\nRegulator gain K = lqr(A, B, Q, R)        (paper's print in brackets)")
-    for i, j in enumerate(paper.JOINTS):
-        kp, kd = d.K[i, 2 * i], d.K[i, 2 * i + 1]
-        pp, pd = paper.K_PRINTED[j]
-        off = np.abs(np.delete(d.K[i], [2 * i, 2 * i + 1])).max()
-        print(f"  {j:<7} [{kp:9.4f} {kd:8.4f}]   [{pp:.2f} {pd:.2f}]   max |off-block| = {off:.1e}")
-    print("\nEstimator gain L = lqe(A, I, C, W, V)     (paper's print in brackets)")
-    for i, j in enumerate(paper.JOINTS):
-        lp, lv = d.L[2 * i, i], d.L[2 * i + 1, i]
-        pp, pv = paper.L_PRINTED[j]
-        note = "  (printed value differs from the exact solution)" if j == "boom" else ""
-        print(f"  {j:<7} [{lp:8.4f} {lv:8.4f}]   [{pp:.4f} {pv:.4f}]{note}")
-    print("\nClosed-loop poles of A - B K (rad/s):")
-    print(
-        "  "
-        + ", ".join(
-            f"{p.real:.5g}{p.imag:+.5g}j" for p in sorted(d.regulator_poles, key=lambda v: v.real)
-        )
-    )
-    print("Estimator poles of A - L C (rad/s):")
-    print(
-        "  "
-        + ", ".join(
-            f"{p.real:.5g}{p.imag:+.5g}j" for p in sorted(d.estimator_poles, key=lambda v: v.real)
-        )
-    )
-    return 0
+    def advance(label: str = "") -> None:
+        if label:
+            bar.set_description_str(label)
+        bar.update()
+
+    try:
+        yield advance
+    finally:
+        bar.close()
 
 
 def _add_config_arguments(parser: argparse.ArgumentParser, default: str = "paper") -> None:
@@ -119,30 +92,56 @@ def _config_of(args: argparse.Namespace) -> str:
     return name
 
 
+def _writable_directory(path: str, flag: str = "--out") -> Path:
+    """Create ``path`` and check that a file can be written there, before any work starts."""
+    directory = Path(path)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        probe = directory / ".excavator-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as error:
+        reason = error.strerror or str(error)
+        raise ValueError(f"{flag} {path}: cannot write there ({reason})") from None
+    return directory
+
+
+def _positive(flag: str, value: float, kind: str = "number") -> None:
+    if not (value > 0 and value != float("inf")):
+        raise ValueError(f"{flag} must be a positive {kind}, got {value}")
+
+
 def _cm(value: float) -> str:
-    return f"{100 * value:6.2f} cm"
+    """Centimetres, with a third decimal for errors under a millimetre."""
+    return f"{100 * value:.3f} cm" if abs(value) < 1e-3 else f"{100 * value:.2f} cm"
 
 
 def _levelling(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from .study import Progress, levelling_study, write_outputs
+    from .study import STUDY_STEPS, levelling_study, output_steps, write_outputs
 
     if args.seed < 0:
         raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
+    if args.rate is not None:
+        _positive("--rate", args.rate, "controller rate in Hz")
+    out = _writable_directory(args.out)
     started = time.perf_counter()
-    # 3 joints identified, the design, 3 runs, the figures.
-    progress = Progress(total=8, enabled=None if not args.json else False)
-    result = levelling_study(
-        _config_of(args),
-        seed=args.seed,
-        controller=args.controller,
-        rate=args.rate,
-        use_table1=args.model == "table1",
-        progress=progress,
-    )
-    out = Path(args.out)
-    write_outputs(result, out, gif=args.gif, progress=progress)
+    total = len(STUDY_STEPS) + len(output_steps(args.gif))
+    with (
+        _progress(total, enabled=not args.json) as advance,
+        warnings.catch_warnings(record=True) as caught,
+    ):
+        warnings.simplefilter("always", UserWarning)
+        result = levelling_study(
+            _config_of(args),
+            seed=args.seed,
+            controller=args.controller,
+            rate=args.rate,
+            use_table1=args.model == "table1",
+            progress=advance,
+        )
+        written = write_outputs(result, out, gif=args.gif, progress=advance)
+    for w in caught:
+        sys.stderr.write(f"excavator: note: {w.message}\n")
     m = result.metrics
     if args.json:
         print(json.dumps(m, indent=2))
@@ -150,55 +149,71 @@ def _levelling(args: argparse.Namespace) -> int:
     e = m["levelling_error_m"]
     pe = m["paper"]["levelling_error_m"]
     print(
-        f"Levelling study: {m['config']}, controller {m['controller']}, seed {m['seed']}, "
-        f"model {m['model']}"
+        f"Levelling study: {m['config']}, controller {m['controller']} "
+        f"({m['controller_rate_hz']:g} Hz), seed {m['seed']}, model {m['model']}"
     )
-    print(f"{'':28}{'this run':>12}{'paper':>12}")
-    for joint in paper.JOINTS:
-        print(f"  fit {joint:<22}{m['fit_percent'][joint]:>10.2f} %{'~99 %':>12}")
-    print(f"  levelling error x, max|.|{_cm(e['x_max_abs']):>15}{_cm(pe['x_max_abs']):>12}")
-    print(f"  levelling error z, max|.|{_cm(e['z_max_abs']):>15}{_cm(pe['z_max_abs']):>12}")
-    print(f"  levelling error x, RMSE  {_cm(e['x_rmse']):>15}")
-    print(f"  levelling error z, RMSE  {_cm(e['z_rmse']):>15}")
+    rows: list[tuple[str, str, str]] = [
+        (f"tracking fit, {joint}", f"{m['fit_percent'][joint]:.2f} %", "~99 %")
+        for joint in paper.JOINTS
+    ]
+    for axis in "xz":
+        rows.append(
+            (
+                f"levelling error {axis}, max |.|",
+                _cm(e[f"{axis}_max_abs"]),
+                _cm(pe[f"{axis}_max_abs"]),
+            )
+        )
+    for axis in "xz":
+        rows.append((f"levelling error {axis}, RMSE", _cm(e[f"{axis}_rmse"]), ""))
     for name, label, ref in (
         ("pid_ideal", "PID, ideal conditions", m["paper"]["pid_ideal_levelling_error_m"]),
         ("pid", "PID, same disturbances", None),
     ):
         b = m["baselines"][name]["levelling_error_m"]
-        ref_x = _cm(ref["x_max_abs"]) if ref else ""
-        ref_z = _cm(ref["z_max_abs"]) if ref else ""
-        print(
-            f"  {label}: x {_cm(b['x_max_abs'])} {ref_x:>10} | z {_cm(b['z_max_abs'])} {ref_z:>10}"
-        )
+        for axis in "xz":
+            rows.append(
+                (
+                    f"{label}, max |e_{axis}|",
+                    _cm(b[f"{axis}_max_abs"]),
+                    _cm(ref[f"{axis}_max_abs"]) if ref else "",
+                )
+            )
+    print(f"  {'':34}{'this run':>12}{'paper':>12}")
+    for label, ours, theirs in rows:
+        print(f"  {label:<34}{ours.strip():>12}{theirs.strip():>12}")
+    print(
+        "  tracking fit: MATLAB compare's fit of the actual to the desired joint angle over the\n"
+        "  pass (the identification fit of each joint model is excavator identify's)"
+    )
     elapsed = time.perf_counter() - started
-    print(f"Wrote {out}/ (metrics.json, figures, timeseries.npz) in {elapsed:.1f} s")
+    names = ", ".join(p.name for p in written)
+    print(f"Wrote {out}/ ({names}) in {elapsed:.1f} s")
     return 0
 
 
 def _identify(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from . import plotting
     from .study import identify
 
+    directory = _writable_directory(args.out) if args.out is not None else None
     cfg = load(_config_of(args))
-    fits = identify(cfg)
+    with _progress(3, enabled=not args.json) as advance:
+        fits = identify(cfg, on_joint=lambda joint: advance(f"identified {joint}"))
     table1 = cfg["paper"]["table1"] if "paper" in cfg else None
     out = {j: {**f.summary(), **({"table1": table1[j]} if table1 else {})} for j, f in fits.items()}
-    if args.out is not None:
-        directory = Path(args.out)
-        directory.mkdir(parents=True, exist_ok=True)
+    if directory is not None:
         (directory / "identification.json").write_text(json.dumps(out, indent=2) + "\n")
         plotting.save(plotting.identification_figure(fits), directory / "fig2_identification.png")
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    print(f"{'joint':<8}{'m':>12}{'b':>11}{'c':>8}{'fit %':>8}   Table 1 (m, b, c)")
+    print(f"{'joint':<8}{'m':>12}{'b':>11}{'c':>8}{'ident. fit %':>14}   Table 1 (m, b, c)")
     for j, f in fits.items():
         ref = (
             f"({table1[j]['m']:.4e}, {table1[j]['b']:.6f}, {table1[j]['c']:.3f})" if table1 else ""
         )
-        print(f"{j:<8}{f.m:>12.4e}{f.b:>11.6f}{f.c:>8.4f}{f.fit_percent:>8.2f}   {ref}")
+        print(f"{j:<8}{f.m:>12.4e}{f.b:>11.6f}{f.c:>8.4f}{f.fit_percent:>14.2f}   {ref}")
     return 0
 
 
@@ -208,12 +223,18 @@ def _rod_loops(args: argparse.Namespace) -> int:
     cfg = load(_config_of(args))
     fractions = (0.0, 0.5, 1.0)
     rows = []
-    for fraction, q in zip(fractions, rod_loops.pass_poses(cfg, fractions), strict=True):
-        for cylinder in (0, 1, 2):
-            for step in (1e-3, -1e-3, 5e-3, -5e-3):
-                r = rod_loops.measure(cfg, cylinder, step, q)
-                rows.append({"pass_fraction": fraction, **dataclasses.asdict(r)})
+    poses = rod_loops.pass_poses(cfg, fractions)
+    total = len(fractions) * len(CYLINDERS) * len(ROD_STEPS)
+    with _progress(total, enabled=not args.json, unit="step") as advance:
+        for fraction, q in zip(fractions, poses, strict=True):
+            for cylinder, name in enumerate(CYLINDERS):
+                for step in ROD_STEPS:
+                    r = rod_loops.measure(cfg, cylinder, step, q)
+                    rows.append({"pass_fraction": fraction, **dataclasses.asdict(r)})
+                    rows[-1]["cylinder"] = name
+                    advance(f"{name} {step * 1e3:+.0f} mm")
     if args.json:
+        # SI units: steps in m, frequencies in rad/s, the rest fractions of the step.
         print(json.dumps(rows, indent=2))
         return 0
     print(
@@ -222,7 +243,7 @@ def _rod_loops(args: argparse.Namespace) -> int:
     )
     for r in rows:
         print(
-            f"{r['pass_fraction']:<6.1f}{CYLINDERS[r['cylinder']]:<10}{r['step'] * 1e3:>+7.0f}"
+            f"{r['pass_fraction']:<6.1f}{r['cylinder']:<10}{r['step'] * 1e3:>+7.0f}"
             f"{r['bandwidth']:>11.1f}{r['omega_t63']:>7.1f}{r['overshoot'] * 100:>10.1f}%"
             f"{r['peak']:>9.2f}{r['final']:>7.3f}{r['omega_n']:>9.1f}{r['zeta']:>6.2f}"
             f"{r['fit_percent']:>7.1f}"
@@ -233,11 +254,19 @@ def _rod_loops(args: argparse.Namespace) -> int:
 def _tune_rod_loop(args: argparse.Namespace) -> int:
     from . import rod_loops
 
+    _positive("--max-bandwidth", args.max_bandwidth, "bandwidth in rad/s")
+    if args.evaluations < 1:
+        raise ValueError(f"--evaluations must be a positive integer, got {args.evaluations}")
     cfg = load(_config_of(args))
     cylinder = CYLINDERS.index(args.cylinder)
-    tuning = rod_loops.tune(
-        cfg, cylinder, max_bandwidth=args.max_bandwidth, max_evaluations=args.evaluations
-    )
+    with _progress(args.evaluations, enabled=not args.json, unit="eval") as advance:
+        tuning = rod_loops.tune(
+            cfg,
+            cylinder,
+            max_bandwidth=args.max_bandwidth,
+            max_evaluations=args.evaluations,
+            progress=lambda n: advance(f"{args.cylinder}: evaluation {n}"),
+        )
     valve = tuning.overrides(cfg)["hydraulics"]["valve"]
     if args.json:
         out = {
@@ -245,7 +274,7 @@ def _tune_rod_loop(args: argparse.Namespace) -> int:
             **{k: getattr(tuning, k) for k in rod_loops.GAINS},
             "evaluations": tuning.evaluations,
             "poses": tuning.poses.tolist(),
-            "loops": [dataclasses.asdict(r) for r in tuning.loops],
+            "loops": [{**dataclasses.asdict(r), "cylinder": args.cylinder} for r in tuning.loops],
         }
         print(json.dumps(out, indent=2))
         return 0
@@ -260,6 +289,11 @@ def _tune_rod_loop(args: argparse.Namespace) -> int:
             f"rad/s, overshoot {r.overshoot * 100:.1f} %, peak {r.peak:.2f}, final {r.final:.3f}, "
             f"omega_n {r.omega_n:.1f}, zeta {r.zeta:.2f}"
         )
+    print(
+        "\nTo use these gains, add the lines below to your configuration file (they replace the "
+        "whole [hydraulics.valve] arrays shown;\nthe other cylinders' entries are the "
+        "configuration's own) and pass it with --config FILE:\n"
+    )
     print("[hydraulics.valve]")
     for key, values in valve.items():
         print(f"{key} = [{', '.join(f'{v:.4g}' for v in values)}]")
@@ -268,10 +302,26 @@ def _tune_rod_loop(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="excavator", description="LQG control of a hydraulic excavator")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    design = sub.add_parser("design", help="print the paper's model, K, L and closed-loop poles")
+    design = sub.add_parser(
+        "design", help="print a configuration's joint models, continuous and discrete LQG designs"
+    )
+    _add_config_arguments(design)
+    design.add_argument(
+        "--rate",
+        type=float,
+        default=1000.0,
+        help="rate of the discrete design in Hz (default 1000)",
+    )
+    design.add_argument(
+        "--model",
+        choices=("table1", "identified"),
+        default="table1",
+        help="joint models: the configuration's [paper.table1] (default) or identified on the plant",
+    )
     design.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    design.set_defaults(run=_design)
+    design.set_defaults(run=run_design)
 
     lev = sub.add_parser("levelling", help="run the paper's levelling study")
     _add_config_arguments(lev)
@@ -280,13 +330,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller",
         choices=("lqg", "lqg-discrete", "pid"),
         default="lqg",
-        help="lqg: the paper's continuous design; lqg-discrete: DARE design at --rate; pid",
+        help="lqg: the paper's continuous design (runs at its physics step, ignores --rate); "
+        "lqg-discrete: DARE design at --rate; pid",
     )
     lev.add_argument(
         "--rate",
         type=float,
-        default=1000.0,
-        help="controller rate in Hz for lqg-discrete and pid (default 1000)",
+        default=None,
+        help="controller rate in Hz of lqg-discrete, pid and the PID baselines (default 1000)",
     )
     lev.add_argument(
         "--model",
@@ -309,7 +360,9 @@ def build_parser() -> argparse.ArgumentParser:
         "rod-loops", help="measure the inner rod-position loops at three poses of the pass"
     )
     _add_config_arguments(loops, default="realistic")
-    loops.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    loops.add_argument(
+        "--json", action="store_true", help="print JSON (SI units: steps in m) instead of a table"
+    )
     loops.set_defaults(run=_rod_loops)
 
     tune = sub.add_parser(
@@ -335,8 +388,12 @@ def main(argv: list[str] | None = None) -> int:
     except SimulationError as error:
         sys.stderr.write(f"excavator: simulation failed: {error}\n")
         return 1
-    except (ExcavatorError, ValueError, OSError) as error:
+    except (ExcavatorError, ValueError) as error:
         sys.stderr.write(f"excavator: error: {error}\n")
+        return 2
+    except OSError as error:
+        where = f"{error.filename}: " if error.filename else ""
+        sys.stderr.write(f"excavator: error: {where}{error.strerror or error}\n")
         return 2
 
 

@@ -111,6 +111,8 @@ def design(
             "Bd": Bd,
             "K": Kd,
             "M": M,
+            "regulator_poles": d_reg,
+            "estimator_poles": d_est,
             "regulator_spectral_radius": float(np.max(np.abs(d_reg))),
             "estimator_spectral_radius": float(np.max(np.abs(d_est))),
             "continuous_K_sampled_spectral_radius": float(sampled),

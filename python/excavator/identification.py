@@ -5,10 +5,16 @@ The response of the model to the measured input is computed exactly at the sampl
 squares in logarithmic coordinates (they are positive and span four decades). Standard errors
 come from the Gauss–Newton covariance ``s^2 (J'J)^-1`` at the optimum, ``s^2 = RSS / (N - 3)``.
 The fit is MATLAB ``compare``'s (:func:`excavator.metrics.fit_percent`).
+
+Absolute angles from any operating point are fitted as deviations from it: the input from the
+one the joint rested under (``u[0]`` unless given), the output from its equilibrium, which is an
+unknown of the fit; with ``initial="free"`` the initial deviation from that equilibrium and the
+initial rate are unknowns as well. A fit below :data:`FIT_WARNING_PERCENT` warns.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +26,11 @@ from .design import joint_model
 from .metrics import fit_percent
 
 Array = NDArray[np.float64]
+
+#: A fit (MATLAB ``compare``'s, per cent) below this warns. 80 % leaves a fifth of the response's
+#: spread unexplained, more than any joint of the shipped presets (the valve plant's boom, the
+#: worst, fits at 88 %): below it a design on the model is not to be trusted without a look.
+FIT_WARNING_PERCENT = 80.0
 
 
 @dataclass(frozen=True)
@@ -37,6 +48,11 @@ class JointFit:
     u: Array = field(repr=False)
     y: Array = field(repr=False)
     y_model: Array = field(repr=False)
+    #: The operating point: the input and the equilibrium output the deviations are taken from
+    #: (rad), and the initial deviation from that equilibrium and initial rate (rad, rad/s).
+    u_offset: float = 0.0
+    y_offset: float = 0.0
+    initial_state: tuple[float, float] = (0.0, 0.0)
 
     @property
     def natural_frequency(self) -> float:
@@ -62,16 +78,34 @@ class JointFit:
         }
 
 
-def simulate_joint_model(m: float, b: float, c: float, t: ArrayLike, u: ArrayLike) -> Array:
-    """Response of ``1/(m s^2 + b s + c)`` from rest to the input ``u`` held between samples
-    (uniform sample times ``t``)."""
+def simulate_joint_model(
+    m: float,
+    b: float,
+    c: float,
+    t: ArrayLike,
+    u: ArrayLike,
+    x0: tuple[float, float] = (0.0, 0.0),
+) -> Array:
+    """Response of ``1/(m s^2 + b s + c)`` to the input ``u`` held between samples (uniform
+    sample times ``t``), from the initial angle and rate ``x0`` (rad, rad/s; default rest)."""
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
     dt = _uniform_step(t)
     A, B, C = joint_model(m, b, c)
     Ad, Bd = lqg.c2d(A, B, dt)
     num, den = signal.ss2tf(Ad, Bd, C, np.zeros((1, 1)))
-    return signal.lfilter(num[0], den, u)
+    y = signal.lfilter(num[0], den, u)
+    if x0[0] != 0.0 or x0[1] != 0.0:
+        # The free response C Ad^k x0 obeys the recursion of the denominator (Cayley-Hamilton);
+        # an input of [y0, y1 + a1 y0, 0, ...] through 1/den starts it at y0 = C x0, y1 = C Ad x0.
+        x = np.asarray(x0, dtype=float)
+        y0, y1 = float((C @ x)[0]), float((C @ Ad @ x)[0])
+        kick = np.zeros_like(u)
+        kick[0] = y0
+        if kick.size > 1:
+            kick[1] = y1 + den[1] * y0
+        y = y + signal.lfilter([1.0], den, kick)
+    return y
 
 
 def _uniform_step(t: Array) -> float:
@@ -97,7 +131,14 @@ def _initial_guess(t: Array, u: Array, y: Array) -> tuple[float, float, float]:
     return m, 2.0 * np.sqrt(m * c), c
 
 
-def fit_second_order(t: ArrayLike, u: ArrayLike, y: ArrayLike) -> JointFit:
+def fit_second_order(
+    t: ArrayLike,
+    u: ArrayLike,
+    y: ArrayLike,
+    *,
+    initial: str = "rest",
+    u_rest: float | None = None,
+) -> JointFit:
     """Fit ``1/(m s^2 + b s + c)`` to the response ``y`` of the input ``u``.
 
     Parameters
@@ -105,12 +146,36 @@ def fit_second_order(t: ArrayLike, u: ArrayLike, y: ArrayLike) -> JointFit:
     t : (N,) array_like
         Uniform sample times (s).
     u, y : (N,) array_like
-        Input (desired joint angle) and output (actual joint angle), both as deviations from the
-        initial equilibrium (rad); the system starts at rest.
+        Input (desired joint angle) and output (actual joint angle), rad, absolute or as
+        deviations: the fit is of the deviations from the operating point.
+    initial : {"rest", "free"}
+        ``"rest"`` (default): the joint rests at ``t[0]`` at the equilibrium of the input
+        ``u_rest``, an output that is fitted (so a noisy first sample does not bias the fit).
+        ``"free"``: the initial deviation from that equilibrium and the initial rate are fitted
+        too (a log that starts in motion).
+    u_rest : float, optional
+        The input the joint rested under before ``t[0]`` (rad; default ``u[0]``): give it when
+        the input steps at the first sample.
 
     Returns
     -------
     JointFit
+        ``y_model`` is in the units of ``y`` (offsets added back).
+
+    Warns
+    -----
+    RuntimeWarning
+        When the fit is below :data:`FIT_WARNING_PERCENT`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(300) * 1e-3
+    >>> u = 0.3 + np.where(t >= 0.01, np.radians(1.0), 0.0)
+    >>> y = 0.3 + simulate_joint_model(1e-4, 0.02, 1.0, t, u - 0.3)
+    >>> f = fit_second_order(t, u, y)
+    >>> round(f.m / 1e-4, 6), round(f.b / 0.02, 6), round(f.c, 6)
+    (1.0, 1.0, 1.0)
     """
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
@@ -119,24 +184,49 @@ def fit_second_order(t: ArrayLike, u: ArrayLike, y: ArrayLike) -> JointFit:
         raise ValueError(f"t, u and y must have one shape, got {t.shape}, {u.shape}, {y.shape}")
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
         raise ValueError("u and y must be finite")
+    if initial not in ("rest", "free"):
+        raise ValueError(f"initial must be 'rest' or 'free', got {initial!r}")
     _uniform_step(t)
+    u_offset = float(u[0]) if u_rest is None else float(u_rest)
+    if not np.isfinite(u_offset):
+        raise ValueError(f"u_rest must be finite, got {u_rest!r}")
+    du = u - u_offset
+    if not np.any(du != 0.0):
+        raise ValueError("u never moves from its resting value: nothing to identify")
+    y_first = float(y[0])
+    dy = y - y_first
+    free = initial == "free"
 
-    def residual(log_p: Array) -> Array:
-        m, b, c = np.exp(log_p)
-        return simulate_joint_model(m, b, c, t, u) - y
+    def parts(p: Array) -> tuple[float, float, float, float, tuple[float, float]]:
+        m, b, c = np.exp(p[:3])
+        state = (float(p[4]), float(p[5])) if free else (0.0, 0.0)
+        return m, b, c, float(p[3]), state
 
-    x0 = np.log(_initial_guess(t, u, y))
+    def residual(p: Array) -> Array:
+        m, b, c, offset, x0 = parts(p)
+        return offset + simulate_joint_model(m, b, c, t, du, x0) - dy
+
+    x0 = np.concatenate([np.log(_initial_guess(t, du, dy)), np.zeros(3 if free else 1)])
     result = optimize.least_squares(residual, x0, method="lm", xtol=1e-12, ftol=1e-12)
-    m, b, c = np.exp(result.x)
+    m, b, c, offset, state = parts(result.x)
     y_model = y + result.fun
-    dof = max(y.size - 3, 1)
+    dof = max(y.size - result.x.size, 1)
     s2 = float(result.fun @ result.fun) / dof
     jtj = result.jac.T @ result.jac
     try:
-        cov_log = s2 * np.linalg.inv(jtj)
-        se = np.exp(result.x) * np.sqrt(np.maximum(np.diag(cov_log), 0.0))
+        cov = s2 * np.linalg.inv(jtj)
+        se = np.exp(result.x[:3]) * np.sqrt(np.maximum(np.diag(cov)[:3], 0.0))
     except np.linalg.LinAlgError:
         se = np.full(3, np.inf)
+    fit = fit_percent(y, y_model)
+    if fit < FIT_WARNING_PERCENT:
+        warnings.warn(
+            f"fit_second_order: the model explains the response poorly (fit {fit:.1f} % < "
+            f"{FIT_WARNING_PERCENT:.0f} %); check the data (units, alignment of u and y, a start "
+            "in motion: initial='free')",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     return JointFit(
         m=float(m),
         b=float(b),
@@ -144,9 +234,12 @@ def fit_second_order(t: ArrayLike, u: ArrayLike, y: ArrayLike) -> JointFit:
         m_se=float(se[0]),
         b_se=float(se[1]),
         c_se=float(se[2]),
-        fit_percent=fit_percent(y, y_model),
+        fit_percent=fit,
         t=t,
         u=u,
         y=y,
         y_model=y_model,
+        u_offset=u_offset,
+        y_offset=y_first + offset,
+        initial_state=state,
     )

@@ -21,7 +21,7 @@ pump's flow limit, so they are slower — part of the load-dependent response is
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -140,7 +140,7 @@ def _figures(cylinder: int, step: float, t: Array, y: Array, *, fit: bool) -> Ro
     omega_n = zeta = fit_pct = float("nan")
     if fit:
         t0, y0 = np.concatenate([[0.0], t]), np.concatenate([[0.0], y])
-        f = fit_second_order(t0, np.ones(len(t0)), y0)
+        f = fit_second_order(t0, np.ones(len(t0)), y0, u_rest=0.0)
         omega_n = float(np.sqrt(f.c / f.m))
         zeta = float(f.b / (2.0 * np.sqrt(f.m * f.c)))
         fit_pct = f.fit_percent
@@ -224,6 +224,7 @@ def tune(
     max_final_error: float = 0.03,
     max_evaluations: int = 80,
     duration: float = 1.5,
+    progress: Callable[[int], None] | None = None,
 ) -> Tuning:
     """Tune one cylinder's rod-position loop (``kp`` [1/m], ``velocity_feedback`` [s/m],
     ``pressure_feedback`` [1/Pa]) on the nonlinear plant.
@@ -236,7 +237,9 @@ def tune(
     final-value error exceeds its bound, is penalised in proportion to the excess; a run that
     diverges is rejected. The figures of the result are measured again with the second-order
     fit. The ``realistic`` preset's boom gains came from a search of this kind
-    (docs/results.md); ``excavator tune-rod-loop`` runs it.
+    (docs/results.md); ``excavator tune-rod-loop`` runs it. ``progress`` is called with the
+    number of plant evaluations so far after each one (at most ``max_evaluations``, then once
+    more for the final measurement).
     """
     from scipy.optimize import minimize
 
@@ -273,6 +276,9 @@ def tune(
             loops = loops_at(candidate(x), fit=False)
         except (SimulationError, ValueError):
             return 1e3
+        finally:
+            if progress is not None:
+                progress(evaluations)
         worst = min(min(r.bandwidth, max_bandwidth) for r in loops)
         penalty = sum(
             max(0.0, r.bandwidth - max_bandwidth) / max_bandwidth

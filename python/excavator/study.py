@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 import warnings
 from collections.abc import Callable
@@ -39,29 +38,24 @@ from .identification import JointFit, fit_second_order
 from .metrics import fit_percent, levelling_error, settling_time
 
 CONTROLLERS = ("lqg", "lqg-discrete", "pid")
-
-
-class Progress:
-    """A one-line progress bar on stderr, shown only on a terminal."""
-
-    def __init__(self, total: int, enabled: bool | None = None):
-        self.total = total
-        self.done = 0
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.start = time.perf_counter()
-
-    def step(self, label: str) -> None:
-        self.done += 1
-        if not self.enabled:
-            return
-        width = 30
-        filled = int(width * self.done / self.total)
-        elapsed = time.perf_counter() - self.start
-        bar = "#" * filled + "-" * (width - filled)
-        sys.stderr.write(f"\r[{bar}] {self.done}/{self.total} {label:<32} {elapsed:5.1f} s")
-        if self.done >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+#: Controllers whose law is continuous: they run at the physics step ``continuous_dt`` and ignore
+#: the controller rate.
+CONTINUOUS_CONTROLLERS = ("lqg",)
+#: Controller rate (Hz) of the discrete controllers and of the PID baselines when none is given.
+DEFAULT_RATE_HZ = 1000.0
+#: Sample rate (Hz) at which a continuous controller's run is stored (its metrics come from the
+#: full-rate recording; only what is written out is thinned).
+STORED_RATE_HZ = 1000.0
+#: The steps of :func:`levelling_study`, in order, as reported to its ``progress`` callback.
+STUDY_STEPS = (
+    "identified boom",
+    "identified stick",
+    "identified bucket",
+    "designed LQG",
+    "levelling pass",
+    "PID, ideal conditions",
+    "PID, with disturbances",
+)
 
 
 def _quiet(cfg: Config) -> Config:
@@ -193,60 +187,95 @@ def at_controller_period(cfg: Config, period: float) -> Config:
     return cfg.replace({"simulation": {"dt": refined}})
 
 
+def _thinned(run: sim.RunResult, keep: int) -> sim.RunResult:
+    """Every ``keep``-th sample of ``run``, always including the last one (the end of the pass)."""
+    index = np.arange(0, len(run.t), keep)
+    if index[-1] != len(run.t) - 1:
+        index = np.append(index, len(run.t) - 1)
+    return sim.RunResult(
+        **{
+            k: (v[index] if isinstance(v, np.ndarray) else v)
+            for k, v in ((k, getattr(run, k)) for k in run.__dataclass_fields__)
+        }
+    )
+
+
 def levelling_study(
     config: Config | str = "paper",
     *,
     seed: int = 0,
     controller: str = "lqg",
-    rate: float = 1000.0,
+    rate: float | None = None,
     continuous_dt: float = 1e-5,
     use_table1: bool = False,
-    progress: Progress | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> StudyResult:
     """Run the whole study; see the module documentation. Returns metrics (the content of
-    ``metrics.json``), the identification, the design, the reference and the runs."""
+    ``metrics.json``), the identification, the design, the reference and the runs.
+
+    ``rate`` (Hz, default :data:`DEFAULT_RATE_HZ`) is the rate of the discrete controllers
+    (``lqg-discrete``, ``pid``) and of the PID baselines. The continuous ``lqg`` runs at the
+    physics step ``continuous_dt`` and ignores it (a ``rate`` given with it warns); its baselines
+    then run at the default rate. ``progress`` is called with each label of
+    :data:`STUDY_STEPS` as that step ends.
+    """
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    continuous = controller in CONTINUOUS_CONTROLLERS
+    if rate is not None and continuous:
+        warnings.warn(
+            f"the continuous {controller} runs at its physics step ({continuous_dt:g} s) and "
+            f"ignores the controller rate {rate:g} Hz",
+            UserWarning,
+            stacklevel=2,
+        )
+    if rate is None or continuous:
+        rate = DEFAULT_RATE_HZ
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"rate must be a positive number of Hz, got {rate!r}")
     started = time.perf_counter()
     cfg = load(config)
-    tick = progress.step if progress is not None else (lambda label: None)
+    steps = iter(STUDY_STEPS)
 
-    fits = identify(cfg, on_joint=lambda j: tick(f"identified {j}"))
+    def tick() -> None:
+        label = next(steps)
+        if progress is not None:
+            progress(label)
+
+    fits = identify(cfg, on_joint=lambda j: tick())
     models = None if use_table1 else {j: (f.m, f.b, f.c) for j, f in fits.items()}
     des = design(cfg, models, rate=rate)
-    tick("designed LQG")
+    tick()
 
     period = 1.0 / rate
     sampled = at_controller_period(cfg, period)
     quiet = _quiet(sampled)
     reference = trajectory.levelling(cfg, dt=period)
     runs: dict[str, sim.RunResult] = {}
-    if controller == "lqg":
+    if continuous:
         fine = cfg.replace({"simulation": {"dt": continuous_dt}})
         spec = sim.continuous_lqg(des.A, des.B, des.C, des.K, des.L, period=continuous_dt)
         fine_reference = trajectory.levelling(cfg, dt=continuous_dt * 10)
         fine_run = sim.run(fine, fine_reference, spec, seeds=[seed])[0]
-        # Recorded at every controller sample (1e5 per second): keep the reference rate.
-        keep = max(1, int(round(1.0 / (rate * continuous_dt))))
-        runs["main"] = sim.RunResult(
-            **{
-                k: (v[::keep] if isinstance(v, np.ndarray) else v)
-                for k, v in ((k, getattr(fine_run, k)) for k in fine_run.__dataclass_fields__)
-            }
-        )
-    elif controller == "lqg-discrete":
-        d = des.discrete
-        spec = sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=period)
-        runs["main"] = sim.run(sampled, reference, spec, seeds=[seed])[0]
+        # Metrics from every controller sample (1e5 per second); only what is stored is thinned.
+        main = _summary(fine_run)
+        runs["main"] = _thinned(fine_run, max(1, round(1.0 / (STORED_RATE_HZ * continuous_dt))))
+        main_rate, main_dt = round(1.0 / continuous_dt, 6), continuous_dt
     else:
-        runs["main"] = sim.run(sampled, reference, sim.pid(period=period), seeds=[seed])[0]
-    tick(f"levelling pass ({controller})")
+        if controller == "lqg-discrete":
+            d = des.discrete
+            spec = sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=period)
+        else:
+            spec = sim.pid(period=period)
+        runs["main"] = sim.run(sampled, reference, spec, seeds=[seed])[0]
+        main = _summary(runs["main"])
+        main_rate, main_dt = rate, sampled["simulation"]["dt"]
+    tick()
     runs["pid_ideal"] = sim.run(quiet, reference, sim.pid(period=period), seeds=[seed])[0]
-    tick("PID, ideal conditions")
+    tick()
     runs["pid"] = sim.run(sampled, reference, sim.pid(period=period), seeds=[seed])[0]
-    tick("PID, with disturbances")
+    tick()
 
-    main = _summary(runs["main"])
     table1 = cfg["paper"]["table1"]
     identification = {}
     for j, f in fits.items():
@@ -265,7 +294,10 @@ def levelling_study(
         "model": des.source,
         "fit_percent": main["fit_percent"],
         "levelling_error_m": main["levelling_error_m"],
-        "baselines": {"pid_ideal": _summary(runs["pid_ideal"]), "pid": _summary(runs["pid"])},
+        "baselines": {
+            name: {**_summary(runs[name]), "controller_rate_hz": rate}
+            for name in ("pid_ideal", "pid")
+        },
         "paper": paper.RESULTS,
         "identification": identification,
         "design": {
@@ -279,10 +311,10 @@ def levelling_study(
                 if k in ("rate_hz", "K", "M") or k.endswith("radius")
             },
         },
-        "controller_rate_hz": (1.0 / continuous_dt) if controller == "lqg" else rate,
+        "controller_rate_hz": main_rate,
         # the main run's physics step (s): the continuous LQG's own, or the preset's refined to a
         # whole number of steps per controller period (at_controller_period)
-        "physics_dt_s": continuous_dt if controller == "lqg" else sampled["simulation"]["dt"],
+        "physics_dt_s": main_dt,
         "wall_time_s": 0.0,
     }
     metrics["wall_time_s"] = time.perf_counter() - started
@@ -298,11 +330,27 @@ def _pose_segments(cfg: Config, q) -> dict:
     }
 
 
+def output_steps(gif: bool = False) -> tuple[str, ...]:
+    """The steps of :func:`write_outputs`, in order, as reported to its ``progress`` callback."""
+    return ("figures", "time series", *(("animation",) if gif else ()))
+
+
 def write_outputs(
-    result: StudyResult, out: Path, *, gif: bool = False, progress=None
+    result: StudyResult,
+    out: Path,
+    *,
+    gif: bool = False,
+    progress: Callable[[str], None] | None = None,
 ) -> list[Path]:
-    """metrics.json, the four figures, the time series (NPZ) and, on request, an animation."""
-    tick = progress.step if progress is not None else (lambda label: None)
+    """metrics.json, the four figures, the time series (NPZ) and, on request, an animation.
+
+    Returns the paths written. ``progress`` is called with each label of :func:`output_steps`.
+    """
+
+    def tick(label: str) -> None:
+        if progress is not None:
+            progress(label)
+
     out.mkdir(parents=True, exist_ok=True)
     cfg = result.config
     written = [out / "metrics.json"]
@@ -344,6 +392,7 @@ def write_outputs(
             series[f"{name}/{key}"] = getattr(run, key)
     np.savez_compressed(out / "timeseries.npz", **series)
     written.append(out / "timeseries.npz")
+    tick("time series")
     if gif:
         frames = np.linspace(0, len(main.t) - 1, 60).astype(int)
         poses = [_pose_segments(cfg, main.q[k]) for k in frames]
@@ -357,4 +406,5 @@ def write_outputs(
                 out / "levelling.gif",
             )
         )
+        tick("animation")
     return written

@@ -7,7 +7,7 @@
 //! | other `LqgError` (shapes, finiteness, definiteness) | `ValueError` |
 //! | `SimError::Config`, `Toml`, `Io` | `excavator.ConfigError` (a `ValueError`) |
 //! | `SimError::Diverged` | `excavator.SimulationError` (a `RuntimeError`) |
-//! | `SimError::Kinematics`, `Shape` | `ValueError` |
+//! | `SimError::Kinematics`, `ControllerPeriod`, `Shape` | `ValueError` |
 
 use excavator_sim::SimError;
 use lqg_core::LqgError;
@@ -57,7 +57,9 @@ impl ToPyErr for SimError {
             SimError::Diverged { .. } => {
                 package_exception(py, "SimulationError", self.to_string(), false)
             }
-            SimError::Kinematics(_) | SimError::Shape(_) => PyValueError::new_err(self.to_string()),
+            SimError::Kinematics(_) | SimError::ControllerPeriod { .. } | SimError::Shape(_) => {
+                PyValueError::new_err(self.to_string())
+            }
         }
     }
 }

@@ -26,6 +26,14 @@ pub enum SimError {
     #[error("simulation diverged at t = {t:.6} s: {state}")]
     Diverged { t: f64, state: String },
 
+    /// A sampled controller's period is not a whole number of physics steps, so it could not hold
+    /// its output for the period it was designed for.
+    #[error(
+        "controller period {period:e} s is not a whole number of physics steps (simulation.dt = {dt:e} s); \
+         choose simulation.dt = period / k for an integer k >= 1"
+    )]
+    ControllerPeriod { period: f64, dt: f64 },
+
     /// Input arrays with inconsistent lengths or non-finite entries.
     #[error("shape error: {0}")]
     Shape(String),

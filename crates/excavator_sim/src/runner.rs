@@ -77,17 +77,18 @@ pub fn run(
     let ratio = period / dt;
     let substeps = ratio.round().max(1.0) as usize;
     if (ratio - substeps as f64).abs() > 1e-6 * ratio {
-        return Err(SimError::Shape(format!(
-            "controller period {period:e} s is not a whole number of physics steps (simulation.dt = {dt:e} s); \
-             choose simulation.dt = period / k for an integer k >= 1"
-        )));
+        return Err(SimError::ControllerPeriod { period, dt });
     }
     let t0 = reference.t0();
     let q0 = opts.q0.unwrap_or(reference.sample(t0).q);
     plant.reset(&q0, None)?;
     controller.reset(t0, &q0, reference)?;
     let kin = plant.kinematics().clone();
-    let n = ((reference.t_end() - t0) / (substeps as f64 * dt)).floor() as usize + 1;
+    // One sample per controller period from the first to the last sample of the reference. The
+    // tolerance keeps the final sample when the period's rounding leaves the quotient a few ulps
+    // short of a whole number (10 s / 1e-5 s = 999999.9999...).
+    let periods = (reference.t_end() - t0) / (substeps as f64 * dt);
+    let n = (periods + 1e-9 * periods.max(1.0)).floor() as usize + 1;
     let mut out = RunResult {
         substeps,
         dt,
