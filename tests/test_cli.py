@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from excavator import cli
 
@@ -276,3 +277,130 @@ def test_tune_rod_loop_rejects_the_servo_preset_and_unknown_cylinders(capsys):
     with pytest.raises(SystemExit) as exit_info:
         cli.main(["tune-rod-loop", "--cylinder", "arm"])
     assert exit_info.value.code == 2
+
+
+# --- entry points and messages ------------------------------------------------------------------
+
+
+def test_version_is_printed_by_the_script_and_by_python_m():
+    import excavator
+
+    for argv in (["excavator", "--version"], [sys.executable, "-m", "excavator", "--version"]):
+        result = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+        assert result.returncode == 0, result.stderr
+        assert result.stdout.strip() == f"excavator {excavator.__version__}"
+
+
+def test_the_package_namespace_exports_only_its_own_names():
+    import excavator
+
+    assert set(excavator.__all__) == {
+        "ConfigError",
+        "ExcavatorError",
+        "RiccatiError",
+        "SimulationError",
+        "__version__",
+    }
+    public = {n for n in vars(excavator) if not n.startswith("_")}
+    assert not public & {"PackageNotFoundError", "annotations", "version", "metadata"}
+
+
+def test_an_unwritable_out_is_refused_before_any_work(tmp_path, capsys):
+    import time
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    started = time.perf_counter()
+    assert cli.main(["levelling", "--out", str(blocker / "sub")]) == 2
+    assert time.perf_counter() - started < 2.0
+    err = capsys.readouterr().err
+    assert str(blocker / "sub") in err and "--out" in err and "Errno" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        (["tune-rod-loop", "--cylinder", "boom", "--evaluations", "0"], "--evaluations"),
+        (["tune-rod-loop", "--cylinder", "boom", "--max-bandwidth", "-3"], "--max-bandwidth"),
+        (["levelling", "--rate", "0"], "--rate"),
+        (["design", "--rate", "-5"], "--rate"),
+    ],
+)
+def test_errors_name_the_flag_the_user_typed(argv, flag, capsys):
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"excavator: error: {flag} must be")
+
+
+def test_a_controller_period_off_the_physics_grid_has_its_own_message():
+    from excavator import config, sim, trajectory
+
+    cfg = config.load("paper")
+    ref = trajectory.levelling(cfg, dt=0.01)
+    with pytest.raises(ValueError) as info:
+        sim.run(cfg, ref, sim.pid(period=1.5e-3))
+    message = str(info.value)
+    assert "shape" not in message
+    assert message.startswith("controller period 1.5e-3 s is not a whole number of physics steps")
+
+
+def test_design_prints_the_continuous_and_discrete_designs_of_a_configuration(capsys):
+    assert cli.main(["design", "--preset", "realistic", "--rate", "100", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["config"] == "realistic" and out["model_source"] == "table1"
+    d = out["discrete"]
+    assert d["rate_hz"] == 100.0
+    assert len(d["regulator_poles"]) == 6 and len(d["estimator_poles"]) == 6
+    # z-plane poles of a stabilising design lie inside the unit circle
+    assert all(np.hypot(re, im) < 1.0 for re, im in d["regulator_poles"] + d["estimator_poles"])
+    assert max(np.hypot(re, im) for re, im in d["regulator_poles"]) == pytest.approx(
+        d["regulator_spectral_radius"]
+    )
+    assert np.array(d["K"]).shape == (3, 6) and np.array(d["M"]).shape == (6, 3)
+    assert cli.main(["design", "--rate", "250"]) == 0
+    text = capsys.readouterr().out
+    assert "Discrete design at 250 Hz" in text and "[386.30 7.06]" in text
+
+
+def test_tune_rod_loop_says_how_to_apply_its_gains(capsys):
+    assert cli.main(["tune-rod-loop", "--cylinder", "stick", "--evaluations", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "--config" in text and "[hydraulics.valve]" in text
+
+
+def test_progress_is_silent_when_stderr_is_not_a_terminal(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "excavator", "identify"], capture_output=True, text=True, timeout=300
+    )
+    assert result.returncode == 0
+    assert result.stderr == ""
+
+
+def test_progress_is_drawn_on_a_terminal():
+    import os
+    import pty
+
+    master, slave = pty.openpty()
+    try:
+        result = subprocess.run(
+            [sys.executable, "-m", "excavator", "identify"],
+            stdout=subprocess.DEVNULL,
+            stderr=slave,
+            timeout=300,
+        )
+        os.close(slave)
+        chunks = []
+        while True:
+            try:
+                data = os.read(master, 65536)
+            except OSError:
+                break
+            if not data:
+                break
+            chunks.append(data)
+    finally:
+        os.close(master)
+    assert result.returncode == 0
+    drawn = b"".join(chunks).decode(errors="replace")
+    assert "identified boom" in drawn and "/3 [" in drawn

@@ -50,6 +50,8 @@ class _Parser(argparse.ArgumentParser):
 def _progress(total: int, enabled: bool, unit: str = "step") -> Iterator[Callable[[str], None]]:
     """A tqdm bar on stderr, drawn only when ``enabled`` and stderr is a terminal. Yields a
     callback that advances it by one with a label."""
+    import shutil
+
     from tqdm import tqdm
 
     bar = tqdm(
@@ -58,7 +60,10 @@ def _progress(total: int, enabled: bool, unit: str = "step") -> Iterator[Callabl
         file=sys.stderr,
         unit=unit,
         leave=False,
-        dynamic_ncols=True,
+        # A terminal that reports no size (a bare pty) gets no bar at all from tqdm's own probe
+        # (zero rows hide every bar); shutil falls back to 80 x 24.
+        ncols=min(shutil.get_terminal_size().columns, 100),
+        nrows=max(shutil.get_terminal_size().lines, 2),
     )
 
     def advance(label: str = "") -> None:
@@ -318,7 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--model",
         choices=("table1", "identified"),
         default="table1",
-        help="joint models: the configuration's [paper.table1] (default) or identified on the plant",
+        help="joint models: [paper.table1] of the configuration (default) or identified",
     )
     design.add_argument("--json", action="store_true", help="print JSON instead of a table")
     design.set_defaults(run=run_design)
