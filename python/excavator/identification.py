@@ -7,9 +7,9 @@ come from the Gauss–Newton covariance ``s^2 (J'J)^-1`` at the optimum, ``s^2 =
 The fit is MATLAB ``compare``'s (:func:`excavator.metrics.fit_percent`).
 
 Absolute angles from any operating point are fitted as deviations from it: the input from the
-one the joint rested under (``u[0]`` unless given), the output from its equilibrium, which is an
-unknown of the fit; with ``initial="free"`` the initial deviation from that equilibrium and the
-initial rate are unknowns as well. A fit below :data:`FIT_WARNING_PERCENT` warns.
+one the joint rested under (``u[0]`` unless given), the output from its resting value (the mean
+before the input moves); with ``initial="free"`` the equilibrium output, the initial deviation
+from it and the initial rate are unknowns of the fit instead. A fit below :data:`FIT_WARNING_PERCENT` warns.
 """
 
 from __future__ import annotations
@@ -150,9 +150,10 @@ def fit_second_order(
         deviations: the fit is of the deviations from the operating point.
     initial : {"rest", "free"}
         ``"rest"`` (default): the joint rests at ``t[0]`` at the equilibrium of the input
-        ``u_rest``, an output that is fitted (so a noisy first sample does not bias the fit).
-        ``"free"``: the initial deviation from that equilibrium and the initial rate are fitted
-        too (a log that starts in motion).
+        ``u_rest``, whose output is the mean of ``y`` before the input first moves (so the noise
+        of one sample does not bias the fit). ``"free"``: that equilibrium output, the initial
+        deviation from it and the initial rate are unknowns of the fit (a log that starts in
+        motion).
     u_rest : float, optional
         The input the joint rested under before ``t[0]`` (rad; default ``u[0]``): give it when
         the input steps at the first sample.
@@ -193,20 +194,34 @@ def fit_second_order(
     du = u - u_offset
     if not np.any(du != 0.0):
         raise ValueError("u never moves from its resting value: nothing to identify")
-    y_first = float(y[0])
+    # The resting output: the mean of the samples before the input first moves (noise averages
+    # out), the first sample if it moves at once.
+    moved = int(np.argmax(du != 0.0))
+    y_first = float(np.mean(y[: max(moved, 1)]))
     dy = y - y_first
     free = initial == "free"
 
     def parts(p: Array) -> tuple[float, float, float, float, tuple[float, float]]:
         m, b, c = np.exp(p[:3])
-        state = (float(p[4]), float(p[5])) if free else (0.0, 0.0)
-        return m, b, c, float(p[3]), state
+        if not free:
+            return m, b, c, 0.0, (0.0, 0.0)
+        return m, b, c, float(p[3]), (float(p[4]), float(p[5]))
+
+    # Where the search wanders to parameters whose model cannot be evaluated (exp under- or
+    # overflows), a large constant residual turns it back instead of aborting the fit.
+    wall = np.full(y.size, 1e6 * (1.0 + float(np.max(np.abs(dy)))))
 
     def residual(p: Array) -> Array:
         m, b, c, offset, x0 = parts(p)
-        return offset + simulate_joint_model(m, b, c, t, du, x0) - dy
+        try:
+            r = offset + simulate_joint_model(m, b, c, t, du, x0) - dy
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+            return wall
+        return r if np.all(np.isfinite(r)) else wall
 
-    x0 = np.concatenate([np.log(_initial_guess(t, du, dy)), np.zeros(3 if free else 1)])
+    x0 = np.log(_initial_guess(t, du, dy))
+    if free:
+        x0 = np.concatenate([x0, np.zeros(3)])
     result = optimize.least_squares(residual, x0, method="lm", xtol=1e-12, ftol=1e-12)
     m, b, c, offset, state = parts(result.x)
     y_model = y + result.fun
