@@ -9,7 +9,8 @@ The fit is MATLAB ``compare``'s (:func:`excavator.metrics.fit_percent`).
 Absolute angles from any operating point are fitted as deviations from it: the input from the
 one the joint rested under (``u[0]`` unless given), the output from its resting value (the mean
 before the input moves); with ``initial="free"`` the equilibrium output, the initial deviation
-from it and the initial rate are unknowns of the fit instead. A fit below :data:`FIT_WARNING_PERCENT` warns.
+from it and the initial rate are unknowns of the fit instead. A fit below
+:data:`FIT_WARNING_PERCENT` warns.
 """
 
 from __future__ import annotations
