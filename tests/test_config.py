@@ -1,7 +1,7 @@
 """excavator.config: the shipped presets, Config.replace, and every configuration error.
 
 Oracles: the preset TOML files parsed by Python's own ``tomllib`` (not the Rust parser), and the
-project's reference machine ``../shared/reference/boreks2201.toml`` (when present).
+project's reference machine ``docs/reference/boreks2201.toml``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ else:  # pragma: no cover
     tomllib = pytest.importorskip("tomli")
 
 PRESETS = ("paper", "realistic")
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "boreks2201.toml"
+REFERENCE = Path(__file__).resolve().parents[1] / "docs" / "reference" / "boreks2201.toml"
 
 
 def preset_file(name: str):
@@ -70,7 +70,6 @@ def test_presets_differ_in_actuator_model():
     assert "valve" in config.load("realistic")["hydraulics"]
 
 
-@pytest.mark.skipif(not REFERENCE.exists(), reason="shared reference machine not present")
 @pytest.mark.parametrize("name", PRESETS)
 def test_presets_carry_the_reference_machine_verbatim(name):
     ref = tomllib.loads(REFERENCE.read_text(encoding="utf-8"))

@@ -1,17 +1,17 @@
 """The paper's regulator and estimator gains (Table 1, sections 4.2 and 4.3): to every printed
 digit, and against a 60-digit reference.
 
-Source of the numbers: "Linear Quadratic Gaussian Control for Robotic Excavator" (the paper in
-``../shared/paper/lqg-robotic-excavator.md``): Table 1 (m, b, c of each joint model
-1/(m s^2 + b s + c)), section 4.2 (Q, R and the printed K), section 4.3 (W = diag{0.1},
-V = diag{0.02} and the printed L). The same numbers are in ``../shared/reference/boreks2201.toml``
-([paper.table1], [paper.design]); they are copied here so that the test does not depend on that
-file, and ``test_hard_copy_matches_reference_toml`` checks the copy against it when it is present.
+Source of the numbers: the paper, "Linear Quadratic Gaussian Control for Robotic Excavator":
+Table 1 (m, b, c of each joint model 1/(m s^2 + b s + c)), section 4.2 (Q, R and the printed
+K), section 4.3 (W = diag{0.1}, V = diag{0.02} and the printed L). The same numbers are in
+``docs/reference/boreks2201.toml`` ([paper.table1], [paper.design]); they are copied here so
+that a typo in that file cannot pass unnoticed, and ``test_hard_copy_matches_reference_toml``
+checks the two against each other.
 
 The printed L is reproduced to every printed digit except the boom's first entry: printed 0.0651,
-exact 0.0642 (``boreks2201.md``: "report that difference, do not tune towards it").
+exact 0.0642 (``docs/reference/boreks2201.md``: "report that difference, do not tune towards it").
 
-Accuracy target (issue 2): relative Frobenius error of K and L at most 1e-12 against an
+Accuracy target: relative Frobenius error of K and L at most 1e-12 against an
 extended-precision reference (``mp_riccati.py``). Measured here (Dec 2026; no Slycot installed, so
 python-control's ``lqr`` is SciPy's): SciPy 1.17 ``solve_continuous_are`` K 5.5e-11, P 7.5e-14,
 python-control 0.10.2 ``lqr`` the same; L (both) 1.0e-15. At 1 kHz (ZOH): SciPy / python-control
@@ -34,9 +34,7 @@ import mp_riccati as mpr  # noqa: E402
 from excavator import lqg  # noqa: E402
 from spectra import assert_same_spectrum  # noqa: E402
 
-REFERENCE_TOML = (
-    Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "boreks2201.toml"
-)
+REFERENCE_TOML = Path(__file__).resolve().parents[1] / "docs" / "reference" / "boreks2201.toml"
 
 # Table 1: (m, b, c) for boom, stick, bucket.
 TABLE1 = {
@@ -132,8 +130,6 @@ def lqe_reference(model):
 
 
 def test_hard_copy_matches_reference_toml():
-    if not REFERENCE_TOML.is_file():
-        pytest.skip(f"{REFERENCE_TOML} not present (the numbers are hard-copied in this module)")
     try:
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
@@ -233,7 +229,8 @@ def test_dlqr_1khz_extended_precision(discrete_model):
     err_S = mpr.rel_err(S, ref.X_mp)
     assert err_K <= 1e-12, f"rel. error of K {err_K:.2e} (SciPy: 7.4e-15)"
     assert err_S <= 1e-12, f"rel. error of S {err_S:.2e}"
-    # boreks2201.md: "with the paper's Q and R at 1 kHz the boom gain becomes about [5.6, 0.11]"
+    # docs/reference/boreks2201.md: "with the paper's Q and R at 1 kHz the boom gain becomes
+    # about [5.6, 0.11]"
     assert_allclose(np.asarray(K)[0, :2], [5.5747, 0.10595], rtol=1e-4)
     E_ref = np.linalg.eigvals(Ad - Bd @ ref.K)
     assert_same_spectrum(E, E_ref, rtol=1e-9, atol=1e-12)

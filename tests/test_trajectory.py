@@ -2,7 +2,7 @@
 
 Oracles: forward kinematics and the bucket four-bar written here in numpy from the preset,
 finite differences of the sampled path (rates, accelerations), the quintic time law evaluated
-here, and the joint ranges and peak rates printed in ../shared/reference/boreks2201.md.
+here, and the joint ranges and peak rates printed in docs/reference/boreks2201.md.
 """
 
 from __future__ import annotations
@@ -171,9 +171,9 @@ def test_arm_pose_points(cfg, ref):
 
 
 def test_joint_ranges_match_the_reference_document(cfg):
-    """boreks2201.md: theta1 6.8..32.1, theta2 -120.2..-29.0, theta3 -77.8..-11.9 deg. Those
-    numbers are for x from 4.2 to 2.2 m (the table's path says 4.0; at 4.0 theta1 starts at
-    13.0 deg and theta2 ends at -45.6 deg)."""
+    """docs/reference/boreks2201.md: theta1 6.8..32.1, theta2 -120.2..-29.0, theta3 -77.8..-11.9
+    deg. Those numbers are for x from 4.2 to 2.2 m (the table's path says 4.0; at 4.0 theta1
+    starts at 13.0 deg and theta2 ends at -45.6 deg)."""
     ref = trajectory.levelling(cfg.replace({"levelling": {"x_start": 4.2}}), dt=1e-2)
     lo = np.degrees(ref.q.min(axis=0))
     hi = np.degrees(ref.q.max(axis=0))
@@ -182,7 +182,8 @@ def test_joint_ranges_match_the_reference_document(cfg):
 
 
 def test_peak_joint_rates_match_the_reference_document(ref):
-    """boreks2201.md: peak joint rates 4.3 / 13.5 / 9.6 deg/s along the levelling path."""
+    """docs/reference/boreks2201.md: peak joint rates 4.3 / 13.5 / 9.6 deg/s along the levelling
+    path."""
     peak = np.degrees(np.max(np.abs(ref.qd), axis=0))
     assert np.allclose(peak, [4.3, 13.5, 9.6], atol=0.1), peak
 
