@@ -189,7 +189,12 @@ def _identify(args: argparse.Namespace) -> int:
         directory = Path(args.out)
         directory.mkdir(parents=True, exist_ok=True)
         (directory / "identification.json").write_text(json.dumps(out, indent=2) + "\n")
-        plotting.save(plotting.identification_figure(fits), directory / "fig2_identification.png")
+        figure = plotting.identification_figure(
+            fits,
+            subtitle=plotting.provenance(_config_of(args)),
+            note=plotting.identification_note(cfg),
+        )
+        plotting.save(figure, directory / "fig2_identification.png")
     if args.json:
         print(json.dumps(out, indent=2))
         return 0

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper, plotting, sim, trajectory
+from . import animation, paper, plotting, sim, trajectory
 from .config import Config, load, presets
 from .design import Design, design
 from .identification import JointFit, fit_second_order
@@ -294,7 +294,8 @@ def _pose_segments(cfg: Config, q) -> dict:
     (g, h) = p["cylinder_pins"][2]
     return {
         "links": [p["o"], p["a"], p["l"], p["tip"]],
-        "cylinders": [*p["cylinder_pins"], (p["j"], h), (h, p["k"])],
+        "cylinders": list(p["cylinder_pins"]),
+        "linkage": [(p["j"], h), (h, p["k"])],
     }
 
 
@@ -307,8 +308,14 @@ def write_outputs(
     cfg = result.config
     written = [out / "metrics.json"]
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
+    subtitle = plotting.study_provenance(result.metrics)
     written.append(
-        plotting.save(plotting.identification_figure(result.fits), out / "fig2_identification.png")
+        plotting.save(
+            plotting.identification_figure(
+                result.fits, subtitle=subtitle, note=plotting.identification_note(cfg)
+            ),
+            out / "fig2_identification.png",
+        )
     )
     lv = cfg["levelling"]
     poses = [
@@ -317,14 +324,18 @@ def write_outputs(
     ]
     written.append(
         plotting.save(
-            plotting.path_figure(result.reference.tip, poses, lv["ground_z"], lv["grade_z"]),
+            plotting.path_figure(
+                result.reference.tip, poses, lv["ground_z"], lv["grade_z"], subtitle=subtitle
+            ),
             out / "fig4_path.png",
         )
     )
     main = result.runs["main"]
     written.append(
         plotting.save(
-            plotting.joints_figure(main.t, main.q_desired, main.q, main.q_measured),
+            plotting.joints_figure(
+                main.t, main.q_desired, main.q, main.q_measured, subtitle=subtitle
+            ),
             out / "fig5_joints.png",
         )
     )
@@ -332,7 +343,11 @@ def write_outputs(
     written.append(
         plotting.save(
             plotting.levelling_error_figure(
-                main.t, main.tip, main.tip_desired, (bounds["x_max_abs"], bounds["z_max_abs"])
+                main.t,
+                main.tip,
+                main.tip_desired,
+                (bounds["x_max_abs"], bounds["z_max_abs"]),
+                subtitle=subtitle,
             ),
             out / "fig6_levelling_error.png",
         )
@@ -345,16 +360,18 @@ def write_outputs(
     np.savez_compressed(out / "timeseries.npz", **series)
     written.append(out / "timeseries.npz")
     if gif:
-        frames = np.linspace(0, len(main.t) - 1, 60).astype(int)
+        frames = animation.frame_indices(main.t)
         poses = [_pose_segments(cfg, main.q[k]) for k in frames]
         written.append(
-            plotting.save_animation(
+            animation.save_animation(
                 poses,
                 result.reference.tip,
                 main.tip[frames],
+                main.t[frames],
                 lv["ground_z"],
                 lv["grade_z"],
                 out / "levelling.gif",
+                subtitle=subtitle,
             )
         )
     return written
