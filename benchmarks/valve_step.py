@@ -2,7 +2,7 @@
 orifice flows, spool lag, the inner loops) against the servo plant (preset ``paper``) and MuJoCo
 stepping the same URDF at the same dt, in one round-robin run.
 
-``benchmarks/sim.py`` measures the issue-3 target (one step <= 2x MuJoCo) on the ``paper`` preset;
+``benchmarks/sim.py`` measures the step-time target (one step <= 2x MuJoCo) on the ``paper`` preset;
 this script adds the valve model, at the ``realistic`` preset's default step (1e-4 s), the arm
 held at the levelling start pose with the tip in the soil (rapier backend, through
 ``Simulator.step(n=...)``, one thread). Run: ``python benchmarks/valve_step.py`` (about 1 min;

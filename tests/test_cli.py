@@ -97,7 +97,7 @@ def test_levelling_writes_metrics_figures_and_series(levelling_out):
 
 
 def test_levelling_meets_the_papers_accuracy(levelling_out):
-    """Issue 4's done criterion on the default preset: fit >= 99 % per joint, levelling error
+    """The paper's accuracy on the default preset: fit >= 99 % per joint, levelling error
     within 4 cm (x) and 1.5 cm (z)."""
     _, m = levelling_out
     assert all(f >= 99.0 for f in m["fit_percent"].values()), m["fit_percent"]

@@ -1,4 +1,4 @@
-"""The realistic preset's inner rod-position loops (issue 3: "closed position loop of roughly
+"""The realistic preset's inner rod-position loops (target: "closed position loop of roughly
 15-30 rad/s, load-dependent") and the measurement behind them (excavator.rod_loops): the frequency
 response from a step against exact first- and second-order responses and against a direct sine
 test on the nonlinear plant; and what the study makes of that plant (identification, levelling)."""
@@ -78,7 +78,7 @@ def realistic_loops():
 
 @pytest.mark.parametrize("cylinder", [0, 1, 2], ids=["boom", "stick", "bucket"])
 def test_realistic_rod_position_loops(realistic_loops, cylinder):
-    """Every loop at every pose and step: -3 dB bandwidth in 15-30 rad/s (issue 3), well damped
+    """Every loop at every pose and step: -3 dB bandwidth in 15-30 rad/s (the target), well damped
     (no resonance peak, overshoot at most 10 %), the step reached to 3 %."""
     for (f, c, s), r in realistic_loops.items():
         if c != cylinder:

@@ -197,7 +197,7 @@ def test_passive_arm_has_no_actuator_or_soil_force(paper):
 )
 def test_hold_without_blow_up(preset, seconds, noise, tolerance):
     """Holding the start pose at the default step, soil as configured: the arm stays put and the
-    pressures stay physical (the issue's 60 s hold for the valve hydraulics)."""
+    pressures stay physical (a 60 s hold for the valve hydraulics)."""
     cfg = config.load(preset).replace({"noise": {"enabled": noise}})
     s = sim.Simulator(cfg, seed=3)
     q0 = s.q.copy()
@@ -626,7 +626,7 @@ def test_exploding_servo_raises_simulation_error_from_run(paper):
 
 def test_unstable_controller_raises_simulation_error(paper):
     """The paper's continuous K through a 1 kHz zero-order hold is unstable (spectral radius ~58,
-    boreks2201.md): the controller's output runs to infinity; the run must stop and say when."""
+    docs/reference/boreks2201.md): the controller's output runs to infinity; the run must stop and say when."""
     A, B, C, K, L = paper_lqg_matrices()
     ctl = sim.continuous_lqg(A, B, C, K, L, period=1e-3)
     with pytest.raises(excavator.SimulationError) as info:

@@ -1,5 +1,5 @@
 """Simulator.to_urdf: the exported arm, read back with xml.etree and loaded in MuJoCo, Drake
-and pybullet (issue 3: "loadable by Drake, MuJoCo and pybullet").
+and pybullet (the URDF is to load in all three).
 
 Oracles: the preset's numbers (joint limits in radians, masses, centres of mass, inertias,
 link lengths), a numpy model of the planar arm written here (frames, centres of mass, gravity
@@ -227,7 +227,7 @@ def test_free_swing_energy_error_at_the_default_step_is_mujocos(mj, cfg, backend
     default (semi-implicit Euler) integrator on the same URDF at the same step: both lose or gain
     the same 0.2-0.3 % of the swing energy (measured: MuJoCo 2.32e-3, analytic 2.32e-3, rapier
     2.64e-3), first-order integration error, not the model's (MuJoCo's RK4 keeps it to 2e-9). The
-    issue's 0.1 % is met at a finer step (tests/test_sim.py, 0.1 ms)."""
+    target of 0.1 % is met at a finer step (tests/test_sim.py, 0.1 ms)."""
     free = {
         "joint_limits_deg": {j: [-359.0, 359.0] for j in JOINTS},
         "noise": {"enabled": False},

@@ -16,7 +16,7 @@ gives the loop's step response; from it come the usual figures of a closed posit
   (:func:`excavator.identification.fit_second_order`) with its fit in per cent.
 
 Small steps (1 mm) measure the small-signal loop; larger ones include the spool's saturation and the
-pump's flow limit, so they are slower — part of the load-dependent response issue 3 asks for.
+pump's flow limit, so they are slower — the load-dependent part of the response.
 """
 
 from __future__ import annotations

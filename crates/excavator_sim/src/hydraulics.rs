@@ -1,7 +1,7 @@
 //! Owns the actuators: the three cylinders as force elements along their pin lines, driven from desired rod lengths.
 //! Two models (chosen by `hydraulics.model`):
 //! - `servo` (preset `paper`): an idealised stiff, well-damped rod-length servo. Real hydraulics of this machine
-//!   cannot reach the paper's 94-100 rad/s (soil-and-hydraulics.md), so, as a motion-driven joint in Simscape, the
+//!   cannot reach the paper's 94-100 rad/s (docs/reference/soil-and-hydraulics.md), so, as a motion-driven joint in Simscape, the
 //!   rod force is the inverse-dynamics force that makes each joint follow omega^2 / (s^2 + 2 zeta omega s +
 //!   omega^2) from its desired angle (the desired rod length mapped through the exact cylinder kinematics), limited
 //!   to what the bore and relief pressure allow. That is the paper's Table 1 with c = 1.

@@ -1,4 +1,4 @@
-//! Kinematics: round trips, the levelling path's joint and cylinder ranges (boreks2201.md), the four-bar's moment
+//! Kinematics: round trips, the levelling path's joint and cylinder ranges (docs/reference/boreks2201.md), the four-bar's moment
 //! arm against finite differences and against its pin forces.
 
 #![allow(clippy::needless_range_loop)]
@@ -32,7 +32,7 @@ fn forward_inverse_round_trip() {
     }
 }
 
-/// boreks2201.md quotes theta1 6.8..32.1, theta2 -120.2..-29.0, theta3 -77.8..-11.9 deg along the levelling path.
+/// docs/reference/boreks2201.md quotes theta1 6.8..32.1, theta2 -120.2..-29.0, theta3 -77.8..-11.9 deg along the levelling path.
 /// Those ends are reproduced by the line z = grade_z from x = 2.2 to x = 4.2 m; the toml's x_start = 4.0 m gives
 /// 13.0 / -45.6 / -67.4 deg at the far end. Both are checked here (the discrepancy is in the reference notes).
 #[test]

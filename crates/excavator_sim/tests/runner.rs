@@ -202,7 +202,7 @@ fn realistic_levelling_runs_with_pid() {
 #[test]
 fn continuous_lqg_adapter_runs_at_the_physics_step() {
     // The paper's continuous K has poles near -6e4 rad/s: sampled even at the 0.1 ms physics step it is not
-    // stable (boreks2201.md), so the run must end in a bounded state at the joint stops or in an error, never a
+    // stable (docs/reference/boreks2201.md), so the run must end in a bounded state at the joint stops or in an error, never a
     // panic; the estimator itself is advanced exactly.
     let mut cfg = short_paper();
     cfg.levelling.duration = 0.2;

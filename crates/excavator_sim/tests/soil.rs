@@ -1,5 +1,5 @@
 //! Soil: the paper's force against its formula at a known depth and velocity, the cut leaving the grade behind,
-//! the swept-area cap, and the FEE regression numbers of soil-and-hydraulics.md.
+//! the swept-area cap, and the FEE regression numbers of docs/reference/soil-and-hydraulics.md.
 
 #![allow(clippy::needless_range_loop)]
 
@@ -84,7 +84,7 @@ fn fee_regression_numbers() {
     );
     assert!((r.f - 13.4e3).abs() < 0.03 * 13.4e3);
     assert!((r.f_h - 13.8e3).abs() < 0.03 * 13.8e3);
-    // k_eq = F/(w d) and F_v/F_h at rho = 45 deg (table of soil-and-hydraulics.md).
+    // k_eq = F/(w d) and F_v/F_h at rho = 45 deg (table of docs/reference/soil-and-hydraulics.md).
     let table = [
         ("loose_sand", 2.2, 0.47),
         ("dense_sand", 3.4, 0.36),
