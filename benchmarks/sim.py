@@ -1,4 +1,4 @@
-"""The simulator against MuJoCo, closed-loop run time, and batch scaling (the simulator's speed targets).
+"""The simulator against MuJoCo, closed-loop run time, and batch scaling (its speed targets).
 
 Run from the repository root (``python benchmarks/sim.py --help``)::
 

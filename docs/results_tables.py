@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from excavator import paper, rod_loops, study
+from excavator import config, paper, rod_loops, study
 
 DOCUMENT = Path(__file__).with_name("results.md")
 JOINTS = paper.JOINTS
@@ -38,7 +38,8 @@ def _row(label: str, summary: dict) -> str:
 
 def identification_table(lqg: study.StudyResult) -> str:
     rows = [
-        "| joint | m (ours) | m (Table 1) | b (ours) | b (Table 1) | c (ours) | identification fit |",
+        "| joint | m (ours) | m (Table 1) | b (ours) | b (Table 1) | c (ours) "
+        "| identification fit |",
         "|---|---|---|---|---|---|---|",
     ]
     for j in JOINTS:
@@ -68,7 +69,8 @@ def levelling_table(lqg: study.StudyResult, discrete: study.StudyResult) -> str:
             f"{_cm(ideal['z_max_abs'])} | — |",
             _row("**ours: LQG (continuous, paper's design), noise and soil**", lqg.metrics),
             _row(
-                f"ours: LQG discrete at {discrete.metrics['controller_rate_hz']:g} Hz, noise and soil",
+                f"ours: LQG discrete at {discrete.metrics['controller_rate_hz']:g} Hz, "
+                "noise and soil",
                 discrete.metrics,
             ),
             _row(f"ours: PID (kp 1, ki 20 /s, {rate:g} Hz), ideal conditions", b["pid_ideal"]),
@@ -98,7 +100,7 @@ def _span(values, fmt: str) -> str:
 
 
 def rod_loops_table() -> str:
-    cfg = study.load("realistic")
+    cfg = config.load("realistic")
     poses = rod_loops.pass_poses(cfg, (0.0, 0.5, 1.0))
     rows = [
         "| cylinder | -3 dB bandwidth, rad/s (1 mm / 5 mm) | 1/t63, rad/s | "

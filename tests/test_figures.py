@@ -11,7 +11,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from excavator import animation, config, plotting, study, trajectory
+from excavator import animation, config, outputs, plotting, study
 from matplotlib.patches import Rectangle
 from matplotlib.text import Annotation
 from PIL import Image, ImageSequence
@@ -34,16 +34,6 @@ def panels(fig):
 def suptitle(fig) -> str:
     assert fig._suptitle is not None
     return fig._suptitle.get_text()
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return config.load("paper")
-
-
-@pytest.fixture(scope="module")
-def reference(cfg):
-    return trajectory.levelling(cfg, dt=1e-3)
 
 
 def fake_fits():
@@ -80,8 +70,8 @@ def test_provenance_names_preset_controller_and_seed():
 # --- Fig. 2 --------------------------------------------------------------------------------------
 
 
-def test_fig2_names_the_identification_fit_and_shows_the_model(cfg):
-    note = plotting.identification_note(cfg)
+def test_fig2_names_the_identification_fit_and_shows_the_model(paper):
+    note = plotting.identification_note(paper)
     fig = plotting.identification_figure(fake_fits(), subtitle="preset paper", note=note)
     assert "preset paper" in suptitle(fig)
     for ax in fig.axes[:3]:
@@ -96,10 +86,10 @@ def test_fig2_names_the_identification_fit_and_shows_the_model(cfg):
     assert fig._supxlabel.get_text() == note
 
 
-def test_identification_note_only_for_the_servo_of_table1(cfg):
-    assert "Table 1's model by construction" in plotting.identification_note(cfg)
+def test_identification_note_only_for_the_servo_of_table1(paper):
+    assert "Table 1's model by construction" in plotting.identification_note(paper)
     assert plotting.identification_note(config.load("realistic")) is None
-    other = cfg.replace({"hydraulics": {"servo": {"omega_n": [50.0, 50.0, 50.0]}}})
+    other = paper.replace({"hydraulics": {"servo": {"omega_n": [50.0, 50.0, 50.0]}}})
     note = plotting.identification_note(other)
     assert "by construction" in note and "Table 1" not in note
 
@@ -107,11 +97,11 @@ def test_identification_note_only_for_the_servo_of_table1(cfg):
 # --- Fig. 4 --------------------------------------------------------------------------------------
 
 
-def test_fig4_shows_direction_of_travel_and_names_cylinders_and_linkage(cfg, reference):
-    poses = [study._pose_segments(cfg, reference.q[k]) for k in (0, -1)]
-    lv = cfg["levelling"]
+def test_fig4_shows_direction_of_travel_and_names_cylinders_and_linkage(paper, paper_reference):
+    poses = [outputs.pose_segments(paper, paper_reference.q[k]) for k in (0, -1)]
+    lv = paper["levelling"]
     fig = plotting.path_figure(
-        reference.tip, poses, lv["ground_z"], lv["grade_z"], subtitle="preset paper, seed 0"
+        paper_reference.tip, poses, lv["ground_z"], lv["grade_z"], subtitle="preset paper, seed 0"
     )
     (ax,) = fig.axes
     assert "preset paper, seed 0" in suptitle(fig)
@@ -129,9 +119,9 @@ def test_fig4_shows_direction_of_travel_and_names_cylinders_and_linkage(cfg, ref
 # --- Fig. 5 --------------------------------------------------------------------------------------
 
 
-def test_fig5_has_the_subtitle(reference):
-    q = reference.q
-    fig = plotting.joints_figure(reference.t, q, q + 1e-3, None, subtitle="controller pid")
+def test_fig5_has_the_subtitle(paper_reference):
+    q = paper_reference.q
+    fig = plotting.joints_figure(paper_reference.t, q, q + 1e-3, None, subtitle="controller pid")
     assert "controller pid" in suptitle(fig)
 
 
@@ -203,11 +193,11 @@ def test_frame_indices_sample_every_tenth_of_a_second():
 
 
 @pytest.fixture(scope="module")
-def gif_pass(cfg, reference, tmp_path_factory):
-    frames = animation.frame_indices(reference.t)
-    poses = [study._pose_segments(cfg, reference.q[k]) for k in frames]
-    lv = cfg["levelling"]
-    args = (poses, reference.tip, reference.tip[frames], reference.t[frames])
+def gif_pass(paper, paper_reference, tmp_path_factory):
+    frames = animation.frame_indices(paper_reference.t)
+    poses = [outputs.pose_segments(paper, paper_reference.q[k]) for k in frames]
+    lv = paper["levelling"]
+    args = (poses, paper_reference.tip, paper_reference.tip[frames], paper_reference.t[frames])
     out = tmp_path_factory.mktemp("gif") / "pass.gif"
     animation.save_animation(*args, lv["ground_z"], lv["grade_z"], out, subtitle="preset paper")
     return args, out, lv
@@ -253,7 +243,7 @@ def test_study_figures_say_preset_controller_and_seed(tmp_path, monkeypatch):
         return save(fig, path)
 
     monkeypatch.setattr(plotting, "save", keep)
-    study.write_outputs(result, tmp_path)
+    outputs.write_outputs(result, tmp_path)
     assert set(figures) == {
         "fig2_identification.png",
         "fig4_path.png",

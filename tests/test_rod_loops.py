@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
-from excavator import config, rod_loops, sim, study, trajectory
+from excavator import config, identification, rod_loops, sim, study, trajectory
 from excavator.metrics import settling_time
 
 
@@ -119,33 +119,35 @@ def test_realistic_identification_waits_for_the_boom_to_settle():
     frequency and damping agree with its rod loop's second-order fit (12-17 rad/s, 0.6-0.9). Each
     window ends once its response has stayed within 0.1 % of the step for as long as it took to
     get there (measured: boom 3.5 s, stick 0.9 s, bucket 1.6 s); the servo's stay at 0.3 s."""
-    fits = study.identify("realistic")
+    fits = identification.identify("realistic")
     for joint, f in fits.items():
         assert 1.0 / f.c == pytest.approx(1.0, abs=0.05), joint
-        settling = settling_time(f.t, f.y, 0.01, study.IDENTIFY_SETTLE_BAND * np.radians(1.0))
+        settling = settling_time(
+            f.t, f.y, 0.01, identification.IDENTIFY_SETTLE_BAND * np.radians(1.0)
+        )
         assert f.t[-1] - 0.01 >= 2.0 * settling, (joint, f.t[-1], settling)
     boom = fits["boom"]
     assert boom.t[-1] > 2.0
     wn, zeta = np.sqrt(boom.c / boom.m), boom.b / (2 * np.sqrt(boom.m * boom.c))
     assert 12.0 <= wn <= 17.0 and 0.6 <= zeta <= 0.9, (wn, zeta)
-    for f in study.identify("paper").values():
+    for f in identification.identify("paper").values():
         assert len(f.t) == 300  # 0.3 s at the paper preset's 1 ms
 
 
 def test_identification_rejects_bad_arguments():
     with pytest.raises(ValueError, match="step_deg"):
-        study.identify("paper", step_deg=0.0)
+        identification.identify("paper", step_deg=0.0)
     with pytest.raises(ValueError, match="settle"):
-        study.identify("paper", settle=float("nan"))
+        identification.identify("paper", settle=float("nan"))
     with pytest.raises(ValueError, match="duration"):
-        study.identify("paper", duration=0.005)
+        identification.identify("paper", duration=0.005)
 
 
 def test_identification_warns_when_a_joint_has_not_settled(monkeypatch):
     monkeypatch.setattr(study, "IDENTIFY_MAX_WINDOW", 0.6)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        fits = study.identify("realistic")
+        fits = identification.identify("realistic")
     messages = [str(w.message) for w in caught if w.category is RuntimeWarning]
     # all three need more than 0.6 s (boom 3.5 s, stick 0.9 s, bucket 1.6 s)
     assert any("boom has not settled within 0.6 s (band 0.1% of the step)" in m for m in messages)

@@ -30,11 +30,6 @@ QUIET = {"noise": {"enabled": False}, "soil": {"model": "none"}}
 
 
 @pytest.fixture(scope="module")
-def paper():
-    return config.load("paper")
-
-
-@pytest.fixture(scope="module")
 def oracle(paper):
     return ArmOracle(paper)
 
@@ -626,7 +621,8 @@ def test_exploding_servo_raises_simulation_error_from_run(paper):
 
 def test_unstable_controller_raises_simulation_error(paper):
     """The paper's continuous K through a 1 kHz zero-order hold is unstable (spectral radius ~58,
-    docs/reference/boreks2201.md): the controller's output runs to infinity; the run must stop and say when."""
+    docs/reference/boreks2201.md): the controller's output runs to infinity; the run must stop and
+    say when."""
     A, B, C, K, L = paper_lqg_matrices()
     ctl = sim.continuous_lqg(A, B, C, K, L, period=1e-3)
     with pytest.raises(excavator.SimulationError) as info:

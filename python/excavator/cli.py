@@ -122,7 +122,8 @@ def _cm(value: float) -> str:
 
 
 def _levelling(args: argparse.Namespace) -> int:
-    from .study import STUDY_STEPS, levelling_study, output_steps, write_outputs
+    from .outputs import output_steps, write_outputs
+    from .study import STUDY_STEPS, levelling_study
 
     if args.seed < 0:
         raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
@@ -199,7 +200,7 @@ def _levelling(args: argparse.Namespace) -> int:
 
 def _identify(args: argparse.Namespace) -> int:
     from . import plotting
-    from .study import identify
+    from .identification import identify
 
     directory = _writable_directory(args.out) if args.out is not None else None
     cfg = load(_config_of(args))

@@ -73,7 +73,7 @@ def run_design(args: argparse.Namespace) -> int:
         )
     models = None
     if args.model == "identified":
-        from .study import identify
+        from .identification import identify
 
         models = {j: (f.m, f.b, f.c) for j, f in identify(cfg).items()}
     d = design(cfg, models, rate=args.rate)

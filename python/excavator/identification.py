@@ -1,4 +1,6 @@
-"""Identification of the paper's joint model ``1/(m s^2 + b s + c)`` from step responses.
+"""Identification of the paper's joint model ``1/(m s^2 + b s + c)`` from step responses: the
+fit (:func:`fit_second_order`) and the step-test experiment on the nonlinear plant
+(:func:`identify`).
 
 The response of the model to the measured input is computed exactly at the sampling instants
 (zero-order hold of the sampled input), and ``m, b, c`` are fitted by SciPy's nonlinear least
@@ -15,16 +17,19 @@ from it and the initial rate are unknowns of the fit instead. A fit below
 
 from __future__ import annotations
 
+import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import optimize, signal
 
-from . import lqg
+from . import lqg, paper, sim, trajectory
+from .config import Config, load
 from .design import joint_model
-from .metrics import fit_percent
+from .metrics import fit_percent, settling_time
 
 Array = NDArray[np.float64]
 
@@ -259,3 +264,102 @@ def fit_second_order(
         y_offset=y_first + offset,
         initial_state=state,
     )
+
+
+# --- the step-test experiment on the plant -----------------------------------------------------
+
+
+def ideal_conditions(cfg: Config) -> Config:
+    """The configuration without noise and without soil, as for a step test on the simulator."""
+    return cfg.replace({"noise": {"enabled": False}, "soil": {"model": "none"}})
+
+
+#: Identification window when ``identify(duration=None)``: at least ``IDENTIFY_MIN_WINDOW`` s, then
+#: extended in ``IDENTIFY_CHUNK`` s pieces until the response has stayed within
+#: ``IDENTIFY_SETTLE_BAND`` of the step around its final value for as long as it took to get there,
+#: at most ``IDENTIFY_MAX_WINDOW`` s. The band is an identification tolerance, not a control
+#: spec's 2 %: the LQG's feedforward inverts the fitted static gain, so the window must hold the
+#: final value to about 0.1 %. On the valve plant a 2 % band stopped the boom at 0.9 s with a
+#: static gain of 0.962 (levelling errors 3.0 / 2.4 cm); 0.1 % takes 3.5 s and 0.981
+#: (docs/results.md).
+IDENTIFY_MIN_WINDOW = 0.3
+IDENTIFY_CHUNK = 0.1
+IDENTIFY_MAX_WINDOW = 5.0
+IDENTIFY_SETTLE_BAND = 0.001
+
+
+def _settled(t: np.ndarray, y: np.ndarray, t_step: float, band: float) -> bool:
+    """Within the band for at least as long as it took to get into it."""
+    return t[-1] - t_step >= 2.0 * settling_time(t, y, t_step, band)
+
+
+def identify(
+    config: Config | str = "paper",
+    *,
+    step_deg: float = 1.0,
+    duration: float | None = None,
+    settle: float = 0.01,
+    on_joint: Callable[[str], None] | None = None,
+) -> dict[str, JointFit]:
+    """Step-test identification of ``1/(m s^2 + b s + c)`` per joint on the nonlinear plant.
+
+    From the start pose of the levelling pass, at rest and held, the desired angle of one joint
+    steps by ``step_deg`` after ``settle`` s while the others are held; the actual angle is
+    sampled at the physics step for ``duration`` s. Noise and soil are switched off.
+
+    ``duration=None`` (default) lets each joint's response choose its window: at least 0.3 s,
+    then longer until the angle has stayed within 0.1 % of the step around its final value for
+    as long as it took to get there (at most 5 s; a joint that has not settled by then warns).
+    The idealised servo (Table 1's 94-100 rad/s joints settle in about 0.05 s) keeps 0.3 s; on
+    the valve hydraulics the boom takes 3.5 s, the stick 0.9 s and the bucket 1.6 s (slow modes
+    of the pressure feedback's high-pass and the leakage): in 0.3 s the boom is still rising and
+    the fit returned a static gain of 0.65 for it, with 3.5 s 0.981. ``JointFit.t`` holds the
+    window used.
+    """
+    if not (math.isfinite(step_deg) and step_deg != 0.0):
+        raise ValueError(f"step_deg must be a finite non-zero angle in degrees, got {step_deg!r}")
+    if not (math.isfinite(settle) and settle >= 0.0):
+        raise ValueError(f"settle must be a finite time >= 0 in s, got {settle!r}")
+    if duration is not None and not (math.isfinite(duration) and duration > settle):
+        raise ValueError(f"duration must be a finite time (s) above settle, got {duration!r}")
+    cfg = ideal_conditions(load(config))
+    q0 = trajectory.levelling(cfg, dt=cfg["levelling"]["duration"] / 10).q[0]
+    step = np.radians(step_deg)
+    fits: dict[str, JointFit] = {}
+    for i, joint in enumerate(paper.JOINTS):
+        plant = sim.Simulator(cfg, seed=0)
+        plant.reset(q0)
+        plant.set_joint_command(q0)
+        dt = plant.dt
+        fixed = duration is not None
+        n = int(round((duration if fixed else IDENTIFY_MIN_WINDOW) / dt))
+        chunk = max(1, int(round(IDENTIFY_CHUNK / dt)))
+        limit = int(round(IDENTIFY_MAX_WINDOW / dt))
+        band = IDENTIFY_SETTLE_BAND * abs(step)
+        y: list[float] = []
+        command = q0.copy()
+        while True:
+            for k in range(len(y), n):
+                y.append(plant.q[i] - q0[i])
+                if k * dt >= settle and command[i] == q0[i]:
+                    command[i] = q0[i] + step
+                    plant.set_joint_command(command)
+                plant.step()
+            t = np.arange(n) * dt
+            if fixed or _settled(t, np.asarray(y), settle, band):
+                break
+            if n >= limit:
+                warnings.warn(
+                    f"identify: {joint} has not settled within {IDENTIFY_MAX_WINDOW} s "
+                    f"(band {IDENTIFY_SETTLE_BAND:.1%} of the step); fitted on {n * dt:.2f} s",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+                break
+            n = min(n + chunk, limit)
+        u = np.where(t >= settle, step, 0.0)
+        # y[k] is the angle at t[k]; u[k] is held over [t[k], t[k+1]]: the ZOH model's alignment.
+        fits[joint] = fit_second_order(t, u, np.asarray(y))
+        if on_joint is not None:
+            on_joint(joint)
+    return fits

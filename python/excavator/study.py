@@ -5,9 +5,9 @@ Everything numerical runs in Rust (plant, controllers, Riccati solvers); this mo
 
 Pipeline (:func:`levelling_study`):
 
-1. :func:`identify` — step tests of each joint on the nonlinear plant (one joint's desired angle
-   stepped, the others held; noise and soil off, as for a model identification on the
-   simulator), fitted to ``1/(m s^2 + b s + c)``.
+1. :func:`excavator.identification.identify` — step tests of each joint on the nonlinear plant
+   (one joint's desired angle stepped, the others held; noise and soil off, as for a model
+   identification on the simulator), fitted to ``1/(m s^2 + b s + c)``.
 2. :func:`design` — the paper's LQG on that model (or on Table 1): K from the CARE with the
    weights Q, R of the configuration's ``[paper.design]``, L from the filter Riccati equation with
    its W, V. ``lqg`` is the continuous design, simulated with the controller running at the
@@ -16,26 +16,25 @@ Pipeline (:func:`levelling_study`):
 3. The levelling pass under the chosen controller with the configuration's soil and noise, a
    per-joint PID under ideal conditions (no noise, no soil) and the same PID under the same
    disturbances.
-4. Metrics (:mod:`excavator.metrics`) and figures (:mod:`excavator.plotting`).
+4. Metrics (:mod:`excavator.metrics`); :func:`excavator.outputs.write_outputs` writes them with
+   the figures and the time series.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from . import animation, paper, plotting, sim, trajectory
+from . import paper, sim, trajectory
 from .config import Config, load, presets
 from .design import Design, design
-from .identification import JointFit, fit_second_order
-from .metrics import fit_percent, levelling_error, settling_time
+from .identification import JointFit, ideal_conditions, identify
+from .metrics import fit_percent, levelling_error
 
 CONTROLLERS = ("lqg", "lqg-discrete", "pid")
 #: Controllers whose law is continuous: they run at the physics step ``continuous_dt`` and ignore
@@ -56,102 +55,6 @@ STUDY_STEPS = (
     "PID, ideal conditions",
     "PID, with disturbances",
 )
-
-
-def _quiet(cfg: Config) -> Config:
-    """The configuration without noise and without soil (ideal conditions)."""
-    return cfg.replace({"noise": {"enabled": False}, "soil": {"model": "none"}})
-
-
-#: Identification window when ``identify(duration=None)``: at least ``IDENTIFY_MIN_WINDOW`` s, then
-#: extended in ``IDENTIFY_CHUNK`` s pieces until the response has stayed within
-#: ``IDENTIFY_SETTLE_BAND`` of the step around its final value for as long as it took to get there,
-#: at most ``IDENTIFY_MAX_WINDOW`` s. The band is an identification tolerance, not a control
-#: spec's 2 %: the LQG's feedforward inverts the fitted static gain, so the window must hold the
-#: final value to about 0.1 %. On the valve plant a 2 % band stopped the boom at 0.9 s with a
-#: static gain of 0.962 (levelling errors 3.0 / 2.4 cm); 0.1 % takes 3.5 s and 0.981
-#: (docs/results.md).
-IDENTIFY_MIN_WINDOW = 0.3
-IDENTIFY_CHUNK = 0.1
-IDENTIFY_MAX_WINDOW = 5.0
-IDENTIFY_SETTLE_BAND = 0.001
-
-
-def _settled(t: np.ndarray, y: np.ndarray, t_step: float, band: float) -> bool:
-    """Within the band for at least as long as it took to get into it."""
-    return t[-1] - t_step >= 2.0 * settling_time(t, y, t_step, band)
-
-
-def identify(
-    config: Config | str = "paper",
-    *,
-    step_deg: float = 1.0,
-    duration: float | None = None,
-    settle: float = 0.01,
-    on_joint: Callable[[str], None] | None = None,
-) -> dict[str, JointFit]:
-    """Step-test identification of ``1/(m s^2 + b s + c)`` per joint on the nonlinear plant.
-
-    From the start pose of the levelling pass, at rest and held, the desired angle of one joint
-    steps by ``step_deg`` after ``settle`` s while the others are held; the actual angle is
-    sampled at the physics step for ``duration`` s. Noise and soil are switched off.
-
-    ``duration=None`` (default) lets each joint's response choose its window: at least 0.3 s,
-    then longer until the angle has stayed within 0.1 % of the step around its final value for
-    as long as it took to get there (at most 5 s; a joint that has not settled by then warns).
-    The idealised servo (Table 1's 94-100 rad/s joints settle in about 0.05 s) keeps 0.3 s; on
-    the valve hydraulics the boom takes 3.5 s, the stick 0.9 s and the bucket 1.6 s (slow modes
-    of the pressure feedback's high-pass and the leakage): in 0.3 s the boom is still rising and
-    the fit returned a static gain of 0.65 for it, with 3.5 s 0.981. ``JointFit.t`` holds the
-    window used.
-    """
-    if not (math.isfinite(step_deg) and step_deg != 0.0):
-        raise ValueError(f"step_deg must be a finite non-zero angle in degrees, got {step_deg!r}")
-    if not (math.isfinite(settle) and settle >= 0.0):
-        raise ValueError(f"settle must be a finite time >= 0 in s, got {settle!r}")
-    if duration is not None and not (math.isfinite(duration) and duration > settle):
-        raise ValueError(f"duration must be a finite time (s) above settle, got {duration!r}")
-    cfg = _quiet(load(config))
-    q0 = trajectory.levelling(cfg, dt=cfg["levelling"]["duration"] / 10).q[0]
-    step = np.radians(step_deg)
-    fits: dict[str, JointFit] = {}
-    for i, joint in enumerate(paper.JOINTS):
-        plant = sim.Simulator(cfg, seed=0)
-        plant.reset(q0)
-        plant.set_joint_command(q0)
-        dt = plant.dt
-        fixed = duration is not None
-        n = int(round((duration if fixed else IDENTIFY_MIN_WINDOW) / dt))
-        chunk = max(1, int(round(IDENTIFY_CHUNK / dt)))
-        limit = int(round(IDENTIFY_MAX_WINDOW / dt))
-        band = IDENTIFY_SETTLE_BAND * abs(step)
-        y: list[float] = []
-        command = q0.copy()
-        while True:
-            for k in range(len(y), n):
-                y.append(plant.q[i] - q0[i])
-                if k * dt >= settle and command[i] == q0[i]:
-                    command[i] = q0[i] + step
-                    plant.set_joint_command(command)
-                plant.step()
-            t = np.arange(n) * dt
-            if fixed or _settled(t, np.asarray(y), settle, band):
-                break
-            if n >= limit:
-                warnings.warn(
-                    f"identify: {joint} has not settled within {IDENTIFY_MAX_WINDOW} s "
-                    f"(band {IDENTIFY_SETTLE_BAND:.1%} of the step); fitted on {n * dt:.2f} s",
-                    RuntimeWarning,
-                    stacklevel=2,
-                )
-                break
-            n = min(n + chunk, limit)
-        u = np.where(t >= settle, step, 0.0)
-        # y[k] is the angle at t[k]; u[k] is held over [t[k], t[k+1]]: the ZOH model's alignment.
-        fits[joint] = fit_second_order(t, u, np.asarray(y))
-        if on_joint is not None:
-            on_joint(joint)
-    return fits
 
 
 def _joint_fits(run: sim.RunResult) -> dict[str, float]:
@@ -249,7 +152,7 @@ def levelling_study(
 
     period = 1.0 / rate
     sampled = at_controller_period(cfg, period)
-    quiet = _quiet(sampled)
+    quiet = ideal_conditions(sampled)
     reference = trajectory.levelling(cfg, dt=period)
     runs: dict[str, sim.RunResult] = {}
     if continuous:
@@ -319,109 +222,3 @@ def levelling_study(
     }
     metrics["wall_time_s"] = time.perf_counter() - started
     return StudyResult(metrics, fits, des, reference, runs, cfg)
-
-
-def _pose_segments(cfg: Config, q) -> dict:
-    p = trajectory.arm_pose(cfg, q)
-    (g, h) = p["cylinder_pins"][2]
-    return {
-        "links": [p["o"], p["a"], p["l"], p["tip"]],
-        "cylinders": list(p["cylinder_pins"]),
-        "linkage": [(p["j"], h), (h, p["k"])],
-    }
-
-
-def output_steps(gif: bool = False) -> tuple[str, ...]:
-    """The steps of :func:`write_outputs`, in order, as reported to its ``progress`` callback."""
-    return ("figures", "time series", *(("animation",) if gif else ()))
-
-
-def write_outputs(
-    result: StudyResult,
-    out: Path,
-    *,
-    gif: bool = False,
-    progress: Callable[[str], None] | None = None,
-) -> list[Path]:
-    """metrics.json, the four figures, the time series (NPZ) and, on request, an animation.
-
-    Returns the paths written. ``progress`` is called with each label of :func:`output_steps`.
-    """
-
-    def tick(label: str) -> None:
-        if progress is not None:
-            progress(label)
-
-    out.mkdir(parents=True, exist_ok=True)
-    cfg = result.config
-    written = [out / "metrics.json"]
-    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
-    subtitle = plotting.study_provenance(result.metrics)
-    written.append(
-        plotting.save(
-            plotting.identification_figure(
-                result.fits, subtitle=subtitle, note=plotting.identification_note(cfg)
-            ),
-            out / "fig2_identification.png",
-        )
-    )
-    lv = cfg["levelling"]
-    poses = [
-        _pose_segments(cfg, result.reference.q[0]),
-        _pose_segments(cfg, result.reference.q[-1]),
-    ]
-    written.append(
-        plotting.save(
-            plotting.path_figure(
-                result.reference.tip, poses, lv["ground_z"], lv["grade_z"], subtitle=subtitle
-            ),
-            out / "fig4_path.png",
-        )
-    )
-    main = result.runs["main"]
-    written.append(
-        plotting.save(
-            plotting.joints_figure(
-                main.t, main.q_desired, main.q, main.q_measured, subtitle=subtitle
-            ),
-            out / "fig5_joints.png",
-        )
-    )
-    bounds = result.metrics["paper"]["levelling_error_m"]
-    written.append(
-        plotting.save(
-            plotting.levelling_error_figure(
-                main.t,
-                main.tip,
-                main.tip_desired,
-                (bounds["x_max_abs"], bounds["z_max_abs"]),
-                subtitle=subtitle,
-            ),
-            out / "fig6_levelling_error.png",
-        )
-    )
-    tick("figures")
-    series = {}
-    for name, run in result.runs.items():
-        for key in run.__dataclass_fields__:
-            series[f"{name}/{key}"] = getattr(run, key)
-    np.savez_compressed(out / "timeseries.npz", **series)
-    written.append(out / "timeseries.npz")
-    tick("time series")
-    if gif:
-        frames = animation.frame_indices(main.t)
-        poses = [_pose_segments(cfg, main.q[k]) for k in frames]
-        written.append(
-            animation.save_animation(
-                poses,
-                result.reference.tip,
-                main.tip[frames],
-                main.t[frames],
-                lv["ground_z"],
-                lv["grade_z"],
-                out / "levelling.gif",
-                subtitle=subtitle,
-            )
-        )
-        tick("animation")
-    return written
