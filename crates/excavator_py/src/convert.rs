@@ -34,7 +34,7 @@ pub fn rows<'py, const N: usize>(py: Python<'py>, v: &[[f64; N]]) -> PyMatrix<'p
 }
 
 /// Owned rows as an (n, N) array without copying: the buffer moves into numpy. A batch's results
-/// are converted under the GIL, serially, so a copy per array was a serial share of the batch.
+/// are converted under the GIL, serially, so a copy per array would add a serial share to the batch.
 pub fn owned_rows<const N: usize>(py: Python<'_>, v: Vec<[f64; N]>) -> PyMatrix<'_> {
     let n = v.len();
     match Array2::from_shape_vec((n, N), v.into_flattened()) {

@@ -195,7 +195,8 @@ impl RapierArm {
     /// Switch each joint's rapier limit on only while the joint is past a stop. rapier's limit constraint pushes
     /// only when the coordinate is outside [min, max] at the start of the step (`unit_joint_limit_constraint`:
     /// impulse bounds [0, 0] inside the range), so this is the same physics, bit for bit; but an armed limit
-    /// costs a row in the solver (a mass-matrix solve and its passes) at every step: 4.0k of 40.6k instructions.
+    /// costs a row in the solver (a mass-matrix solve and its passes) at every step (docs/benchmarks.md has the
+    /// measured share).
     fn arm_limits_past_stops(&mut self) {
         let Ok(mb) = multibody_mut(&mut self.world.multibody_joints, self.handle) else {
             return;

@@ -62,7 +62,7 @@ pub fn pivot_log_det(n: usize, pivot: impl Fn(usize) -> f64, with_log: bool) -> 
     if !with_log {
         return Some(0.0);
     }
-    // The sum of the logarithms, as before: the sign iteration's scaling is sensitive to its
+    // The sum of the logarithms: the sign iteration's scaling is sensitive to its
     // last bits on ill-conditioned problems (CAREX 14 loses four digits with ln of the product).
     Some((0..n).map(|i| pivot(i).abs().ln()).sum())
 }
