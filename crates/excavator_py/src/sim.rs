@@ -5,8 +5,9 @@
 
 use excavator_sim as core;
 use excavator_sim::config::JointModel;
-use excavator_sim::controller::{ControllerSpec, LqgKind, Reference};
+use excavator_sim::controller::{ControllerSpec, LqgKind};
 use excavator_sim::runner::{RunOptions, RunResult};
+use excavator_sim::trajectory::Reference;
 use excavator_sim::{Config, Plant, SimError};
 use lqg_core::lqg::{ContinuousLqg, DiscreteLqg};
 use nalgebra::DMatrix;

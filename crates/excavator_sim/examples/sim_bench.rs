@@ -14,8 +14,9 @@
 use std::time::Instant;
 
 use excavator_sim::config::{ArmBackend, Config};
-use excavator_sim::controller::{ControllerSpec, Reference};
+use excavator_sim::controller::ControllerSpec;
 use excavator_sim::runner::{run, run_batch_with_threads, RunOptions, RunResult};
+use excavator_sim::trajectory::Reference;
 use excavator_sim::Plant;
 
 /// The physics steps at which one step is timed: the preset's old default and its default since the sampled servo.

@@ -17,10 +17,12 @@ pub mod noise;
 pub mod plant;
 pub mod runner;
 pub mod soil;
+pub mod trajectory;
 pub mod urdf;
 
 pub use config::Config;
-pub use controller::{Controller, ControllerSpec, Reference};
+pub use controller::{Controller, ControllerSpec};
 pub use error::{Result, SimError};
 pub use plant::{Plant, PlantState};
 pub use runner::{run, run_batch, RunOptions, RunResult};
+pub use trajectory::Reference;

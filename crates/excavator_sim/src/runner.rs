@@ -6,9 +6,10 @@
 use rayon::prelude::*;
 
 use crate::config::Config;
-use crate::controller::{Controller, ControllerSpec, Reference};
+use crate::controller::{Controller, ControllerSpec};
 use crate::error::{Result, SimError};
 use crate::plant::Plant;
+use crate::trajectory::Reference;
 
 /// Options of one run.
 #[derive(Debug, Clone, Default, PartialEq)]

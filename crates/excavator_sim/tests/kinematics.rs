@@ -175,7 +175,7 @@ fn unreachable_and_out_of_limits_are_errors() {
 
 #[test]
 fn levelling_reference_rates_match_finite_differences() {
-    use excavator_sim::controller::Reference;
+    use excavator_sim::trajectory::Reference;
     let cfg = Config::preset("paper").unwrap();
     let dt = 1e-3;
     let r = Reference::levelling(&cfg, dt).unwrap();

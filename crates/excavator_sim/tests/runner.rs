@@ -4,8 +4,9 @@
 #![allow(clippy::needless_range_loop)]
 
 use excavator_sim::config::{ArmBackend, Config};
-use excavator_sim::controller::{Controller, ControllerSpec, Pid, Reference};
+use excavator_sim::controller::{Controller, ControllerSpec, Pid};
 use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
+use excavator_sim::trajectory::Reference;
 use excavator_sim::SimError;
 
 fn short_paper() -> Config {
