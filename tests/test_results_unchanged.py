@@ -1,0 +1,75 @@
+"""The levelling study's time series of both presets, hashed: a refactoring must not change a bit.
+
+The expected digests are those of the code as it is; a change of the physics or of a preset that is
+meant to change the results updates them. Regenerate with
+
+    python -c "from tests.test_results_unchanged import *; print(regenerate())"
+
+(from the repository root, in the environment the tests run in). The digests hold on the machine and
+toolchain the project is built with: floating point is deterministic there (the same seed gives the
+same run whatever the thread count), but another libm may differ in the last bit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+from excavator import study
+
+# Every recorded signal, in a fixed order (a new signal does not change the digest of the others).
+FIELDS = (
+    "t",
+    "q",
+    "q_measured",
+    "q_desired",
+    "qd",
+    "u",
+    "tip",
+    "tip_desired",
+    "cylinder_command",
+    "cylinder_length",
+    "pressures",
+    "rod_force",
+    "soil_force",
+    "cut_depth",
+)
+
+# (preset, controller) -> {run: sha256 of its series}: the CLI's `excavator levelling` study.
+EXPECTED = {
+    ("paper", "lqg"): {
+        "main": "358e9fb6e3e1bbce816af58a4738e626f35fae106c8cc5bc230ac00af8bfb2a4",
+        "pid_ideal": "326134abf1c190a36f2b683a092faa72c178edb899a339632907dd3e2ff8fef9",
+        "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
+    },
+    ("realistic", "lqg-discrete"): {
+        "main": "7df3a00bdce8209c71b187ca6e5ed9f9f98ac21ebb545abf7aa9493b91f773e6",
+        "pid_ideal": "730d73c294ac0b712ab38093b225fade307cdca055cfefec9d4c9ae28d42ea94",
+        "pid": "7c98fde3ddc8ce2ab9de1e75b91440050d33e550d4fbcedb9414bcc39425586a",
+    },
+}
+
+
+def digest(run) -> str:
+    h = hashlib.sha256()
+    for name in FIELDS:
+        a = np.ascontiguousarray(getattr(run, name), dtype=np.float64)
+        h.update(name.encode())
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def digests(preset: str, controller: str) -> dict[str, str]:
+    result = study.levelling_study(preset, controller=controller)
+    return {name: digest(run) for name, run in result.runs.items()}
+
+
+def regenerate() -> dict:
+    return {key: digests(*key) for key in EXPECTED}
+
+
+@pytest.mark.parametrize(("preset", "controller"), list(EXPECTED), ids=[p for p, _ in EXPECTED])
+def test_levelling_series_are_bit_identical(preset, controller):
+    assert digests(preset, controller) == EXPECTED[(preset, controller)]
