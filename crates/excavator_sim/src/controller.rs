@@ -126,7 +126,9 @@ impl Reference {
                 (60.0 * s - 180.0 * s.powi(2) + 120.0 * s.powi(3)) / (lv.duration * lv.duration),
             );
             let x = lv.x_start + dx * p;
-            let qk = kin.inverse([x, lv.grade_z], phi)?;
+            let qk = kin
+                .inverse([x, lv.grade_z], phi)
+                .map_err(crate::config::Levelling::out_of_reach)?;
             // [J_tip; 1 1 1] qd = [xdot, 0, 0]; qdd from the same system with the velocity-product terms.
             let xd = dx * pd;
             let xdd = dx * pdd;

@@ -95,7 +95,8 @@ impl Plant {
         let lv = &cfg.levelling;
         let q0 = plant
             .kin
-            .inverse([lv.x_start, lv.grade_z], lv.phi_deg.to_radians())?;
+            .inverse([lv.x_start, lv.grade_z], lv.phi_deg.to_radians())
+            .map_err(crate::config::Levelling::out_of_reach)?;
         plant.reset(&q0, None)?;
         Ok(plant)
     }

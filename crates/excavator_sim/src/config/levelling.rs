@@ -1,0 +1,55 @@
+//! Owns `[levelling]`: the paper's levelling operation (the tooth tip along a horizontal line at `grade_z` from
+//! `x_start` to `x_end`, the bucket angle held), its schema, and the wording of the error when the configuration
+//! puts that path out of the arm's reach.
+
+use serde::{Deserialize, Serialize};
+
+use super::schema::{number, table, Bound, Key};
+use crate::error::SimError;
+
+/// m: positions of the path, the same extent as the machine's pins.
+const POSITION: Bound = Bound::Range(-20.0, 20.0);
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Levelling {
+    pub ground_z: f64,
+    pub grade_z: f64,
+    pub x_start: f64,
+    pub x_end: f64,
+    pub phi_deg: f64,
+    pub duration: f64,
+}
+
+pub const LEVELLING: Key = table(
+    "levelling",
+    "The paper's levelling operation: the tooth tip moves along the horizontal line z = grade_z from x_start \
+     to x_end with the bucket angle phi = theta1 + theta2 + theta3 held, on a quintic (minimum-jerk) time law \
+     from rest to rest.",
+    &[
+        number("ground_z", "m", POSITION, "ground height before the cut"),
+        number("grade_z", "m", POSITION, "height of the tooth path (the finished grade)"),
+        number("x_start", "m", POSITION, "tip position at the start of the pass"),
+        number("x_end", "m", POSITION, "tip position at the end of the pass"),
+        number("phi_deg", "deg", Bound::Range(-360.0, 360.0), "bucket angle held along the pass"),
+        number("duration", "s", Bound::Positive(1e-3, 1e4), "duration of the pass"),
+    ],
+);
+
+/// The keys that place the levelling path, and those that bound what the arm reaches.
+const PATH_KEYS: &str = "levelling.x_start, levelling.x_end, levelling.grade_z, levelling.phi_deg";
+const REACH_KEYS: &str =
+    "links.boom.length, links.stick.length, links.bucket.length, joint_limits_deg.theta1..theta3";
+
+impl Levelling {
+    /// A kinematics error met on the levelling path, naming the configuration keys involved; other errors pass.
+    pub fn out_of_reach(error: SimError) -> SimError {
+        match error {
+            SimError::Kinematics(message) => SimError::Kinematics(format!(
+                "the levelling path is out of reach: {message} (the path is set by {PATH_KEYS}; the reach by \
+                 {REACH_KEYS})"
+            )),
+            other => other,
+        }
+    }
+}

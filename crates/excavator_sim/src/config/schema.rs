@@ -1,0 +1,237 @@
+//! Owns the schema of the configuration: every key's documentation, unit and allowed values, declared by each
+//! section's file next to its fields, and the checks that read it. The same declaration serves the validation
+//! (`check`: the bounds; `check_shape`: a table is a table), the annotated listing and the reference in
+//! `docs/configuration.md` (`render.rs`), so that a bound or a unit is written once.
+
+use crate::error::{Result, SimError};
+
+/// One key of a table.
+#[derive(Debug, Clone, Copy)]
+pub struct Key {
+    pub name: &'static str,
+    pub doc: &'static str,
+    pub kind: Kind,
+}
+
+/// What a key holds.
+#[derive(Debug, Clone, Copy)]
+pub enum Kind {
+    /// A table with its own keys.
+    Table(&'static [Key]),
+    /// A number, or an array (of arrays) of numbers each of which is within `bound`.
+    Number { unit: &'static str, bound: Bound },
+    /// A string; `allowed` lists the accepted values (empty: any string).
+    Text(&'static [&'static str]),
+    /// `true` or `false`.
+    Flag,
+}
+
+/// The values a number may take. Every number must be finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Bound {
+    /// Any finite number (data carried for the reader, such as the paper's printed gains).
+    Finite,
+    /// In `[lo, hi]`.
+    Range(f64, f64),
+    /// Strictly positive and in `[lo, hi]` (`lo > 0`).
+    Positive(f64, f64),
+    /// A pair `[min, max]` with `min < max`, both in `[lo, hi]`.
+    Interval(f64, f64),
+}
+
+pub const fn table(name: &'static str, doc: &'static str, keys: &'static [Key]) -> Key {
+    Key {
+        name,
+        doc,
+        kind: Kind::Table(keys),
+    }
+}
+
+pub const fn number(
+    name: &'static str,
+    unit: &'static str,
+    bound: Bound,
+    doc: &'static str,
+) -> Key {
+    Key {
+        name,
+        doc,
+        kind: Kind::Number { unit, bound },
+    }
+}
+
+pub const fn text(name: &'static str, allowed: &'static [&'static str], doc: &'static str) -> Key {
+    Key {
+        name,
+        doc,
+        kind: Kind::Text(allowed),
+    }
+}
+
+pub const fn flag(name: &'static str, doc: &'static str) -> Key {
+    Key {
+        name,
+        doc,
+        kind: Kind::Flag,
+    }
+}
+
+/// `prefix.name`, or `name` at the top level.
+pub fn join(prefix: &str, name: &str) -> String {
+    if prefix.is_empty() {
+        name.to_string()
+    } else {
+        format!("{prefix}.{name}")
+    }
+}
+
+/// The TOML type of a value, for messages.
+pub fn type_name(v: &toml::Value) -> &'static str {
+    match v {
+        toml::Value::String(_) => "a string",
+        toml::Value::Integer(_) => "an integer",
+        toml::Value::Float(_) => "a float",
+        toml::Value::Boolean(_) => "a boolean",
+        toml::Value::Datetime(_) => "a date",
+        toml::Value::Array(_) => "an array",
+        toml::Value::Table(_) => "a table",
+    }
+}
+
+/// Every key the schema declares as a table is a table in `doc`. Serde would read an array in its place by
+/// position and drop extra elements, so this runs on the raw document before it is deserialised. Keys the
+/// schema does not know are left to serde, whose message lists the known ones.
+pub fn check_shape(prefix: &str, keys: &[Key], doc: &toml::Table) -> Result<()> {
+    for key in keys {
+        let (Kind::Table(sub), Some(value)) = (key.kind, doc.get(key.name)) else {
+            continue;
+        };
+        let name = join(prefix, key.name);
+        match value {
+            toml::Value::Table(t) => check_shape(&name, sub, t)?,
+            other => {
+                return Err(SimError::config(
+                    name,
+                    format!("must be a table, got {}", type_name(other)),
+                ))
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every value of a deserialised configuration (serialised back into `doc`) against its bound. A key of `doc`
+/// the schema does not declare is an error too: every field must carry its documentation and range.
+pub fn check(prefix: &str, keys: &[Key], doc: &toml::Table) -> Result<()> {
+    for (name, value) in doc {
+        let full = join(prefix, name);
+        let Some(key) = keys.iter().find(|k| k.name == name) else {
+            return Err(SimError::config(full, "has no entry in the schema"));
+        };
+        match (key.kind, value) {
+            (Kind::Table(sub), toml::Value::Table(t)) => check(&full, sub, t)?,
+            (Kind::Number { bound, .. }, v) => check_number(&full, v, bound)?,
+            (Kind::Text(allowed), toml::Value::String(s)) => {
+                if !allowed.is_empty() && !allowed.contains(&s.as_str()) {
+                    return Err(SimError::config(
+                        full,
+                        format!("unknown value `{s}`; allowed: {}", allowed.join(", ")),
+                    ));
+                }
+            }
+            (Kind::Flag, toml::Value::Boolean(_)) => {}
+            (_, v) => {
+                return Err(SimError::config(
+                    full,
+                    format!("the schema does not allow {}", type_name(v)),
+                ))
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_number(key: &str, v: &toml::Value, bound: Bound) -> Result<()> {
+    match (v, bound) {
+        (toml::Value::Array(items), Bound::Interval(lo, hi)) => {
+            let [a, b] = items.as_slice() else {
+                return Err(SimError::config(key, "must be [min, max]"));
+            };
+            let (a, b) = (
+                float(&format!("{key}[0]"), a)?,
+                float(&format!("{key}[1]"), b)?,
+            );
+            range(&format!("{key}[0]"), a, lo, hi)?;
+            range(&format!("{key}[1]"), b, lo, hi)?;
+            if a >= b {
+                return Err(SimError::config(
+                    key,
+                    format!("must be [min, max] with min < max, got [{a}, {b}]"),
+                ));
+            }
+            Ok(())
+        }
+        (toml::Value::Array(items), _) => {
+            for (i, item) in items.iter().enumerate() {
+                check_number(&format!("{key}[{i}]"), item, bound)?;
+            }
+            Ok(())
+        }
+        (v, bound) => bound.check(key, float(key, v)?),
+    }
+}
+
+fn float(key: &str, v: &toml::Value) -> Result<f64> {
+    match v {
+        toml::Value::Float(x) => Ok(*x),
+        toml::Value::Integer(i) => Ok(*i as f64),
+        other => Err(SimError::config(
+            key,
+            format!("must be a number, got {}", type_name(other)),
+        )),
+    }
+}
+
+impl Bound {
+    /// A scalar against this bound; the error names the key, the allowed range and the value.
+    pub fn check(self, key: &str, v: f64) -> Result<()> {
+        match self {
+            Bound::Finite if v.is_finite() => Ok(()),
+            Bound::Finite => Err(SimError::config(
+                key,
+                format!("must be a finite number, got {v}"),
+            )),
+            Bound::Range(lo, hi) | Bound::Interval(lo, hi) => range(key, v, lo, hi),
+            Bound::Positive(lo, hi) => {
+                if !v.is_finite() || v <= 0.0 || v < lo || v > hi {
+                    return Err(SimError::config(
+                        key,
+                        format!("must be a positive finite number in [{lo:e}, {hi:e}], got {v}"),
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+fn range(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if !v.is_finite() || v < lo || v > hi {
+        return Err(SimError::config(
+            key,
+            format!("must be a finite number in [{lo:e}, {hi:e}], got {v}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The keys of the table at `path` (dotted, no indices) in `keys`, if the schema declares one there.
+pub fn table_at(keys: &'static [Key], path: &[&str]) -> Option<&'static [Key]> {
+    let Some((first, rest)) = path.split_first() else {
+        return Some(keys);
+    };
+    match keys.iter().find(|k| k.name == *first)?.kind {
+        Kind::Table(sub) => table_at(sub, rest),
+        _ => None,
+    }
+}

@@ -1,0 +1,81 @@
+//! Owns `[simulation]`: the integration (physics step, gravity, which arm integrator, joint damping, the divergence
+//! threshold), its schema and the checks between its fields and the hydraulics'.
+
+use serde::{Deserialize, Serialize};
+
+use super::fixed;
+use super::schema::{number, table, text, Bound, Key};
+use crate::error::{Result, SimError};
+
+/// Which integrator steps the arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmBackend {
+    /// rapier2d-f64 reduced-coordinate multibody.
+    Rapier,
+    /// The closed-form 3-link planar dynamics of `dynamics.rs` (semi-implicit Euler).
+    Analytic,
+}
+
+impl ArmBackend {
+    /// Every backend by its TOML name.
+    pub const NAMES: [&'static str; 2] = ["rapier", "analytic"];
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Simulation {
+    pub dt: f64,
+    pub gravity: f64,
+    pub backend: ArmBackend,
+    #[serde(deserialize_with = "fixed")]
+    pub joint_damping: [f64; 3],
+    pub max_pressure: f64,
+}
+
+/// s: physics steps from 1 us to 10 ms; beyond 10 ms the servo's 100 rad/s and the valve's resonance are no
+/// longer resolved (docs/design.md, "Physics step").
+const DT: Bound = Bound::Positive(1e-6, 1e-2);
+
+pub const SIMULATION: Key = table(
+    "simulation",
+    "The integration.",
+    &[
+        number("dt", "s", DT, "physics step"),
+        number("gravity", "m/s^2", Bound::Range(0.0, 100.0), "magnitude of gravity, acting along -z"),
+        text(
+            "backend",
+            &ArmBackend::NAMES,
+            "rapier: the rapier multibody (reduced-coordinate revolute joints); analytic: the closed-form 3-link \
+             model of the same rigid-body equations, about 5x faster per step",
+        ),
+        number(
+            "joint_damping",
+            "N m s/rad",
+            Bound::Range(0.0, 1e7),
+            "viscous damping in each revolute joint (0 = frictionless)",
+        ),
+        number(
+            "max_pressure",
+            "Pa",
+            Bound::Positive(1e5, 1e10),
+            "a chamber pressure above this is reported as a divergence; at least hydraulics.relief_pressure",
+        ),
+    ],
+);
+
+impl Simulation {
+    /// The divergence threshold above the relief pressure, which a healthy run reaches.
+    pub(crate) fn validate(&self, relief_pressure: f64) -> Result<()> {
+        if self.max_pressure < relief_pressure {
+            return Err(SimError::config(
+                "simulation.max_pressure",
+                format!(
+                    "must be at least hydraulics.relief_pressure ({relief_pressure:e}), got {}",
+                    self.max_pressure
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
