@@ -65,7 +65,7 @@ class Simulator:
 
     def __init__(self, config: Config | str = "paper", *, seed: int = 0, passive: bool = False):
         self.config = load(config)
-        self._plant = _core.Simulator(self.config.toml, _seed(seed), bool(passive))
+        self._plant = _core.Simulator(self.config._rust, _seed(seed), bool(passive))
 
     @property
     def dt(self) -> float:
@@ -259,7 +259,7 @@ def run(
     """
     cfg = load(config)
     raw = _core.run_closed_loop(
-        cfg.toml,
+        cfg._rust,
         np.ascontiguousarray(reference.t, dtype=float),
         np.ascontiguousarray(reference.q, dtype=float),
         np.ascontiguousarray(reference.qd, dtype=float),

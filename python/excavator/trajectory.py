@@ -41,14 +41,14 @@ def levelling(config: Config | str = "paper", dt: float = 1e-3) -> Trajectory:
     cfg = load(config)
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt}")
-    t, q, qd, qdd = _core.levelling_reference(cfg.toml, float(dt))
-    tip, _ = _core.path_points(cfg.toml, q, lengths=False)
+    t, q, qd, qdd = _core.levelling_reference(cfg._rust, float(dt))
+    tip, _ = _core.path_points(cfg._rust, q, lengths=False)
     return Trajectory(t=t, q=q, qd=qd, qdd=qdd, tip=tip)
 
 
 def cylinder_lengths(config: Config | str, q: Array) -> Array:
     """Cylinder pin-to-pin lengths (N, 3) in m for joint angles (N, 3) in rad."""
-    _, lengths = _core.path_points(load(config).toml, np.ascontiguousarray(q, dtype=float))
+    _, lengths = _core.path_points(load(config)._rust, np.ascontiguousarray(q, dtype=float))
     return lengths
 
 
@@ -58,4 +58,4 @@ def arm_pose(config: Config | str, q) -> dict:
     ``cylinder_pins`` (three (base, rod) pairs; the bucket's is G-H), ``phi`` and
     ``cylinder_lengths``."""
     cfg = load(config)
-    return _core.arm_pose(cfg.toml, [float(v) for v in q])
+    return _core.arm_pose(cfg._rust, [float(v) for v in q])

@@ -2,6 +2,7 @@
 
 use pyo3::prelude::*;
 
+mod config;
 mod convert;
 mod errors;
 mod lqg;
@@ -9,6 +10,7 @@ mod sim;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    config::register(m)?;
     lqg::register(m)?;
     sim::register(m)?;
     Ok(())

@@ -1,13 +1,14 @@
-//! Bindings of `excavator_sim`: configuration text in and out, the `Simulator` (the plant stepped from Python) and
-//! the closed-loop runner (whole manoeuvres and seeded batches in Rust, with the GIL released). Conversion and
-//! error mapping only: configuration problems -> `excavator.errors.ConfigError`, divergence ->
-//! `excavator.errors.SimulationError`, malformed input -> `ValueError`.
+//! Bindings of `excavator_sim`: the `Simulator` (the plant stepped from Python) and the closed-loop runner (whole
+//! manoeuvres and seeded batches in Rust, with the GIL released), each built from a validated
+//! `excavator._core.Config` (`config.rs`). Conversion and error mapping only: configuration problems ->
+//! `excavator.errors.ConfigError`, divergence -> `excavator.errors.SimulationError`, malformed input ->
+//! `ValueError`.
 
 use excavator_sim as core;
 use excavator_sim::config::JointModel;
 use excavator_sim::controller::{ControllerSpec, LqgKind, Reference};
 use excavator_sim::runner::{RunOptions, RunResult};
-use excavator_sim::{Config, Plant, SimError};
+use excavator_sim::{Plant, SimError};
 use lqg_core::lqg::{ContinuousLqg, DiscreteLqg};
 use nalgebra::DMatrix;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
@@ -15,69 +16,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::config::PyConfig;
 use crate::convert::{matrix, owned_rows, rows, rows3, three};
 use crate::errors::{IntoPyResult, ToPyErr};
-
-/// The names of the shipped presets.
-#[pyfunction]
-fn preset_names() -> Vec<String> {
-    core::config::PRESET_NAMES
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
-}
-
-/// The validated configuration (canonical TOML text) of a preset name or a path to a TOML file.
-#[pyfunction]
-fn load_config(py: Python<'_>, name_or_path: &str) -> PyResult<String> {
-    Config::load(name_or_path)
-        .and_then(|c| c.to_toml_string())
-        .py_result(py)
-}
-
-/// Validate TOML text; returns it in canonical form.
-#[pyfunction]
-fn validate_config(py: Python<'_>, toml_text: &str) -> PyResult<String> {
-    Config::from_toml_str(toml_text)
-        .and_then(|c| c.to_toml_string())
-        .py_result(py)
-}
-
-/// The validated configuration of TOML text as JSON (for Python to read and edit as a dict).
-#[pyfunction]
-fn config_to_json(py: Python<'_>, toml_text: &str) -> PyResult<String> {
-    let cfg = Config::from_toml_str(toml_text).py_result(py)?;
-    serde_json::to_string(&cfg).map_err(|e| PyValueError::new_err(e.to_string()))
-}
-
-/// JSON text (a configuration edited as a dict) validated into canonical TOML text.
-#[pyfunction]
-fn config_from_json(py: Python<'_>, json_text: &str) -> PyResult<String> {
-    let mut deserializer = serde_json::Deserializer::from_str(json_text);
-    let cfg: Config = serde_path_to_error::deserialize(&mut deserializer)
-        .map_err(|e| SimError::Config {
-            key: e.path().to_string(),
-            message: e.inner().to_string(),
-        })
-        .py_result(py)?;
-    cfg.validate()
-        .and_then(|()| cfg.to_toml_string())
-        .py_result(py)
-}
-
-/// The shipped preset's TOML text as written (with its comments).
-#[pyfunction]
-fn preset_text(py: Python<'_>, name: &str) -> PyResult<String> {
-    match name {
-        "paper" => Ok(core::config::PRESET_PAPER.to_string()),
-        "realistic" => Ok(core::config::PRESET_REALISTIC.to_string()),
-        other => Err(SimError::Config {
-            key: "preset".into(),
-            message: format!("unknown preset `{other}`; allowed: paper, realistic"),
-        }
-        .to_py_err(py)),
-    }
-}
 
 /// The nonlinear backhoe, stepped from Python.
 #[pyclass(name = "Simulator", module = "excavator._core")]
@@ -88,10 +29,14 @@ pub struct Simulator {
 #[pymethods]
 impl Simulator {
     #[new]
-    #[pyo3(signature = (config_toml, seed=0, passive=false))]
-    fn new(py: Python<'_>, config_toml: &str, seed: u64, passive: bool) -> PyResult<Self> {
-        let cfg = Config::from_toml_str(config_toml).py_result(py)?;
-        let plant = Plant::new(&cfg, seed, passive).py_result(py)?;
+    #[pyo3(signature = (config, seed=0, passive=false))]
+    fn new(
+        py: Python<'_>,
+        config: &Bound<'_, PyConfig>,
+        seed: u64,
+        passive: bool,
+    ) -> PyResult<Self> {
+        let plant = Plant::new(&config.get().inner, seed, passive).py_result(py)?;
         Ok(Simulator { plant })
     }
 
@@ -345,11 +290,11 @@ fn result_dict(py: Python<'_>, seed: u64, r: RunResult) -> PyResult<Bound<'_, Py
 /// GIL released. Returns one dict of numpy arrays per seed; a diverged run raises SimulationError (naming its
 /// seed, time and state).
 #[pyfunction]
-#[pyo3(signature = (config_toml, t, q, qd, qdd, controller, seeds, q0=None, passive=false))]
+#[pyo3(signature = (config, t, q, qd, qdd, controller, seeds, q0=None, passive=false))]
 #[allow(clippy::too_many_arguments)]
 fn run_closed_loop<'py>(
     py: Python<'py>,
-    config_toml: &str,
+    config: &Bound<'py, PyConfig>,
     t: PyReadonlyArray1<'py, f64>,
     q: PyReadonlyArray2<'py, f64>,
     qd: PyReadonlyArray2<'py, f64>,
@@ -359,7 +304,7 @@ fn run_closed_loop<'py>(
     q0: Option<Vec<f64>>,
     passive: bool,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let cfg = Config::from_toml_str(config_toml).py_result(py)?;
+    let cfg = std::sync::Arc::clone(&config.get().inner);
     let reference = Reference::new(
         t.as_array().to_vec(),
         rows3(&q, "q")?,
@@ -395,9 +340,12 @@ fn run_closed_loop<'py>(
 /// (`o`, `a`, `l`, `tip`, `j`, `k`), `cylinder_pins` (3 x 2 pairs), `phi` (rad) and
 /// `cylinder_lengths` (m).
 #[pyfunction]
-fn arm_pose<'py>(py: Python<'py>, config_toml: &str, q: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = Config::from_toml_str(config_toml).py_result(py)?;
-    let kin = core::kinematics::Kinematics::from_config(&cfg).py_result(py)?;
+fn arm_pose<'py>(
+    py: Python<'py>,
+    config: &Bound<'py, PyConfig>,
+    q: Vec<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let kin = core::kinematics::Kinematics::from_config(&config.get().inner).py_result(py)?;
     let pose = kin.forward(&three(&q, "q")?).py_result(py)?;
     let point = |v: [f64; 2]| (v[0], v[1]);
     let d = PyDict::new(py);
@@ -421,16 +369,15 @@ fn arm_pose<'py>(py: Python<'py>, config_toml: &str, q: Vec<f64>) -> PyResult<Bo
 /// Along joint angles q (n, 3) in rad: tooth-tip positions (n, 2) and, if `lengths`, cylinder lengths (n, 3), m
 /// (None otherwise: a path may pass where the tip is defined but a cylinder length is not asked for).
 #[pyfunction]
-#[pyo3(signature = (config_toml, q, lengths=true))]
+#[pyo3(signature = (config, q, lengths=true))]
 #[allow(clippy::type_complexity)]
 fn path_points<'py>(
     py: Python<'py>,
-    config_toml: &str,
+    config: &Bound<'py, PyConfig>,
     q: PyReadonlyArray2<'py, f64>,
     lengths: bool,
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, Option<Bound<'py, PyArray2<f64>>>)> {
-    let cfg = Config::from_toml_str(config_toml).py_result(py)?;
-    let kin = core::kinematics::Kinematics::from_config(&cfg).py_result(py)?;
+    let kin = core::kinematics::Kinematics::from_config(&config.get().inner).py_result(py)?;
     let qs = rows3(&q, "q")?;
     let tips: Vec<[f64; 2]> = qs.iter().map(|qk| kin.tip(qk).0).collect();
     let lengths = if lengths {
@@ -451,7 +398,7 @@ fn path_points<'py>(
 #[allow(clippy::type_complexity)]
 fn levelling_reference<'py>(
     py: Python<'py>,
-    config_toml: &str,
+    config: &Bound<'py, PyConfig>,
     dt: f64,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
@@ -459,8 +406,7 @@ fn levelling_reference<'py>(
     Bound<'py, PyArray2<f64>>,
     Bound<'py, PyArray2<f64>>,
 )> {
-    let cfg = Config::from_toml_str(config_toml).py_result(py)?;
-    let r = Reference::levelling(&cfg, dt).py_result(py)?;
+    let r = Reference::levelling(&config.get().inner, dt).py_result(py)?;
     Ok((
         r.t.clone().into_pyarray(py),
         rows(py, &r.q),
@@ -471,12 +417,6 @@ fn levelling_reference<'py>(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Simulator>()?;
-    m.add_function(wrap_pyfunction!(preset_names, m)?)?;
-    m.add_function(wrap_pyfunction!(preset_text, m)?)?;
-    m.add_function(wrap_pyfunction!(load_config, m)?)?;
-    m.add_function(wrap_pyfunction!(validate_config, m)?)?;
-    m.add_function(wrap_pyfunction!(config_to_json, m)?)?;
-    m.add_function(wrap_pyfunction!(config_from_json, m)?)?;
     m.add_function(wrap_pyfunction!(run_closed_loop, m)?)?;
     m.add_function(wrap_pyfunction!(levelling_reference, m)?)?;
     m.add_function(wrap_pyfunction!(arm_pose, m)?)?;
