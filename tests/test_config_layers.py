@@ -199,3 +199,79 @@ def test_levelling_out_of_reach_names_the_keys():
         trajectory.levelling(far)
     with pytest.raises(ValueError, match=r"levelling\.x_start"):
         sim.Simulator(far)
+
+
+# --- the command line --------------------------------------------------------------------------
+
+
+def _subcommands(parser):
+    """Every (name, parser) of the command line, nested ones included."""
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield name, sub
+                yield from _subcommands(sub)
+
+
+def test_every_command_with_a_preset_takes_set():
+    from excavator import cli
+
+    commands = dict(_subcommands(cli.build_parser()))
+    with_preset = [n for n, p in commands.items() if "--preset" in p._option_string_actions]
+    assert {"levelling", "identify", "rod-loops", "tune-rod-loop", "show"} <= set(with_preset)
+    for name in with_preset:
+        assert "--set" in commands[name]._option_string_actions, name
+
+
+def test_config_show_prints_the_resolved_configuration_documented(capsys):
+    from excavator import cli
+
+    argv = ["config", "show", "--preset", "realistic", "--set", "links.boom.mass=600"]
+    assert cli.main([*argv, "--set", "soil.model=fee"]) == 0
+    text = capsys.readouterr().out
+    expected = config.load("realistic", sets=["links.boom.mass=600", "soil.model=fee"])
+    assert tomllib.loads(text) == expected.to_dict()
+    assert "# Pa; positive, in [1e5, 1e8]\nrelief_pressure = 20000000.0" in text
+
+
+def test_config_show_of_a_file_with_a_base(tmp_path, capsys):
+    from excavator import cli
+
+    path = tmp_path / "light.toml"
+    path.write_text('base = "paper"\n[links.stick]\nmass = 250\n', encoding="utf-8")
+    assert cli.main(["config", "show", "--config", str(path)]) == 0
+    shown = tomllib.loads(capsys.readouterr().out)
+    assert shown["links"]["stick"]["mass"] == 250.0
+    assert shown["links"]["boom"] == config.load("paper")["links"]["boom"]
+
+
+def test_config_presets_lists_them(capsys):
+    from excavator import cli
+
+    assert cli.main(["config", "presets"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == list(config.presets())
+    assert "valve" in lines[1]
+
+
+def test_a_bad_set_exits_2_with_one_line_naming_the_key(capsys):
+    from excavator import cli
+
+    assert cli.main(["config", "show", "--set", "links.boom.mass=-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "links.boom.mass" in err[0], err
+
+
+def test_set_reaches_the_commands_configuration():
+    from excavator import cli
+
+    args = cli.build_parser().parse_args(
+        ["identify", "--preset", "realistic", "--set", "noise.enabled=false"]
+    )
+    cfg = cli._config_of(args)
+    assert cfg["noise"]["enabled"] is False
+    assert cfg["hydraulics"]["model"] == "valve"
+    plain = cli.build_parser().parse_args(["identify", "--preset", "realistic"])
+    assert cli._config_of(plain) == "realistic"  # no assignment: the name, as the study reports it

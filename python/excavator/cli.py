@@ -9,6 +9,9 @@
   nonlinear plant (:func:`excavator.rod_loops.tune`); prints the gains as TOML.
 * ``excavator design`` — the paper's linear model, the gains K and L and the closed-loop poles,
   beside the numbers the paper prints.
+* ``excavator config show`` / ``excavator config presets`` — a resolved configuration with every
+  key documented, and the presets (:mod:`excavator.cli_config`). Every command that takes
+  ``--preset`` / ``--config`` also takes ``--set KEY=VALUE`` (repeatable).
 
 Bad arguments or a bad configuration give one line on stderr and exit status 2; a simulation
 that diverges gives one line and exit status 1.
@@ -25,7 +28,8 @@ import time
 import numpy as np
 
 from . import paper
-from .config import load
+from .cli_config import add_config_command, add_set_argument, with_sets
+from .config import Config, load
 from .design import design
 from .errors import ConfigError, ExcavatorError, SimulationError
 
@@ -106,17 +110,18 @@ def _add_config_arguments(parser: argparse.ArgumentParser, default: str = "paper
     )
     parser.set_defaults(default_preset=default)
     group.add_argument("--config", default=None, metavar="FILE", help="a configuration TOML file")
+    add_set_argument(parser)
 
 
-def _config_of(args: argparse.Namespace) -> str:
+def _config_of(args: argparse.Namespace) -> str | Config:
     from .config import presets
 
     if args.config is not None:
-        return args.config
+        return with_sets(args.config, args)
     name = args.preset or args.default_preset
     if name not in presets():
         raise ConfigError(f"unknown preset {name!r}; allowed: {', '.join(presets())}")
-    return name
+    return with_sets(name, args)
 
 
 def _cm(value: float) -> str:
@@ -325,6 +330,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tune.add_argument("--json", action="store_true", help="print JSON instead of a table")
     tune.set_defaults(run=_tune_rod_loop)
+
+    add_config_command(sub, _Parser, _add_config_arguments, _config_of)
     return parser
 
 
