@@ -8,6 +8,8 @@
 //! | `SimError::Config`, `Toml`, `Io` | `excavator.ConfigError` (a `ValueError`) |
 //! | `SimError::Diverged` | `excavator.SimulationError` (a `RuntimeError`) |
 //! | `SimError::Kinematics`, `Shape` | `ValueError` |
+//! | `SimError::Lqg(e)` | as `e` above (a Riccati failure inside a run is an `excavator.RiccatiError`) |
+//! | `SimError::ThreadPool` | `RuntimeError` |
 
 use excavator_sim::SimError;
 use lqg_core::LqgError;
@@ -58,6 +60,8 @@ impl ToPyErr for SimError {
                 package_exception(py, "SimulationError", self.to_string(), false)
             }
             SimError::Kinematics(_) | SimError::Shape(_) => PyValueError::new_err(self.to_string()),
+            SimError::Lqg(e) => e.to_py_err(py),
+            SimError::ThreadPool(_) => PyRuntimeError::new_err(self.to_string()),
         }
     }
 }

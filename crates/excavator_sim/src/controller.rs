@@ -352,13 +352,11 @@ impl Lqg {
         let r = DMatrix::from_diagonal(&DVector::from_column_slice(&d.R_diag));
         let w = DMatrix::from_diagonal(&DVector::from_column_slice(&d.W_diag));
         let v = DMatrix::from_diagonal(&DVector::from_column_slice(&d.V_diag));
-        let lqg_err = |e: lqg_core::LqgError| SimError::Shape(format!("LQG design failed: {e}"));
         if discrete {
-            let (ctl, _) =
-                DiscreteLqg::design(&a, &b, &c, &q, &r, &w, &v, period).map_err(lqg_err)?;
+            let (ctl, _) = DiscreteLqg::design(&a, &b, &c, &q, &r, &w, &v, period)?;
             Ok(Lqg::discrete(ctl))
         } else {
-            let ctl = ContinuousLqg::design(&a, &b, &c, &q, &r, &w, &v, period).map_err(lqg_err)?;
+            let ctl = ContinuousLqg::design(&a, &b, &c, &q, &r, &w, &v, period)?;
             Ok(Lqg::continuous(ctl))
         }
     }
@@ -399,7 +397,7 @@ impl Controller for Lqg {
             LqgKind::Continuous(c) => c.reset(&x0),
             LqgKind::Discrete(d) => d.reset(&x0),
         };
-        r.map_err(|e| SimError::Shape(format!("LQG reset failed: {e}")))
+        Ok(r?)
     }
     fn control(&mut self, t: f64, y: &[f64; 3], reference: &Reference) -> [f64; 3] {
         let yv = DVector::from_column_slice(y);

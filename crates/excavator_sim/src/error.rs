@@ -1,5 +1,5 @@
-//! Owns `SimError`, the one error type of the simulator: configuration, TOML parsing, kinematics, divergence and
-//! shape errors. Every fallible public function returns it, so nothing in the crate panics on bad input.
+//! Owns `SimError`, the one error type of the simulator: configuration, TOML parsing, kinematics, divergence,
+//! shape, LQG (the core's error inside) and thread-pool errors. Every fallible public function returns it, so nothing in the crate panics on bad input.
 
 use thiserror::Error;
 
@@ -29,6 +29,15 @@ pub enum SimError {
     /// Input arrays with inconsistent lengths or non-finite entries.
     #[error("shape error: {0}")]
     Shape(String),
+
+    /// The LQG controller's design or estimator failed in `lqg_core` (a Riccati equation without a stabilising
+    /// solution, a weight that is not definite), kept whole so that its kind reaches the caller.
+    #[error("LQG: {0}")]
+    Lqg(#[from] lqg_core::LqgError),
+
+    /// The worker threads of a batch could not be started.
+    #[error("cannot build a thread pool: {0}")]
+    ThreadPool(String),
 }
 
 impl SimError {

@@ -182,6 +182,6 @@ pub fn run_batch_with_threads(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| SimError::Shape(format!("cannot build a thread pool: {e}")))?;
+        .map_err(|e| SimError::ThreadPool(e.to_string()))?;
     Ok(pool.install(|| run_batch(cfg, reference, spec, seeds, opts)))
 }
