@@ -66,6 +66,7 @@ pub struct ServoParams {
     pub load_rejection: [f64; 3],
 }
 
+#[rustfmt::skip]
 const SERVO: &[Key] = &[
     number("omega_n", "rad/s", Bound::Positive(0.1, BANDWIDTH), "natural frequency per joint (boom, stick, bucket)"),
     number("zeta", "", Bound::Positive(1e-3, 10.0), "damping ratio per joint"),
@@ -113,6 +114,7 @@ pub struct ValveParams {
     pub area_matched_edges: bool,
 }
 
+#[rustfmt::skip]
 const VALVE: &[Key] = &[
     number("valve_flow_nominal", "m^3/s", FLOW, "flow through one metering edge at full spool stroke and valve_dp_nominal"),
     number("valve_dp_nominal", "Pa", Bound::Positive(1e4, 1e8), "pressure drop at which valve_flow_nominal is rated"),
@@ -172,6 +174,7 @@ const VALVE: &[Key] = &[
     ),
 ];
 
+#[rustfmt::skip]
 pub const HYDRAULICS: Key = table(
     "hydraulics",
     "The hydraulic supply and the actuator model that drives the joints.",

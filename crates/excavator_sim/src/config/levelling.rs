@@ -21,6 +21,7 @@ pub struct Levelling {
     pub duration: f64,
 }
 
+#[rustfmt::skip]
 pub const LEVELLING: Key = table(
     "levelling",
     "The paper's levelling operation: the tooth tip moves along the horizontal line z = grade_z from x_start \

@@ -39,6 +39,7 @@ pub struct Machine {
     pub boom_pin_height: f64,
 }
 
+#[rustfmt::skip]
 pub const MACHINE: Key = table(
     "machine",
     "The machine as a whole.",
@@ -50,12 +51,7 @@ pub const MACHINE: Key = table(
             Bound::Positive(SHORT, 5.0),
             "width of the bucket's cutting edge",
         ),
-        number(
-            "bucket_capacity",
-            "m^3",
-            Bound::Positive(1e-3, 10.0),
-            "heaped bucket capacity",
-        ),
+        number("bucket_capacity", "m^3", Bound::Positive(1e-3, 10.0), "heaped bucket capacity"),
         number(
             "boom_pin_height",
             "m",
@@ -84,6 +80,7 @@ pub struct Link {
     pub inertia_com: f64,
 }
 
+#[rustfmt::skip]
 const LINK: &[Key] = &[
     number(
         "length",
@@ -91,18 +88,8 @@ const LINK: &[Key] = &[
         Bound::Positive(SHORT, REACH),
         "proximal pin to distal pin (bucket: pin to tooth tip)",
     ),
-    number(
-        "mass",
-        "kg",
-        Bound::Positive(1e-3, MASS_MAX),
-        "mass of the link",
-    ),
-    number(
-        "com",
-        "m",
-        COORDINATE,
-        "centre of mass (x, z) in the link frame",
-    ),
+    number("mass", "kg", Bound::Positive(1e-3, MASS_MAX), "mass of the link"),
+    number("com", "m", COORDINATE, "centre of mass (x, z) in the link frame"),
     number(
         "inertia_com",
         "kg m^2",
@@ -111,6 +98,7 @@ const LINK: &[Key] = &[
     ),
 ];
 
+#[rustfmt::skip]
 pub const LINKS: Key = table(
     "links",
     "The three rigid links. Each link's frame has its origin at the proximal pin and x towards the distal pin.",
@@ -132,28 +120,14 @@ pub struct JointLimitsDeg {
     pub theta3: [f64; 2],
 }
 
+#[rustfmt::skip]
 pub const JOINT_LIMITS: Key = table(
     "joint_limits_deg",
     "Joint stops, [min, max] in degrees.",
     &[
-        number(
-            "theta1",
-            "deg",
-            JOINT_RANGE,
-            "boom angle, absolute, from +x",
-        ),
-        number(
-            "theta2",
-            "deg",
-            JOINT_RANGE,
-            "stick angle relative to the boom",
-        ),
-        number(
-            "theta3",
-            "deg",
-            JOINT_RANGE,
-            "bucket angle relative to the stick",
-        ),
+        number("theta1", "deg", JOINT_RANGE, "boom angle, absolute, from +x"),
+        number("theta2", "deg", JOINT_RANGE, "stick angle relative to the boom"),
+        number("theta3", "deg", JOINT_RANGE, "bucket angle relative to the stick"),
     ],
 );
 
@@ -179,26 +153,12 @@ pub struct Cylinder {
     pub length_range: [f64; 2],
 }
 
+#[rustfmt::skip]
 const CYLINDER: &[Key] = &[
-    number(
-        "base",
-        "m",
-        COORDINATE,
-        "base pin, in the parent's frame (boom cylinder: the world)",
-    ),
-    number(
-        "rod",
-        "m",
-        COORDINATE,
-        "rod pin, in the driven link's frame",
-    ),
+    number("base", "m", COORDINATE, "base pin, in the parent's frame (boom cylinder: the world)"),
+    number("rod", "m", COORDINATE, "rod pin, in the driven link's frame"),
     number("bore", "m", BORE, "piston diameter"),
-    number(
-        "rod_diameter",
-        "m",
-        ROD,
-        "rod diameter, smaller than the bore",
-    ),
+    number("rod_diameter", "m", ROD, "rod diameter, smaller than the bore"),
     number("length_range", "m", STROKE, "pin-to-pin length, [min, max]"),
 ];
 
@@ -220,42 +180,19 @@ pub struct BucketCylinder {
     pub length_range: [f64; 2],
 }
 
+#[rustfmt::skip]
 const BUCKET_CYLINDER: &[Key] = &[
-    number(
-        "base",
-        "m",
-        COORDINATE,
-        "cylinder base pin G, in the stick's frame",
-    ),
-    number(
-        "rocker_pivot",
-        "m",
-        COORDINATE,
-        "rocker pivot J, in the stick's frame",
-    ),
+    number("base", "m", COORDINATE, "cylinder base pin G, in the stick's frame"),
+    number("rocker_pivot", "m", COORDINATE, "rocker pivot J, in the stick's frame"),
     number("rocker_length", "m", FOUR_BAR, "rocker |J-H|"),
     number("link_length", "m", FOUR_BAR, "link |H-K|"),
-    number(
-        "bucket_pin",
-        "m",
-        COORDINATE,
-        "link pin K, in the bucket's frame",
-    ),
+    number("bucket_pin", "m", COORDINATE, "link pin K, in the bucket's frame"),
     number("bore", "m", BORE, "piston diameter"),
-    number(
-        "rod_diameter",
-        "m",
-        ROD,
-        "rod diameter, smaller than the bore",
-    ),
-    number(
-        "length_range",
-        "m",
-        STROKE,
-        "pin-to-pin length G-H, [min, max]",
-    ),
+    number("rod_diameter", "m", ROD, "rod diameter, smaller than the bore"),
+    number("length_range", "m", STROKE, "pin-to-pin length G-H, [min, max]"),
 ];
 
+#[rustfmt::skip]
 pub const CYLINDERS: Key = table(
     "cylinders",
     "The cylinders, force elements along the line between their pins.",

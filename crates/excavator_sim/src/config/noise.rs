@@ -16,6 +16,7 @@ pub struct Noise {
     pub measurement_variance: [f64; 3],
 }
 
+#[rustfmt::skip]
 pub const NOISE: Key = table(
     "noise",
     "Process disturbance and sensor noise, state order (q1, qd1, q2, qd2, q3, qd3).",

@@ -48,17 +48,14 @@ const COEFFICIENT: Bound = Bound::Positive(1e-12, 1e6);
 /// Diagonal weights and covariances: non-negative (the Riccati solvers check definiteness), up to 1e12.
 const WEIGHT: Bound = Bound::Range(0.0, 1e12);
 
+#[rustfmt::skip]
 const JOINT_MODEL: &[Key] = &[
     number("m", "", COEFFICIENT, "the s^2 coefficient"),
     number("b", "", COEFFICIENT, "the s coefficient"),
-    number(
-        "c",
-        "",
-        COEFFICIENT,
-        "the constant coefficient (the inverse DC gain)",
-    ),
+    number("c", "", COEFFICIENT, "the constant coefficient (the inverse DC gain)"),
 ];
 
+#[rustfmt::skip]
 pub const PAPER: Key = table(
     "paper",
     "The paper's identified model, design weights and printed gains (optional; the controller design and the \

@@ -1,7 +1,8 @@
 //! Owns the schema of the configuration: every key's documentation, unit and allowed values, declared by each
 //! section's file next to its fields, and the checks that read it. The same declaration serves the validation
 //! (`check`: the bounds; `check_shape`: a table is a table), the annotated listing and the reference in
-//! `docs/configuration.md` (`render.rs`), so that a bound or a unit is written once.
+//! `docs/configuration.md` (`render.rs`), so that a bound or a unit is written once. The sections write their
+//! tables one key per line (`#[rustfmt::skip]`), so that a table reads as one.
 
 use crate::error::{Result, SimError};
 
@@ -223,15 +224,4 @@ fn range(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
         ));
     }
     Ok(())
-}
-
-/// The keys of the table at `path` (dotted, no indices) in `keys`, if the schema declares one there.
-pub fn table_at(keys: &'static [Key], path: &[&str]) -> Option<&'static [Key]> {
-    let Some((first, rest)) = path.split_first() else {
-        return Some(keys);
-    };
-    match keys.iter().find(|k| k.name == *first)?.kind {
-        Kind::Table(sub) => table_at(sub, rest),
-        _ => None,
-    }
 }

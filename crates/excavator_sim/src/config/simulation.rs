@@ -37,6 +37,7 @@ pub struct Simulation {
 /// longer resolved (docs/design.md, "Physics step").
 const DT: Bound = Bound::Positive(1e-6, 1e-2);
 
+#[rustfmt::skip]
 pub const SIMULATION: Key = table(
     "simulation",
     "The integration.",

@@ -122,6 +122,7 @@ pub(crate) const FEE_GAMMA: Bound = Bound::Range(0.0, 1e5);
 pub(crate) const FEE_FRICTION: Bound = FRICTION_DEG;
 pub(crate) const FEE_STRESS: Bound = STRESS;
 
+#[rustfmt::skip]
 pub const SOIL: Key = table(
     "soil",
     "The soil-tool force at the tooth tip and the terrain it cuts.",
