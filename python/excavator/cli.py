@@ -10,6 +10,9 @@
   levelling pass, by rod-length steps on the nonlinear plant (:mod:`excavator.rod_loops`).
 * ``excavator tune-rod-loop`` — search one cylinder's valve gains for its rod-position loop on the
   nonlinear plant (:func:`excavator.rod_loops.tune`); prints the gains as TOML.
+* ``excavator config show`` / ``excavator config presets`` — a resolved configuration with every
+  key documented, and the presets (:mod:`excavator.cli_config`). Every command that takes
+  ``--preset`` / ``--config`` also takes ``--set KEY=VALUE`` (repeatable).
 
 Bad arguments or a bad configuration give one line on stderr and exit status 2; a simulation
 that diverges gives one line and exit status 1. Anything that takes more than a couple of seconds
@@ -29,8 +32,9 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from . import __version__, paper
+from .cli_config import add_config_command, add_set_argument, with_sets
 from .cli_design import run_design
-from .config import load
+from .config import Config, load
 from .errors import ConfigError, ExcavatorError, SimulationError
 
 #: Cylinder names in index order: each joint is driven by the cylinder of its name.
@@ -84,17 +88,18 @@ def _add_config_arguments(parser: argparse.ArgumentParser, default: str = "paper
     )
     parser.set_defaults(default_preset=default)
     group.add_argument("--config", default=None, metavar="FILE", help="a configuration TOML file")
+    add_set_argument(parser)
 
 
-def _config_of(args: argparse.Namespace) -> str:
+def _config_of(args: argparse.Namespace) -> str | Config:
     from .config import presets
 
     if args.config is not None:
-        return args.config
+        return with_sets(args.config, args)
     name = args.preset or args.default_preset
     if name not in presets():
         raise ConfigError(f"unknown preset {name!r}; allowed: {', '.join(presets())}")
-    return name
+    return with_sets(name, args)
 
 
 def _writable_directory(path: str, flag: str = "--out") -> Path:
@@ -389,6 +394,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tune.add_argument("--json", action="store_true", help="print JSON instead of a table")
     tune.set_defaults(run=_tune_rod_loop)
+
+    add_config_command(sub, _Parser, _add_config_arguments, _config_of)
     return parser
 
 
