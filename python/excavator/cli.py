@@ -2,7 +2,9 @@
 
 * ``excavator levelling`` — the paper's study (identification, LQG, levelling pass with soil and
   noise, PID baselines); prints a table, writes ``metrics.json``, the figures and the time series.
-* ``excavator identify`` — the identification alone.
+* ``excavator identify`` — the identification alone; with ``--data LOG``, from a machine's log
+  (:mod:`excavator.cli_logs`).
+* ``excavator excite`` — a plan of desired angles for an identification test on the machine.
 * ``excavator design`` — the linear joint models of a configuration, the continuous design (K, L
   and poles; beside the paper's print on the ``paper`` preset's Table 1) and the discrete design
   at ``--rate``.
@@ -30,6 +32,7 @@ from pathlib import Path
 
 from . import __version__, paper
 from .cli_design import run_design
+from .cli_logs import add_excite_parser, add_identify_arguments, run_identify_log
 from .config import load
 from .errors import ConfigError, ExcavatorError, SimulationError
 
@@ -202,6 +205,8 @@ def _identify(args: argparse.Namespace) -> int:
     from . import plotting
     from .identification import identify
 
+    if args.data is not None:
+        return run_identify_log(args)
     directory = _writable_directory(args.out) if args.out is not None else None
     cfg = load(_config_of(args))
     with _progress(3, enabled=not args.json) as advance:
@@ -364,8 +369,14 @@ def build_parser() -> argparse.ArgumentParser:
     ident = sub.add_parser("identify", help="identify the joint models on the nonlinear arm")
     _add_config_arguments(ident)
     ident.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    ident.add_argument("--out", default=None, help="also write identification.json and Fig. 2")
+    ident.add_argument(
+        "--out",
+        default=None,
+        help="also write identification.json and Fig. 2 (fig_identification_log.png with --data)",
+    )
+    add_identify_arguments(ident)
     ident.set_defaults(run=_identify)
+    add_excite_parser(sub, _add_config_arguments)
 
     loops = sub.add_parser(
         "rod-loops", help="measure the inner rod-position loops at three poses of the pass"
