@@ -266,6 +266,24 @@ def fit_second_order(
     )
 
 
+def fit_log(source, **options):
+    """Fit ``1/(m s^2 + b s + c)`` with dead time to each joint of a machine's log: see
+    :func:`excavator.logfit.fit_log` (same arguments).
+
+    Examples
+    --------
+    >>> t = np.arange(1000) * 0.01
+    >>> u = 0.3 + 0.02 * np.sign(np.sin(1.3 * t) + np.sin(5.1 * t))
+    >>> from excavator.logsim import simulate_at_stamps
+    >>> y = 0.3 + simulate_at_stamps(2e-3, 0.08, 1.0, t, u - 0.3, tau=0.02)
+    >>> round(fit_log({"t": t, "boom_cmd": u, "boom": y})["boom"].tau, 4)
+    0.02
+    """
+    from .logfit import fit_log as fit
+
+    return fit(source, **options)
+
+
 # --- the step-test experiment on the plant -----------------------------------------------------
 
 

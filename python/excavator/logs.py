@@ -95,7 +95,8 @@ def _read_csv(path: Path) -> tuple[list[str], list[list[str]], int]:
     if not lines:
         raise LogError(f"{path}: the log is empty")
     header_line, header = lines[0]
-    if all(_is_number(cell) for cell in header):
+    # A header names columns; a number among its cells means the file starts with data.
+    if any(_is_number(cell) for cell in header):
         raise LogError(
             f"{path}: no header: line {header_line} holds numbers; the first line must name the "
             "columns (t, boom_cmd, boom, ...)"

@@ -33,6 +33,7 @@ __all__ = [
     "discrete_lqg",
     "feedforward",
     "pid",
+    "replay",
     "run",
 ]
 
@@ -271,3 +272,19 @@ def run(
     )
     fields = RunResult.__dataclass_fields__
     return [RunResult(**{k: d[k] for k in fields}) for d in raw]
+
+
+def replay(config: Config | str, plan, **options):
+    """Run an excitation plan (:func:`excavator.excitation.plan`) open loop on the simulator and
+    return the machine's log of it: see :func:`excavator.excitation.replay` (same options).
+
+    Examples
+    --------
+    >>> from excavator import excitation
+    >>> p = excitation.plan("paper", "stick", "steps", 0.5, amplitude_deg=1.0, rate=200.0)
+    >>> replay("paper", p).joints
+    ('stick',)
+    """
+    from .excitation import replay as run_plan
+
+    return run_plan(config, plan, **options)
