@@ -5,6 +5,7 @@
 //! Conventions follow SciPy (`solve_continuous_are`, `solve_discrete_are`) for the Riccati
 //! equations and python-control / MATLAB for the gains (`K, S, E`).
 
+pub mod controller_file;
 pub mod discretize;
 pub mod error;
 pub mod gains;
