@@ -332,11 +332,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     design.add_argument(
         "--model",
-        choices=("table1", "identified"),
         default="table1",
-        help="joint models: [paper.table1] of the configuration (default) or identified",
+        metavar="table1|identified|FIT.json",
+        help="joint models: [paper.table1] of the configuration (default), identified on the "
+        "simulator, or a fit (excavator identify --json, with or without --data)",
     )
     design.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    design.add_argument(
+        "--out",
+        default=None,
+        metavar="controller.json",
+        help="also write the controller file (discrete design at --rate, models, delays, "
+        "operating point; docs/logs.md)",
+    )
     design.set_defaults(run=run_design)
 
     lev = sub.add_parser("levelling", help="run the paper's levelling study")

@@ -1,5 +1,8 @@
 """``excavator design``: a configuration's joint models and the LQG designs on them.
 
+``--model FIT.json`` designs from a fit (``excavator identify --json``, from the simulator or a
+log) and ``--out`` writes the controller file (:mod:`excavator.controller_file`).
+
 The continuous design (K from the CARE, L from the filter Riccati equation) and the discrete one
 at ``--rate`` (ZOH model, K from the DARE, the current-estimate Kalman gain M) with the weights of
 the configuration's ``[paper.design]``. On the ``paper`` preset's Table 1 the continuous gains are
@@ -71,13 +74,26 @@ def run_design(args: argparse.Namespace) -> int:
         raise ValueError(
             f"{name}: the configuration has no [paper] section (design weights and Table 1)"
         )
-    models = None
+    models, fit = None, None
     if args.model == "identified":
         from .identification import identify
 
         models = {j: (f.m, f.b, f.c) for j, f in identify(cfg).items()}
+    elif args.model != "table1":
+        from .controller_file import load_fit
+
+        fit = load_fit(args.model)
+        models = {j: (f["m"], f["b"], f["c"]) for j, f in fit.items()}
     d = design(cfg, models, rate=args.rate)
     weights = cfg["paper"]["design"]
+    if args.out is not None:
+        from pathlib import Path
+
+        from .controller_file import controller_dict
+
+        source = f"{cfg.source}, models {args.model}"
+        text = json.dumps(controller_dict(d, weights, fit, source), indent=2) + "\n"
+        Path(args.out).write_text(text)
     if args.json:
         print(json.dumps(design_dict(d, weights, cfg.source), indent=2))
         return 0

@@ -116,6 +116,12 @@ class _Problem:
     def __init__(self, t: Array, v: Array, y: Array):
         self.t, self.v, self.y = t, v, y
         self.wall = np.full(y.size, 1e3 * (1.0 + float(np.ptp(y))))
+        # Dynamics faster than the log's Nyquist frequency cannot be told apart from a dead time
+        # or a gain: the natural frequency and the damping term are bounded there (a pole at
+        # that bound is reported, and warned about, rather than one at 1e9 rad/s that no design
+        # can use).
+        nyquist = math.pi / float(np.median(np.diff(t)))
+        self.upper = np.log([nyquist**2, 2.0 * nyquist])
 
     def residual(self, log_a: Array, tau: float) -> Array:
         # Where the search wanders to parameters whose model cannot be evaluated (exp under- or
@@ -138,7 +144,12 @@ class _Problem:
     def fit(self, log_a: Array, tau: float, tol: float = 1e-10) -> tuple[Array, float]:
         """Best (log a0, log a1) at a fixed delay, from ``log_a``."""
         res = optimize.least_squares(
-            lambda p: self.residual(p, tau), log_a, method="lm", xtol=tol, ftol=tol
+            lambda p: self.residual(p, tau),
+            np.minimum(log_a, self.upper - 1e-9),
+            bounds=(-np.inf, self.upper),
+            method="trf",
+            xtol=tol,
+            ftol=tol,
         )
         return res.x, float(res.fun @ res.fun)
 
@@ -219,8 +230,8 @@ def fit_joint(
         lo, hi = max(0.0, tau0 - spacing), min(max_delay, tau0 + spacing)
         res = optimize.least_squares(
             lambda p: problem.residual(p[:2], p[2]),
-            np.concatenate([log_a, [tau0]]),
-            bounds=([-np.inf, -np.inf, lo], [np.inf, np.inf, hi + 1e-12]),
+            np.concatenate([np.minimum(log_a, problem.upper - 1e-9), [tau0]]),
+            bounds=([-np.inf, -np.inf, lo], [*problem.upper, hi + 1e-12]),
             method="trf",
             x_scale=np.array([1.0, 1.0, period]),
             xtol=1e-12,
@@ -258,6 +269,11 @@ def fit_joint(
                 f"{name}: the excitation is too weak to determine {key} (standard error "
                 f"{std_err[key] / value:.0%} of the value)"
             )
+    if np.any(np.log([a0, a1]) > problem.upper - 1e-3):
+        notes.append(
+            f"{name}: the joint is faster than the log resolves (a pole at the log's Nyquist "
+            "frequency bound); log at a higher rate to identify m"
+        )
     if delay == "auto" and not std_err["tau"] <= period:
         notes.append(f"{name}: the delay is poorly determined (standard error > one period)")
     for note in notes:
