@@ -252,7 +252,7 @@ def fit_joint(
             f"{gain:.3g}); check the sign and the pairing of the columns"
         )
     c = 1.0 / gain
-    m, b = c / a0, c * a1 / a0
+    m, b = float(c / a0), float(c * a1 / a0)
     std_err = _standard_errors(problem, (m, b, c, tau, offset, angle0, rate0), delay == "auto")
     x0 = (angle0, rate0)
     y_model = offset + simulate_at_stamps(m, b, c, t, v, x0, tau)

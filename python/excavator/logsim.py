@@ -75,7 +75,7 @@ def response_basis(
 
     Examples
     --------
-    >>> t = np.array([0.0, 0.5, 0.7, 1.9, 3.0, 6.0])
+    >>> t = np.array([0.0, 0.5, 0.7, 1.9, 3.0, 20.0])
     >>> forced, _, _ = response_basis(4.0, 4.0, t, np.ones(6))
     >>> round(float(forced[-1]), 6)   # unit static gain, settled
     1.0
