@@ -156,3 +156,22 @@ def test_bad_column_maps_and_options(tmp_path, capsys):
         assert extra[0] in err
     with pytest.raises(LogError, match="unknown name 'speed'"):
         parse_columns("speed=v")
+
+
+def test_excite_writes_a_plan_that_reads_back_as_commands(tmp_path, capsys):
+    out = tmp_path / "plan.csv"
+    code = cli.main(
+        ["excite", "--joint", "stick", "--kind", "steps", "--duration", "8", "--out", str(out)]
+    )
+    assert code == 0 and "Wrote" in capsys.readouterr().out
+    header = out.read_text().splitlines()[0]
+    assert header == "t,boom_cmd,stick_cmd,bucket_cmd"
+
+
+def test_excite_refuses_a_plan_outside_the_joint_limits(tmp_path, capsys):
+    code = cli.main(
+        ["excite", "--joint", "boom", "--kind", "prbs", "--duration", "5",
+         "--amplitude-deg", "80", "--out", str(tmp_path / "p.csv")]
+    )  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "outside the joint limits" in err
