@@ -170,8 +170,8 @@ def test_excite_writes_a_plan_that_reads_back_as_commands(tmp_path, capsys):
 
 def test_excite_refuses_a_plan_outside_the_joint_limits(tmp_path, capsys):
     code = cli.main(
-        ["excite", "--joint", "boom", "--kind", "prbs", "--duration", "5",
-         "--amplitude-deg", "80", "--out", str(tmp_path / "p.csv")]
+        ["excite", "--joint", "boom", "--kind", "steps", "--duration", "40",
+         "--amplitude-deg", "60", "--out", str(tmp_path / "p.csv")]
     )  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "outside the joint limits" in err
