@@ -144,7 +144,7 @@ def test_identification_rejects_bad_arguments():
 
 
 def test_identification_warns_when_a_joint_has_not_settled(monkeypatch):
-    monkeypatch.setattr(study, "IDENTIFY_MAX_WINDOW", 0.6)
+    monkeypatch.setattr(identification, "IDENTIFY_MAX_WINDOW", 0.6)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         fits = identification.identify("realistic")
