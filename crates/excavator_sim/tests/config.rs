@@ -123,3 +123,23 @@ fn other_ranges_are_checked() {
         }
     }
 }
+
+#[test]
+fn a_levelling_pass_that_cuts_nothing_is_refused() {
+    for grade in ["-1.10", "-0.90"] {
+        let t = paper_text().replacen("grade_z = -1.20", &format!("grade_z = {grade}"), 1);
+        match err_of(&t) {
+            SimError::Config { key, message } => {
+                assert_eq!(key, "levelling.grade_z");
+                assert!(message.contains("below levelling.ground_z"), "{message}");
+            }
+            other => panic!("expected a configuration error, got {other:?}"),
+        }
+    }
+    let t = paper_text().replacen("x_end = 2.2", "x_end = 4.0", 1);
+    assert!(t.contains("x_start = 4.0"));
+    match err_of(&t) {
+        SimError::Config { key, .. } => assert_eq!(key, "levelling.x_end"),
+        other => panic!("expected a configuration error, got {other:?}"),
+    }
+}

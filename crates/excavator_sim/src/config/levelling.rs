@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::schema::{number, table, Bound, Key};
-use crate::error::SimError;
+use crate::error::{Result, SimError};
 
 /// m: positions of the path, the same extent as the machine's pins.
 const POSITION: Bound = Bound::Range(-20.0, 20.0);
@@ -43,6 +43,30 @@ const REACH_KEYS: &str =
     "links.boom.length, links.stick.length, links.bucket.length, joint_limits_deg.theta1..theta3";
 
 impl Levelling {
+    /// A pass that cuts: the grade below the ground (a path at or above it would level nothing, and every error
+    /// of the study would be measured in air), and a pass that moves.
+    pub(crate) fn validate(&self) -> Result<()> {
+        if self.grade_z >= self.ground_z {
+            return Err(SimError::config(
+                "levelling.grade_z",
+                format!(
+                    "must be below levelling.ground_z ({} m) so that the pass cuts, got {} m",
+                    self.ground_z, self.grade_z
+                ),
+            ));
+        }
+        if self.x_start == self.x_end {
+            return Err(SimError::config(
+                "levelling.x_end",
+                format!(
+                    "must differ from levelling.x_start ({} m), got {} m",
+                    self.x_start, self.x_end
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// A kinematics error met on the levelling path, naming the configuration keys involved; other errors pass.
     pub fn out_of_reach(error: SimError) -> SimError {
         match error {

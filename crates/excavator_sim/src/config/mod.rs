@@ -157,6 +157,7 @@ impl Config {
         self.cylinders.validate()?;
         self.hydraulics.validate()?;
         self.soil.validate()?;
+        self.levelling.validate()?;
         self.simulation.validate(self.hydraulics.relief_pressure)
     }
 }
