@@ -363,10 +363,27 @@ def test_design_prints_the_continuous_and_discrete_designs_of_a_configuration(ca
     assert "Discrete design at 250 Hz" in text and "[386.30 7.06]" in text
 
 
-def test_tune_rod_loop_says_how_to_apply_its_gains(capsys):
+def test_tune_rod_loop_prints_an_overlay_that_loads_as_printed(capsys, tmp_path):
+    from excavator import config
+
     assert cli.main(["tune-rod-loop", "--cylinder", "stick", "--evaluations", "1"]) == 0
     text = capsys.readouterr().out
-    assert "--config" in text and "[hydraulics.valve]" in text
+    assert "--config" in text
+    overlay = text[text.index('base = "realistic"') :]
+    (tmp_path / "tuned.toml").write_text(overlay)
+    tuned = config.load(str(tmp_path / "tuned.toml"))
+    base = config.load("realistic")
+    valve, tuned_valve = base["hydraulics"]["valve"], tuned["hydraulics"]["valve"]
+    for key in ("kp", "velocity_feedback", "pressure_feedback"):
+        assert tuned_valve[key][0] == valve[key][0] and tuned_valve[key][2] == valve[key][2]
+        assert tuned_valve[key][1] == pytest.approx(valve[key][1], rel=0.6)
+    assert tuned["links"] == base["links"]
+
+
+def test_a_levelling_pass_above_the_ground_is_refused_naming_the_key(capsys):
+    assert cli.main(["levelling", "--set", "levelling.grade_z=-1.0", "--out", "/tmp/x"]) == 2
+    err = capsys.readouterr().err
+    assert "levelling.grade_z" in err and "below levelling.ground_z" in err
 
 
 def test_progress_is_silent_when_stderr_is_not_a_terminal(tmp_path):

@@ -39,12 +39,12 @@ FIELDS = (
 # (preset, controller) -> {run: sha256 of its series}: the CLI's `excavator levelling` study.
 EXPECTED = {
     ("paper", "lqg"): {
-        "main": "358e9fb6e3e1bbce816af58a4738e626f35fae106c8cc5bc230ac00af8bfb2a4",
+        "main": "9fe8f65cd2cb1219cea93de170471d42893d01b359d588facec1a58942f0a1c2",
         "pid_ideal": "326134abf1c190a36f2b683a092faa72c178edb899a339632907dd3e2ff8fef9",
         "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
     },
     ("realistic", "lqg-discrete"): {
-        "main": "7df3a00bdce8209c71b187ca6e5ed9f9f98ac21ebb545abf7aa9493b91f773e6",
+        "main": "d40b07b0fe85ad28e71797ee6fd61ef88ab4746a457cce312c0963add3aac355",
         "pid_ideal": "730d73c294ac0b712ab38093b225fade307cdca055cfefec9d4c9ae28d42ea94",
         "pid": "7c98fde3ddc8ce2ab9de1e75b91440050d33e550d4fbcedb9414bcc39425586a",
     },

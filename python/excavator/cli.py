@@ -311,10 +311,16 @@ def _tune_rod_loop(args: argparse.Namespace) -> int:
             f"omega_n {r.omega_n:.1f}, zeta {r.zeta:.2f}"
         )
     print(
-        "\nTo use these gains, add the lines below to your configuration file (they replace the "
-        "whole [hydraulics.valve] arrays shown;\nthe other cylinders' entries are the "
-        "configuration's own) and pass it with --config FILE:\n"
+        "\nTo use these gains, save the lines below as a file, e.g. tuned.toml (the arrays keep the "
+        "other cylinders'\nentries of the configuration), and pass it with --config tuned.toml; "
+        "or pass each array with --set hydraulics.valve.KEY=[...]:\n"
     )
+    base = (
+        str(Path(args.config).resolve())
+        if args.config is not None
+        else (args.preset or args.default_preset)
+    )
+    print(f'base = "{base}"\n')
     print("[hydraulics.valve]")
     for key, values in valve.items():
         print(f"{key} = [{', '.join(f'{v:.4g}' for v in values)}]")
