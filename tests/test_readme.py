@@ -36,6 +36,8 @@ def _commands() -> list[list[str]]:
             line = line.split("#", 1)[0].strip()
             for part in line.split("&&"):
                 words = shlex.split(part)
+                if ">" in words:  # a shell redirection ends the command's own arguments
+                    words = words[: words.index(">")]
                 if words and words[0] == "excavator":
                     commands.append(words[1:])
     return commands
