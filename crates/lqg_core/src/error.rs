@@ -48,6 +48,26 @@ pub enum NoSolution {
         "the computed solution is not stabilising (closed-loop eigenvalue {re:+.6e}{im:+.6e}i)"
     )]
     NotStabilizing { re: f64, im: f64 },
+    /// A method stopped at a step it could not take (a singular or non-finite matrix).
+    #[error("the {method} broke down: {reason}")]
+    Breakdown {
+        method: &'static str,
+        reason: &'static str,
+    },
+    /// A stabilising candidate that does not solve the equation to the accuracy its conditioning
+    /// allows.
+    #[error(
+        "the {method} gives a relative residual {residual:.3e}, above the bound {bound:.3e} its \
+         conditioning allows"
+    )]
+    ResidualTooLarge {
+        method: &'static str,
+        residual: f64,
+        bound: f64,
+    },
+    /// Both methods failed without a structural cause; why each did.
+    #[error("neither method found a verified solution ({first}; {second})")]
+    BothFailed { first: String, second: String },
 }
 
 /// Everything that can go wrong in `lqg_core`.
@@ -87,6 +107,12 @@ pub enum LqgError {
     Singular { name: &'static str },
     #[error("{name}: {message}")]
     InvalidArgument { name: &'static str, message: String },
+    /// An exponential (or another result) too large for floating point.
+    #[error("{what} overflows: {detail}")]
+    Overflow { what: &'static str, detail: String },
+    /// The caller's cancellation check asked to stop.
+    #[error("interrupted")]
+    Interrupted,
     #[error("no stabilising solution: {0}")]
     NoStabilizingSolution(#[from] NoSolution),
 }

@@ -10,6 +10,7 @@ pub mod error;
 pub mod gains;
 pub mod kalman;
 mod linalg;
+mod schur;
 pub mod lqg;
 pub mod riccati;
 mod validate;

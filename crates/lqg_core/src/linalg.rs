@@ -34,6 +34,19 @@ pub fn smallest_symmetric_eigenvalue(m: &DMatrix<f64>) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// M^-1 C for a symmetric M: by Cholesky when M is positive definite, else by LU; `None` when M
+/// is singular to working precision.
+pub fn solve_symmetric(m: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    if let Some(chol) = m.clone().cholesky() {
+        return Some(chol.solve(c));
+    }
+    let lu = m.clone().lu();
+    let packed = lu.lu_internal();
+    pivot_log_det(packed.nrows(), |i| packed[(i, i)], false)?;
+    let x = lu.solve(c)?;
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
 /// Inverse and log |det| of a square matrix, or `None` when it is singular to working precision;
 /// the logarithm is only computed when `with_log` (else 0 is returned in its place).
 pub fn inverse_and_log_det(m: &DMatrix<f64>, with_log: bool) -> Option<(DMatrix<f64>, f64)> {

@@ -149,6 +149,19 @@ pub fn positive_definite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Resu
     Ok(())
 }
 
+/// Symmetric and nonsingular to working precision (definite or not).
+pub fn nonsingular_symmetric(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
+    if positive_definite(name, m, n).is_ok() {
+        return Ok(());
+    }
+    symmetric(name, m, n)?;
+    let lu = m.clone().full_piv_lu();
+    let packed = lu.lu_internal();
+    crate::linalg::pivot_log_det(n, |i| packed[(i, i)], false)
+        .map(|_| ())
+        .ok_or(LqgError::Singular { name })
+}
+
 pub fn positive_semidefinite(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
     symmetric(name, m, n)?;
     // A diagonal matrix: Cholesky succeeds exactly when every entry is positive, and otherwise

@@ -11,7 +11,7 @@ use nalgebra::DMatrix;
 
 use super::{
     accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
-    newton, relative_residual, small, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
+    newton, relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
     SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{NoSolution, Result};
@@ -39,13 +39,52 @@ pub(crate) fn solve_validated(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
-    match blocks::decoupled(problem) {
+    let first = match blocks::decoupled(problem) {
         Some(blocks) => blocks::solve(Time::Continuous, problem, roles, options, &blocks, dense),
         None => match small::solve_whole(Time::Continuous, problem, options) {
             Some(solution) => Ok(solution),
             None => dense(problem, roles, options, true),
         },
-    }
+    };
+    verify::first_verified(
+        Time::Continuous,
+        problem,
+        roles,
+        ("matrix sign method", first),
+        ("Schur method", &|| schur_method(problem, roles, options)),
+    )
+}
+
+/// The second method (`schur.rs`) with the same refinement and checks as the first.
+fn schur_method(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
+    let std = Standard::new(problem, roles)?;
+    let scaled = Scaled::new(&std);
+    let mut z = schur::stable_solution(Time::Continuous, &scaled).map_err(|failure| {
+        let fallback = NoSolution::Breakdown {
+            method: "Schur method",
+            reason: failure.reason(),
+        };
+        diagnose(Time::Continuous, &std, roles, fallback)
+    })?;
+    let refinement_steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::REFINE);
+    let y = scaled.unscale(&z);
+    let k_standard = std.standard_gain(Time::Continuous, &y, roles)?;
+    let closed_loop_eigenvalues =
+        checked_closed_loop(Time::Continuous, &std, &k_standard, roles, false)?;
+    finish(
+        problem,
+        options,
+        &std,
+        y,
+        k_standard,
+        closed_loop_eigenvalues,
+        true,
+        (0, refinement_steps),
+    )
 }
 
 /// Why the stable invariant subspace of the Hamiltonian did not give a solution.
@@ -107,9 +146,9 @@ pub(super) fn dense(
                 method: "matrix sign iteration",
                 iterations,
             },
-            SubspaceFailure::NoGraph => NoSolution::NotStabilizing {
-                re: f64::NAN,
-                im: f64::NAN,
+            SubspaceFailure::NoGraph => NoSolution::Breakdown {
+                method: "matrix sign method",
+                reason: "the stable subspace is not the graph of a solution",
             },
         };
         diagnose(Time::Continuous, &std, roles, fallback)
@@ -143,9 +182,9 @@ fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<R
         ..scaled.clone()
     };
     let not_stabilizable = || {
-        let fallback = NoSolution::NotStabilizing {
-            re: f64::NAN,
-            im: f64::NAN,
+        let fallback = NoSolution::Breakdown {
+            method: "matrix sign method",
+            reason: "no stabilising start for Newton's method",
         };
         diagnose(Time::Continuous, &std, roles, fallback)
     };

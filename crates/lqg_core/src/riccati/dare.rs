@@ -11,7 +11,7 @@ use nalgebra::DMatrix;
 
 use super::{
     accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
-    newton, relative_residual, small, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
+    newton, relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
     SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
@@ -27,7 +27,7 @@ pub fn solve_dare(
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
     problem.validate_with(roles, true)?;
-    if validate::positive_definite(roles.r, problem.r, problem.r.nrows()).is_err() {
+    if validate::nonsingular_symmetric(roles.r, problem.r, problem.r.nrows()).is_err() {
         return solve_with_singular_r(problem, roles, options);
     }
     let first = solve_validated(problem, roles, options);
@@ -49,9 +49,15 @@ fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<R
     let start_q = DMatrix::identity(n, n) * weight;
     let (z, iterations, steps) =
         newton_from(&scaled, start_q, NewtonPolicy::CONVERGE).map_err(|e| {
-            let fallback = NoSolution::NotConverged {
-                method: "doubling iteration",
-                iterations: e.iterations,
+            let fallback = match e {
+                DoublingFailure::Singular => NoSolution::Breakdown {
+                    method: "doubling iteration",
+                    reason: "I + G H is singular",
+                },
+                DoublingFailure::NotConverged(iterations) => NoSolution::NotConverged {
+                    method: "doubling iteration",
+                    iterations,
+                },
             };
             diagnose(Time::Discrete, &std, roles, fallback)
         })?;
@@ -61,20 +67,56 @@ fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<R
     accept_maximal(Time::Discrete, solution, &std, roles)
 }
 
-/// `solve_dare` for a problem whose data already passed `Problem::validate` (R positive
-/// definite).
+/// `solve_dare` for a problem whose data already passed `Problem::validate` (R nonsingular).
 pub(crate) fn solve_validated(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
-    match blocks::decoupled(problem) {
+    let first = match blocks::decoupled(problem) {
         Some(blocks) => blocks::solve(Time::Discrete, problem, roles, options, &blocks, dense),
         None => match small::solve_whole(Time::Discrete, problem, options) {
             Some(solution) => Ok(solution),
             None => dense(problem, roles, options, true),
         },
-    }
+    };
+    verify::first_verified(
+        Time::Discrete,
+        problem,
+        roles,
+        ("doubling method", first),
+        ("Schur method", &|| schur_method(problem, roles, options)),
+    )
+}
+
+/// The second method (`schur.rs`) with the same refinement and checks as the first.
+fn schur_method(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
+    let std = Standard::new(problem, roles)?;
+    let scaled = Scaled::new(&std);
+    let mut z = schur::stable_solution(Time::Discrete, &scaled).map_err(|failure| {
+        let fallback = NoSolution::Breakdown {
+            method: "Schur method",
+            reason: failure.reason(),
+        };
+        diagnose(Time::Discrete, &std, roles, fallback)
+    })?;
+    let refinement_steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
+    finish(
+        problem,
+        roles,
+        options,
+        &std,
+        &scaled,
+        &z,
+        0,
+        refinement_steps,
+        true,
+        false,
+    )
 }
 
 /// R singular (but R + B'XB not): X = Y + g I turns the equation into one for Y with
@@ -110,7 +152,7 @@ fn solve_with_singular_r(
     };
     let mut r = problem.r + btb * g;
     linalg::symmetrize(&mut r);
-    if validate::positive_definite(roles.r, &r, r.nrows()).is_err() {
+    if validate::nonsingular_symmetric(roles.r, &r, r.nrows()).is_err() {
         return Err(LqgError::InvalidArgument {
             name: roles.r,
             message:
@@ -155,7 +197,18 @@ pub(super) fn dense(
             },
         )
     };
-    let (mut z, iterations) = doubling(&scaled).map_err(|e| not_converged(e.iterations))?;
+    let (mut z, iterations) = doubling(&scaled).map_err(|e| match e {
+        DoublingFailure::Singular => diagnose(
+            Time::Discrete,
+            &std,
+            roles,
+            NoSolution::Breakdown {
+                method: "doubling iteration",
+                reason: "I + G H is singular",
+            },
+        ),
+        DoublingFailure::NotConverged(iterations) => not_converged(iterations),
+    })?;
     let refinement_steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
     let finish_at = |z: &DMatrix<f64>, iterations, steps| {
         finish(
@@ -174,7 +227,9 @@ pub(super) fn dense(
     let first = finish_at(&z, iterations, refinement_steps);
     // Only a solution that came out non-stabilising for no structural reason is retried.
     let Err(LqgError::NoStabilizingSolution(
-        NoSolution::NotStabilizing { .. } | NoSolution::NotConverged { .. },
+        NoSolution::NotStabilizing { .. }
+        | NoSolution::NotConverged { .. }
+        | NoSolution::Breakdown { .. },
     )) = &first
     else {
         return first;
@@ -208,7 +263,7 @@ fn newton_from(
     scaled: &Scaled,
     start_q: DMatrix<f64>,
     policy: NewtonPolicy,
-) -> std::result::Result<(DMatrix<f64>, usize, usize), linalg::NotConverged> {
+) -> std::result::Result<(DMatrix<f64>, usize, usize), DoublingFailure> {
     let start = Scaled {
         q: start_q,
         ..scaled.clone()
@@ -259,9 +314,16 @@ fn finish(
     })
 }
 
+/// Why the doubling stopped without a solution.
+enum DoublingFailure {
+    /// I + G H is singular (it can be for an indefinite Q).
+    Singular,
+    NotConverged(usize),
+}
+
 /// SDA-1: A <- A (I + G H)^-1 A, G <- G + A (I + G H)^-1 G A', H <- H + A' H (I + G H)^-1 A,
 /// with H -> the stabilising solution of Z = A' Z (I + G Z)^-1 A + Q.
-fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), linalg::NotConverged> {
+fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), DoublingFailure> {
     let n = s.a.nrows();
     let identity = DMatrix::<f64>::identity(n, n);
     let (mut a, mut g, mut h) = (s.a.clone(), s.g.clone(), s.q.clone());
@@ -269,9 +331,7 @@ fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), linalg::No
         let w = &identity + &g * &h;
         let lu = w.lu();
         let (Some(wa), Some(wg)) = (lu.solve(&a), lu.solve(&g)) else {
-            return Err(linalg::NotConverged {
-                iterations: iteration,
-            });
+            return Err(DoublingFailure::Singular);
         };
         let mut h_next = &h + a.transpose() * &h * &wa;
         let mut g_next = &g + &a * wg * a.transpose();
@@ -289,9 +349,7 @@ fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), linalg::No
             return Ok((h, iteration));
         }
     }
-    Err(linalg::NotConverged {
-        iterations: MAX_DOUBLING_STEPS,
-    })
+    Err(DoublingFailure::NotConverged(MAX_DOUBLING_STEPS))
 }
 
 /// The residual of the scaled equation and the gain at Z.
@@ -303,7 +361,7 @@ fn residual(
     let bz = s.b.transpose() * z;
     let mut middle = r + &bz * &s.b;
     linalg::symmetrize(&mut middle);
-    let k = middle.cholesky()?.solve(&(&bz * &s.a));
+    let k = linalg::solve_symmetric(&middle, &(&bz * &s.a))?;
     let aza = s.a.transpose() * z * &s.a;
     let mut res = aza - z - (bz * &s.a).transpose() * &k + &s.q;
     linalg::symmetrize(&mut res);

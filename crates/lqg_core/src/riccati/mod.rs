@@ -13,7 +13,9 @@
 mod blocks;
 mod care;
 mod dare;
+mod schur;
 mod small;
+mod verify;
 
 pub use care::solve_care;
 pub(crate) use care::solve_validated as solve_care_validated;
@@ -184,22 +186,25 @@ pub struct Problem<'a> {
 }
 
 impl Problem<'_> {
-    /// Shapes, finiteness, symmetry of Q, definiteness of R; Q need not be semidefinite here
-    /// (SciPy's `solve_*_are` accept any symmetric Q; `lqr` checks it separately).
+    /// Shapes, finiteness, symmetry of Q and R, R nonsingular; neither Q nor R need be definite
+    /// here (SciPy's `solve_*_are` and MATLAB's `icare` / `idare` accept any symmetric Q and
+    /// any symmetric nonsingular R; `lqr` and the estimators check definiteness separately).
     pub fn validate(&self, roles: &Roles) -> Result<(usize, usize)> {
         self.validate_with(roles, false)
     }
 
-    /// As `validate`, optionally accepting a singular positive semidefinite R (the DARE only
-    /// needs R + B'XB to be nonsingular).
+    /// As `validate`, also accepting a singular positive semidefinite R (the DARE only needs
+    /// R + B'XB to be nonsingular).
     pub fn validate_with(&self, roles: &Roles, semidefinite_r: bool) -> Result<(usize, usize)> {
         let n = validate::square(roles.a, self.a)?;
         let m = validate::with_rows(roles.b, self.b, n)?;
         validate::symmetric(roles.q, self.q, n)?;
-        if semidefinite_r {
-            validate::positive_semidefinite(roles.r, self.r, m)?;
-        } else {
-            validate::positive_definite(roles.r, self.r, m)?;
+        let nonsingular = validate::nonsingular_symmetric(roles.r, self.r, m);
+        match nonsingular {
+            Err(LqgError::Singular { .. }) if semidefinite_r => {
+                validate::positive_semidefinite(roles.r, self.r, m)?;
+            }
+            other => other?,
         }
         if let Some(s) = self.s {
             validate::shape(roles.s, s, n, m)?;
@@ -275,11 +280,15 @@ impl Standard {
             Some(ei) => (ei * p.a, ei * p.b),
             None => (p.a.clone(), p.b.clone()),
         };
-        let r_inverse =
-            p.r.clone()
-                .cholesky()
-                .ok_or(LqgError::NotPositiveDefinite { name: roles.r })?
-                .inverse();
+        // R may be indefinite (but nonsingular) in the Riccati equations themselves.
+        let r_inverse = match p.r.clone().cholesky() {
+            Some(chol) => chol.inverse(),
+            None => {
+                linalg::inverse_and_log_det(p.r, false)
+                    .ok_or(LqgError::Singular { name: roles.r })?
+                    .0
+            }
+        };
         let mut q = p.q.clone();
         let cross_gain = p.s.map(|s| {
             let k = &r_inverse * s.transpose();
@@ -318,14 +327,14 @@ impl Standard {
             Time::Discrete => {
                 let mut denominator = &self.r + &by * &self.b;
                 linalg::symmetrize(&mut denominator);
-                let Some(chol) = denominator.cholesky() else {
-                    let fallback = NoSolution::NotStabilizing {
-                        re: f64::NAN,
-                        im: f64::NAN,
+                let Some(k) = linalg::solve_symmetric(&denominator, &(by * &self.a)) else {
+                    let fallback = NoSolution::Breakdown {
+                        method: "gain computation",
+                        reason: "R + B'XB is singular",
                     };
                     return Err(diagnose(time, self, roles, fallback));
                 };
-                chol.solve(&(by * &self.a))
+                k
             }
         };
         Ok(k)
@@ -496,8 +505,8 @@ pub(crate) fn relative_residual(time: Time, p: &Problem, x: &DMatrix<f64>) -> f6
         Some(s) => coupling + s,
         None => coupling,
     };
-    let t3 = match middle.clone().cholesky() {
-        Some(chol) => &coupling * chol.solve(&coupling.transpose()),
+    let t3 = match linalg::solve_symmetric(&middle, &coupling.transpose()) {
+        Some(solved) => &coupling * solved,
         None => return f64::INFINITY,
     };
     let residual = match time {
@@ -617,14 +626,16 @@ pub(crate) fn checked_closed_loop(
         (Time::Continuous, true) => l.re > margin * (1.0 + l.norm()),
         (Time::Discrete, true) => l.norm() > 1.0 + margin,
     });
-    if eigenvalues.is_empty() || unstable.is_some() {
-        let (re, im) = unstable.map_or((f64::NAN, f64::NAN), |l| (l.re, l.im));
-        return Err(diagnose(
-            time,
-            std,
-            roles,
-            NoSolution::NotStabilizing { re, im },
-        ));
+    if eigenvalues.is_empty() {
+        let fallback = NoSolution::Breakdown {
+            method: "closed-loop check",
+            reason: "the closed-loop eigenvalues did not converge",
+        };
+        return Err(diagnose(time, std, roles, fallback));
+    }
+    if let Some(l) = unstable {
+        let fallback = NoSolution::NotStabilizing { re: l.re, im: l.im };
+        return Err(diagnose(time, std, roles, fallback));
     }
     Ok(eigenvalues)
 }
@@ -665,6 +676,9 @@ pub(crate) fn marginal_case(result: &Result<RiccatiSolution>) -> bool {
                 | NoSolution::NotDetectable { .. }
                 | NoSolution::NotStabilizing { .. }
                 | NoSolution::NotConverged { .. }
+                | NoSolution::Breakdown { .. }
+                | NoSolution::ResidualTooLarge { .. }
+                | NoSolution::BothFailed { .. }
         ))
     )
 }

@@ -1,0 +1,130 @@
+//! What every returned solution must pass, and the choice between the two methods.
+//!
+//! A candidate is accepted when its closed loop is strictly stable (checked where it is built)
+//! and its relative residual (`relative_residual`) is at most a small multiple of the rounding
+//! level scaled by the solution's condition number: a residual the problem's conditioning cannot
+//! explain means the candidate is not a solution, whatever produced it. The tolerances of the
+//! check live here and nowhere else.
+
+use nalgebra::DMatrix;
+
+use super::{condition_estimate, relative_residual, Problem, RiccatiSolution, Roles, Standard, Time};
+use crate::error::{LqgError, NoSolution, Result};
+
+/// Relative residuals up to `CHEAP_FACTOR * n * eps` are accepted without a condition estimate.
+const CHEAP_FACTOR: f64 = 64.0;
+/// Above that, up to `CONDITION_FACTOR * n * eps * kappa` (kappa: Byers' estimate of X's
+/// relative condition number)...
+const CONDITION_FACTOR: f64 = 64.0;
+/// ...and never above sqrt(eps): a solution with fewer than half the digits right is refused.
+fn residual_ceiling() -> f64 {
+    f64::EPSILON.sqrt()
+}
+
+fn cheap_bound(n: usize) -> f64 {
+    CHEAP_FACTOR * n as f64 * f64::EPSILON
+}
+
+/// The residual bound for a solution of condition `kappa`.
+pub(crate) fn residual_bound(n: usize, kappa: f64) -> f64 {
+    let kappa = if kappa.is_nan() { f64::INFINITY } else { kappa };
+    (CONDITION_FACTOR * n as f64 * f64::EPSILON * kappa.max(1.0))
+        .max(cheap_bound(n))
+        .min(residual_ceiling())
+}
+
+/// The relative condition estimate of a candidate of the original problem.
+fn kappa(time: Time, p: &Problem, roles: &Roles, s: &RiccatiSolution) -> f64 {
+    if let Some(kappa) = s.info.condition_estimate {
+        return kappa;
+    }
+    let Ok(std) = Standard::new(p, roles) else {
+        return f64::INFINITY;
+    };
+    let k_standard: DMatrix<f64> = match &std.cross_gain {
+        Some(cross) => &s.gain - cross,
+        None => s.gain.clone(),
+    };
+    condition_estimate(time, &std, &k_standard, &s.x, p)
+}
+
+/// The candidate if it passes the checks, else why not.
+pub(crate) fn verify(
+    time: Time,
+    p: &Problem,
+    roles: &Roles,
+    method: &'static str,
+    candidate: Result<RiccatiSolution>,
+) -> Result<RiccatiSolution> {
+    let mut s = candidate?;
+    let finite = s.x.iter().chain(s.gain.iter()).all(|v| v.is_finite());
+    if !finite {
+        return Err(NoSolution::Breakdown {
+            method,
+            reason: "the solution is not finite",
+        }
+        .into());
+    }
+    if s.info.relative_residual.is_nan() {
+        s.info.relative_residual = relative_residual(time, p, &s.x);
+    }
+    let residual = s.info.relative_residual;
+    let n = p.a.nrows();
+    if residual <= cheap_bound(n) {
+        return Ok(s);
+    }
+    let bound = residual_bound(n, kappa(time, p, roles, &s));
+    if residual <= bound {
+        Ok(s)
+    } else {
+        Err(NoSolution::ResidualTooLarge {
+            method,
+            residual,
+            bound,
+        }
+        .into())
+    }
+}
+
+/// A failure that proves there is no stabilising solution (rather than a method's failure).
+fn structural(e: &NoSolution) -> bool {
+    matches!(
+        e,
+        NoSolution::NotStabilizable { .. }
+            | NoSolution::NotDetectable { .. }
+            | NoSolution::ImaginaryAxis { .. }
+            | NoSolution::UnitCircle { .. }
+    )
+}
+
+/// The first method's verified result, else the second's, else the error that says most: a
+/// structural cause if either found one, otherwise both methods' failures.
+pub(crate) fn first_verified(
+    time: Time,
+    p: &Problem,
+    roles: &Roles,
+    first: (&'static str, Result<RiccatiSolution>),
+    second: (&'static str, &dyn Fn() -> Result<RiccatiSolution>),
+) -> Result<RiccatiSolution> {
+    let first_error = match verify(time, p, roles, first.0, first.1) {
+        Ok(s) => return Ok(s),
+        Err(LqgError::NoStabilizingSolution(e)) => e,
+        Err(other) => return Err(other),
+    };
+    let second_error = match verify(time, p, roles, second.0, second.1()) {
+        Ok(s) => return Ok(s),
+        Err(LqgError::NoStabilizingSolution(e)) => e,
+        Err(other) => return Err(other),
+    };
+    if structural(&first_error) {
+        return Err(first_error.into());
+    }
+    if structural(&second_error) {
+        return Err(second_error.into());
+    }
+    Err(NoSolution::BothFailed {
+        first: format!("{}: {first_error}", first.0),
+        second: format!("{}: {second_error}", second.0),
+    }
+    .into())
+}
