@@ -1,41 +1,144 @@
 //! Zero-order-hold discretisation of a linear system and Van Loan's discretisation of a
-//! continuous white-noise intensity.
+//! continuous white-noise intensity, each from one exponential of a block matrix.
+//!
+//! The off-diagonal block (B, or W) enters the result linearly, so it is scaled by a power of two
+//! to the size of the diagonal blocks before the exponential and the result scaled back: a
+//! large B must not drive the number of squarings (and with it the error in e^{A dt}), a tiny
+//! one must not underflow.
 
 use nalgebra::DMatrix;
 
-use crate::error::Result;
+use crate::error::{LqgError, Result};
+use crate::expm::{expm, Cancel};
+use crate::linalg::norm1;
 use crate::validate;
+
+/// The exponent k with `||off||_1 / 2^k` about `max(||diag||_1, 1)` (0 for a zero block).
+fn block_scale(off: f64, diag: f64) -> i32 {
+    if off == 0.0 {
+        return 0;
+    }
+    (off / diag.max(1.0)).log2().round().clamp(-2000.0, 2000.0) as i32
+}
+
+/// m 2^k, exactly (in two factors: 2^k alone can overflow or underflow).
+fn times_power_of_two(m: DMatrix<f64>, k: i32) -> DMatrix<f64> {
+    m * 2f64.powi(k / 2) * 2f64.powi(k - k / 2)
+}
+
+fn scaled_back(m: DMatrix<f64>, k: i32, what: &'static str) -> Result<DMatrix<f64>> {
+    let out = times_power_of_two(m, k);
+    if out.iter().all(|v| v.is_finite()) {
+        Ok(out)
+    } else {
+        Err(LqgError::Overflow {
+            what,
+            detail: "an entry exceeds the floating-point range".into(),
+        })
+    }
+}
 
 /// (Ad, Bd) = (e^{A dt}, integral_0^dt e^{A s} ds B), from one exponential of [[A, B], [0, 0]] dt.
 pub fn c2d(a: &DMatrix<f64>, b: &DMatrix<f64>, dt: f64) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
+    c2d_cancellable(a, b, dt, &mut || false)
+}
+
+/// `c2d`, polling `cancel` during the exponential.
+pub fn c2d_cancellable(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    dt: f64,
+    cancel: Cancel,
+) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
     let n = validate::square("A", a)?;
     let m = validate::with_rows("B", b, n)?;
     validate::positive_scalar("dt", dt)?;
+    let a_dt = a * dt;
+    let b_dt = b * dt;
+    for (name, block) in [("A dt", &a_dt), ("B dt", &b_dt)] {
+        if !block.iter().all(|v| v.is_finite()) {
+            return Err(LqgError::Overflow {
+                what: name,
+                detail: "an entry exceeds the floating-point range".into(),
+            });
+        }
+    }
+    let beta = block_scale(norm1(&b_dt), norm1(&a_dt));
     let mut block = DMatrix::zeros(n + m, n + m);
-    block.view_mut((0, 0), (n, n)).copy_from(&(a * dt));
-    block.view_mut((0, n), (n, m)).copy_from(&(b * dt));
-    let e = block.exp();
-    Ok((
-        e.view((0, 0), (n, n)).into_owned(),
-        e.view((0, n), (n, m)).into_owned(),
-    ))
+    block.view_mut((0, 0), (n, n)).copy_from(&a_dt);
+    block.view_mut((0, n), (n, m)).copy_from(&times_power_of_two(b_dt, -beta));
+    let e = expm(&block, cancel)?;
+    let bd = scaled_back(e.view((0, n), (n, m)).into_owned(), beta, "Bd")?;
+    Ok((e.view((0, 0), (n, n)).into_owned(), bd))
 }
 
 /// Wd = integral_0^dt e^{A s} W e^{A' s} ds, the covariance of the sampled process noise of
 /// dx = A x dt + dw with E[dw dw'] = W dt (Van Loan, 1978).
 pub fn c2d_noise(a: &DMatrix<f64>, w: &DMatrix<f64>, dt: f64) -> Result<DMatrix<f64>> {
+    c2d_noise_cancellable(a, w, dt, &mut || false)
+}
+
+/// `c2d_noise`, polling `cancel` during the exponential.
+pub fn c2d_noise_cancellable(
+    a: &DMatrix<f64>,
+    w: &DMatrix<f64>,
+    dt: f64,
+    cancel: Cancel,
+) -> Result<DMatrix<f64>> {
     let n = validate::square("A", a)?;
     validate::positive_semidefinite("W", w, n)?;
     validate::positive_scalar("dt", dt)?;
+    let a_dt = a * dt;
+    let w_dt = w * dt;
+    for (name, block) in [("A dt", &a_dt), ("W dt", &w_dt)] {
+        if !block.iter().all(|v| v.is_finite()) {
+            return Err(LqgError::Overflow {
+                what: name,
+                detail: "an entry exceeds the floating-point range".into(),
+            });
+        }
+    }
+    let beta = block_scale(norm1(&w_dt), norm1(&a_dt));
     let mut block = DMatrix::zeros(2 * n, 2 * n);
-    block.view_mut((0, 0), (n, n)).copy_from(&(-a * dt));
-    block.view_mut((0, n), (n, n)).copy_from(&(w * dt));
-    block
-        .view_mut((n, n), (n, n))
-        .copy_from(&(a.transpose() * dt));
-    let e = block.exp();
+    block.view_mut((0, 0), (n, n)).copy_from(&(-&a_dt));
+    block.view_mut((0, n), (n, n)).copy_from(&times_power_of_two(w_dt, -beta));
+    block.view_mut((n, n), (n, n)).copy_from(&a_dt.transpose());
+    let e = expm(&block, cancel)?;
     let phi_t = e.view((n, n), (n, n));
     let mut wd = phi_t.transpose() * e.view((0, n), (n, n));
     crate::linalg::symmetrize(&mut wd);
-    Ok(wd)
+    scaled_back(wd, beta, "Wd")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Closed forms for a scalar system: Ad = e^{a dt}, Bd = (e^{a dt} - 1) b / a.
+    #[test]
+    fn scalar_closed_forms_for_any_size_of_b() {
+        for b in [1e-200, 1e-10, 1.0, 1e10, 1e100, 1e200] {
+            let (ad, bd) = c2d(
+                &DMatrix::from_element(1, 1, 1.0),
+                &DMatrix::from_element(1, 1, b),
+                1.0,
+            )
+            .unwrap();
+            let e = std::f64::consts::E;
+            assert!((ad[(0, 0)] - e).abs() <= 4.0 * f64::EPSILON * e, "b = {b:e}");
+            assert!((bd[(0, 0)] - (e - 1.0) * b).abs() <= 1e-14 * (e - 1.0) * b, "b = {b:e}");
+        }
+    }
+
+    #[test]
+    fn overflowing_exponentials_are_errors() {
+        let one = DMatrix::from_element(1, 1, 1.0);
+        for (a, dt) in [(1000.0, 1.0), (1e6, 0.01), (1e42, 0.01)] {
+            let r = c2d(&DMatrix::from_element(1, 1, a), &one, dt);
+            assert!(matches!(r, Err(LqgError::Overflow { .. })), "{a} {dt}: {r:?}");
+        }
+        let (ad, bd) = c2d(&DMatrix::from_element(1, 1, -1e42), &one, 0.01).unwrap();
+        assert_eq!(ad[(0, 0)], 0.0);
+        assert!((bd[(0, 0)] - 1e-42).abs() <= 1e-13 * 1e-42);
+    }
 }

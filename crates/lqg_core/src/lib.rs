@@ -7,6 +7,7 @@
 
 pub mod discretize;
 pub mod error;
+pub mod expm;
 pub mod gains;
 pub mod kalman;
 mod linalg;
@@ -15,7 +16,7 @@ pub mod lqg;
 pub mod riccati;
 mod validate;
 
-pub use discretize::{c2d, c2d_noise};
+pub use discretize::{c2d, c2d_cancellable, c2d_noise, c2d_noise_cancellable};
 pub use error::{LqgError, NoSolution, Result};
 pub use gains::{dlqe, dlqr, lqe, lqi, lqr, DiscreteEstimator, Gain};
 pub use kalman::{FixedKalmanFilter, KalmanFilter, SteadyStateKalmanFilter};
