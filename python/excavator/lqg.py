@@ -42,17 +42,24 @@ Array = NDArray[np.float64]
 _FLOAT64 = np.dtype(np.float64)
 
 
+def _real_array(name: str, value: ArrayLike) -> np.ndarray:
+    """``np.asarray(value)`` if it holds real numbers (or booleans), else ``TypeError``: the one
+    rule for matrices and vectors (strings, objects and complex data are refused, not parsed)."""
+    array = np.asarray(value)
+    if np.iscomplexobj(array):
+        raise TypeError(f"{name} must be real, got complex data (dtype {array.dtype})")
+    if not (np.issubdtype(array.dtype, np.number) or array.dtype == np.bool_):
+        raise TypeError(f"{name} must be a real numeric array, got dtype {array.dtype}")
+    return array
+
+
 def _matrix(name: str, value: ArrayLike) -> Array:
     """A real 2-D float64 array (a scalar becomes 1 x 1); complex input raises ``TypeError``."""
     # Fast path (an identity test of numpy's native float64 descriptor is 45 ns cheaper than ==,
     # per argument of a 6 us lqr); any other float64 descriptor takes the general path below.
     if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.ndim == 2:
         return value
-    array = np.asarray(value)
-    if np.iscomplexobj(array):
-        raise TypeError(f"{name} must be real, got complex data (dtype {array.dtype})")
-    if not (np.issubdtype(array.dtype, np.number) or array.dtype == np.bool_):
-        raise TypeError(f"{name} must be a real numeric array, got dtype {array.dtype}")
+    array = _real_array(name, value)
     if array.ndim == 0:
         array = array.reshape(1, 1)
     elif array.ndim != 2:
@@ -65,9 +72,7 @@ def _optional(name: str, value: ArrayLike | None) -> Array | None:
 
 
 def _vector(name: str, value: ArrayLike) -> Array:
-    array = np.asarray(value)
-    if np.iscomplexobj(array):
-        raise TypeError(f"{name} must be real, got complex data (dtype {array.dtype})")
+    array = _real_array(name, value)
     if array.ndim == 0:
         array = array.reshape(1)
     elif array.ndim == 2 and 1 in array.shape:
@@ -93,7 +98,7 @@ class RiccatiInfo:
     closed_loop_eigenvalues : ndarray
         Eigenvalues of the pencil ``(A - B K, E)``.
     iterations : int
-        Sign-function (CARE) or doubling (DARE) iterations.
+        Sign-function (CARE) or doubling (DARE) iterations; 0 when the Schur method gave X.
     refinement_steps : int
         Newton refinement steps taken.
     """
@@ -134,7 +139,10 @@ def solve_care(A, B, Q, R, *, S=None, E=None, return_info=False, allow_marginal=
 
     Solves ``A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0`` (SciPy's
     ``solve_continuous_are``) by the matrix sign function of the balanced Hamiltonian with
-    Newton refinement.
+    Newton refinement; when that fails, or its result does not pass the checks, by the Schur
+    method (ordered real Schur form of the Hamiltonian). Every solution returned has a strictly
+    stable closed loop and a relative residual within a small multiple of the rounding level
+    scaled by its condition number (at most ``sqrt(eps)``).
 
     Parameters
     ----------
@@ -143,7 +151,10 @@ def solve_care(A, B, Q, R, *, S=None, E=None, return_info=False, allow_marginal=
     Q : (n, n) array_like
         Symmetric.
     R : (m, m) array_like
-        Symmetric positive definite (a scalar for one input).
+        Symmetric and nonsingular, not necessarily definite (a scalar for one input): an
+        indefinite R (H-infinity and game problems) is accepted as by SciPy and MATLAB's
+        ``icare``. A singular or non-symmetric R raises ``ValueError``. :func:`lqr` and the
+        estimators require a positive definite R (V), which their cost needs.
     S : (n, m) array_like, optional
         Cross term; zero if omitted.
     E : (n, n) array_like, optional
@@ -184,8 +195,11 @@ def solve_dare(A, B, Q, R, *, S=None, E=None, return_info=False, allow_marginal=
     """Stabilising solution of the discrete algebraic Riccati equation.
 
     Solves ``A'XA - E'XE - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0`` (SciPy's
-    ``solve_discrete_are``) by structure-preserving doubling with Newton refinement.
-    Parameters, returns and exceptions as :func:`solve_care`.
+    ``solve_discrete_are``) by structure-preserving doubling with Newton refinement, and when
+    that fails or its result does not pass the checks, by the Schur method on a Cayley
+    transform of the symplectic pencil (which needs no inverse of A). Parameters, returns and
+    exceptions as :func:`solve_care`; R may also be singular positive semidefinite here (only
+    R + B'XB must be nonsingular).
     """
     return _riccati(_core.solve_dare, A, B, Q, R, S, E, return_info, allow_marginal)
 

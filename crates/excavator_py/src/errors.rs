@@ -4,6 +4,8 @@
 //! | core error | Python |
 //! |---|---|
 //! | `LqgError::NoStabilizingSolution` | `excavator.RiccatiError` (a `numpy.linalg.LinAlgError`) |
+//! | `LqgError::Overflow` (an exponential or a filter step out of range) | `OverflowError` |
+//! | `LqgError::Interrupted` (a cancelled computation) | `KeyboardInterrupt` |
 //! | other `LqgError` (shapes, finiteness, definiteness) | `ValueError` |
 //! | `SimError::Config`, `Toml`, `Io` | `excavator.ConfigError` (a `ValueError`) |
 //! | `SimError::Diverged` | `excavator.SimulationError` (a `RuntimeError`) |
@@ -11,7 +13,7 @@
 
 use excavator_sim::SimError;
 use lqg_core::LqgError;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOverflowError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 /// `excavator.errors.<class_name>(message)`; if that module cannot be imported (a broken
@@ -43,6 +45,8 @@ impl ToPyErr for LqgError {
             LqgError::NoStabilizingSolution(_) => {
                 package_exception(py, "RiccatiError", self.to_string(), true)
             }
+            LqgError::Overflow { .. } => PyOverflowError::new_err(self.to_string()),
+            LqgError::Interrupted => PyKeyboardInterrupt::new_err(self.to_string()),
             other => PyValueError::new_err(other.to_string()),
         }
     }

@@ -275,6 +275,26 @@ fn lqi<'py>(
     Ok(gain_tuple(py, gain))
 }
 
+/// Run a cancellable core computation with Python's signal handlers polled as its cancellation
+/// check, so that Ctrl-C stops it; the handler's exception (KeyboardInterrupt) is re-raised.
+fn interruptible<T>(
+    py: Python<'_>,
+    f: impl FnOnce(&mut dyn FnMut() -> bool) -> core::Result<T>,
+) -> PyResult<T> {
+    let mut pending: Option<PyErr> = None;
+    let result = f(&mut || match py.check_signals() {
+        Ok(()) => false,
+        Err(e) => {
+            pending = Some(e);
+            true
+        }
+    });
+    match (result, pending) {
+        (Err(core::LqgError::Interrupted), Some(e)) => Err(e),
+        (result, _) => result.py_result(py),
+    }
+}
+
 #[pyfunction]
 fn c2d<'py>(
     py: Python<'py>,
@@ -282,7 +302,8 @@ fn c2d<'py>(
     b: Matrix<'py>,
     dt: f64,
 ) -> PyResult<(PyMatrix<'py>, PyMatrix<'py>)> {
-    let (ad, bd) = core::c2d(&matrix(&a), &matrix(&b), dt).py_result(py)?;
+    let (a, b) = (matrix(&a), matrix(&b));
+    let (ad, bd) = interruptible(py, |cancel| core::c2d_cancellable(&a, &b, dt, cancel))?;
     Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
 }
 
@@ -293,7 +314,8 @@ fn c2d_noise<'py>(
     w: Matrix<'py>,
     dt: f64,
 ) -> PyResult<PyMatrix<'py>> {
-    let wd = core::c2d_noise(&matrix(&a), &matrix(&w), dt).py_result(py)?;
+    let (a, w) = (matrix(&a), matrix(&w));
+    let wd = interruptible(py, |cancel| core::c2d_noise_cancellable(&a, &w, dt, cancel))?;
     Ok(to_numpy(py, &wd))
 }
 

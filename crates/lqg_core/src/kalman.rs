@@ -45,6 +45,24 @@ pub(crate) fn vector(name: &'static str, x: &DVector<f64>, len: usize) -> Result
     Ok(())
 }
 
+/// An error unless the state (and covariance) a step computed are finite.
+fn finite_step(step: &'static str, x: &DVector<f64>, p: Option<&DMatrix<f64>>) -> Result<()> {
+    let what = |name: &str| format!("{name} is not finite after the step; the filter is unchanged");
+    if !x.iter().all(|v| v.is_finite()) {
+        return Err(LqgError::Overflow {
+            what: step,
+            detail: what("the state"),
+        });
+    }
+    if p.is_some_and(|p| !p.iter().all(|v| v.is_finite())) {
+        return Err(LqgError::Overflow {
+            what: step,
+            detail: what("the covariance"),
+        });
+    }
+    Ok(())
+}
+
 /// Time-varying discrete Kalman filter.
 #[derive(Debug, Clone)]
 pub struct KalmanFilter {
@@ -106,12 +124,21 @@ impl KalmanFilter {
         &self.p
     }
 
-    /// Time update: x <- A x + B u, P <- A P A' + W.
+    /// Time update: x <- A x + B u, P <- A P A' + W. A step whose state or covariance would not
+    /// be finite is an error and leaves the filter as it was.
     pub fn predict(&mut self, u: &DVector<f64>) -> Result<()> {
         vector("u", u, self.b.ncols())?;
-        self.x = &self.a * &self.x + &self.b * u;
-        self.p = &self.a * &self.p * self.a.transpose() + &self.w;
-        symmetrize(&mut self.p);
+        let x = &self.a * &self.x + &self.b * u;
+        let mut p = &self.a * &self.p * self.a.transpose() + &self.w;
+        symmetrize(&mut p);
+        self.commit("predict", x, p)
+    }
+
+    /// Take the step's state and covariance if both are finite.
+    fn commit(&mut self, step: &'static str, x: DVector<f64>, p: DMatrix<f64>) -> Result<()> {
+        finite_step(step, &x, Some(&p))?;
+        self.x = x;
+        self.p = p;
         Ok(())
     }
 
@@ -125,11 +152,13 @@ impl KalmanFilter {
             .cholesky()
             .ok_or(LqgError::NotPositiveDefinite { name: "C P C' + V" })?;
         let k = chol.solve(&(&self.c * &self.p)).transpose();
-        self.x += &k * &innovation;
+        let x = &self.x + &k * &innovation;
         let n = self.x.len();
         let i_kc = DMatrix::identity(n, n) - &k * &self.c;
-        self.p = &i_kc * &self.p * i_kc.transpose() + &k * &self.v * k.transpose();
-        symmetrize(&mut self.p);
+        let mut p = &i_kc * &self.p * i_kc.transpose() + &k * &self.v * k.transpose();
+        symmetrize(&mut p);
+        finite_step("update", &innovation, None)?;
+        self.commit("update", x, p)?;
         Ok(innovation)
     }
 }
@@ -343,14 +372,19 @@ impl SteadyStateKalmanFilter {
 
     pub fn predict(&mut self, u: &DVector<f64>) -> Result<()> {
         vector("u", u, self.b.ncols())?;
-        self.x = &self.a * &self.x + &self.b * u;
+        let x = &self.a * &self.x + &self.b * u;
+        finite_step("predict", &x, None)?;
+        self.x = x;
         Ok(())
     }
 
     pub fn update(&mut self, y: &DVector<f64>) -> Result<DVector<f64>> {
         vector("y", y, self.c.nrows())?;
         let innovation = y - &self.c * &self.x;
-        self.x += &self.filter_gain * &innovation;
+        let x = &self.x + &self.filter_gain * &innovation;
+        finite_step("update", &innovation, None)?;
+        finite_step("update", &x, None)?;
+        self.x = x;
         Ok(innovation)
     }
 }
