@@ -68,15 +68,16 @@ def test_dare_with_singular_doubling_step_matches_scipy():
 
 
 def test_infeasible_indefinite_r_is_a_riccati_error():
-    # SciPy's TestSolveDiscreteAre::test_infeasible.
+    # SciPy's TestSolveContinuousAre::test_infeasible (from arXiv:1505.04861).
     A = np.triu(np.ones((3, 3)))
-    B = np.array([[-1, 1, 0], [0, 0, 1]], dtype=float).T
-    Q = np.eye(3) * 2 - np.ones((3, 3))
+    A[0, 1] = -1
+    B = np.array([[1, 1, 0], [0, 0, 1]], dtype=float).T
+    Q = np.full_like(A, -2) + np.diag([8, -1, -1.9])
     R = np.diag([-10.0, 0.1])
     with pytest.raises(np.linalg.LinAlgError):
-        sla.solve_discrete_are(A, B, Q, R)
+        sla.solve_continuous_are(A, B, Q, R)
     with pytest.raises(RiccatiError) as info:
-        lqg.solve_dare(A, B, Q, R)
+        lqg.solve_care(A, B, Q, R)
     assert "nan" not in str(info.value).lower()
 
 

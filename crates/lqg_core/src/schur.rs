@@ -164,6 +164,28 @@ fn rotate(t: &mut DMatrix<f64>, u: &mut DMatrix<f64>, i: usize, c: f64, s: f64) 
     }
 }
 
+/// Swap two 1 x 1 blocks at rows j and j + 1 by the rotation that maps (t12, t22 - t11) onto
+/// the first axis (as `dlaexc`): exact up to rounding, so no test is needed.
+fn swap_1x1(t: &mut DMatrix<f64>, u: &mut DMatrix<f64>, j: usize) {
+    let n = t.nrows();
+    let (t11, t22) = (t[(j, j)], t[(j + 1, j + 1)]);
+    let (f, g) = (t[(j, j + 1)], t22 - t11);
+    let r = f.hypot(g);
+    let (c, s) = if r == 0.0 { (1.0, 0.0) } else { (f / r, g / r) };
+    let rot = |x: f64, y: f64| (c * x + s * y, c * y - s * x);
+    for col in (j + 2)..n {
+        (t[(j, col)], t[(j + 1, col)]) = rot(t[(j, col)], t[(j + 1, col)]);
+    }
+    for row in 0..j {
+        (t[(row, j)], t[(row, j + 1)]) = rot(t[(row, j)], t[(row, j + 1)]);
+    }
+    t[(j, j)] = t22;
+    t[(j + 1, j + 1)] = t11;
+    for row in 0..n {
+        (u[(row, j)], u[(row, j + 1)]) = rot(u[(row, j)], u[(row, j + 1)]);
+    }
+}
+
 /// Swap the adjacent blocks `k` and `k + 1`; `None` when the swap is refused.
 fn swap(
     t: &mut DMatrix<f64>,
@@ -173,6 +195,13 @@ fn swap(
 ) -> Option<()> {
     let (first, second) = (blocks[k], blocks[k + 1]);
     let (j, p, q) = (first.start, first.size, second.size);
+    if p == 1 && q == 1 {
+        swap_1x1(t, u, j);
+        blocks.swap(k, k + 1);
+        blocks[k].start = j;
+        blocks[k + 1].start = j + 1;
+        return Some(());
+    }
     let size = p + q;
     let local = t.view((j, j), (size, size)).into_owned();
     let local_norm = local.amax();

@@ -68,7 +68,34 @@ fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<R
 }
 
 /// `solve_dare` for a problem whose data already passed `Problem::validate` (R nonsingular).
+/// When neither method gives a verified solution and no structural cause is found, the shift
+/// `X = Y + g I` of `solve_with_singular_r` is tried as well: it replaces R by R + g B'B, which
+/// removes the ill-conditioning of a tiny R (cheap control) and of R^-1 S' with a large cross
+/// term, and its answer is verified on the original equation.
 pub(crate) fn solve_validated(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+) -> Result<RiccatiSolution> {
+    let result = two_methods(problem, roles, options);
+    let Err(LqgError::NoStabilizingSolution(NoSolution::BothFailed { .. })) = &result else {
+        return result;
+    };
+    match shifted(problem, roles, options, two_methods) {
+        Ok(solution) => verify::verify(
+            Time::Discrete,
+            problem,
+            roles,
+            "shifted problem",
+            Ok(solution),
+        )
+        .or(result),
+        Err(_) => result,
+    }
+}
+
+/// The doubling, verified, else the Schur method, verified.
+fn two_methods(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,
@@ -127,6 +154,16 @@ fn solve_with_singular_r(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
+    shifted(problem, roles, options, solve_dare)
+}
+
+/// The equation for Y = X - g I solved by `solve`, and X = Y + g I with its residual.
+fn shifted(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+    solve: fn(&Problem, &Roles, &SolveOptions) -> Result<RiccatiSolution>,
+) -> Result<RiccatiSolution> {
     let n = problem.a.nrows();
     let btb = problem.b.transpose() * problem.b;
     let btb_norm = linalg::norm1(&btb);
@@ -168,7 +205,7 @@ fn solve_with_singular_r(
         s: Some(&s),
         e: problem.e,
     };
-    let mut solution = solve_dare(&shifted, roles, options)?;
+    let mut solution = solve(&shifted, roles, options)?;
     for i in 0..n {
         solution.x[(i, i)] += g;
     }

@@ -13,6 +13,7 @@
 mod blocks;
 mod care;
 mod dare;
+mod polish;
 mod schur;
 mod small;
 mod verify;
@@ -521,6 +522,27 @@ pub(crate) fn relative_residual(time: Time, p: &Problem, x: &DMatrix<f64>) -> f6
     }
 }
 
+const RANK_TOLERANCE: f64 = 1e-9;
+
+/// An unstable or marginal mode of the standard problem that the input cannot reach (the PBH
+/// test at the open-loop eigenvalues), which rules out a stabilising solution.
+pub(crate) fn unstabilizable_mode(time: Time, std: &Standard, roles: &Roles) -> Option<NoSolution> {
+    let marginal = |lambda: &Complex<f64>| match time {
+        Time::Continuous => lambda.re >= -1e-9 * (1.0 + lambda.norm()),
+        Time::Discrete => lambda.norm() >= 1.0 - 1e-9,
+    };
+    linalg::eigenvalues(&std.a)
+        .into_iter()
+        .filter(|l| marginal(l))
+        .find(|l| linalg::pbh_ratio(&std.a, &std.b, *l, true) <= RANK_TOLERANCE)
+        .map(|l| NoSolution::NotStabilizable {
+            a: roles.a,
+            b: roles.b,
+            re: l.re,
+            im: l.im,
+        })
+}
+
 /// Why no stabilising solution came out: a structural cause when one is found, else `fallback`.
 pub(crate) fn diagnose(
     time: Time,
@@ -528,30 +550,17 @@ pub(crate) fn diagnose(
     roles: &Roles,
     fallback: NoSolution,
 ) -> LqgError {
-    const RANK_TOLERANCE: f64 = 1e-9;
     let n = std.a.nrows();
-    let marginal = |lambda: &Complex<f64>| match time {
-        Time::Continuous => lambda.re >= -1e-9 * (1.0 + lambda.norm()),
-        Time::Discrete => lambda.norm() >= 1.0 - 1e-9,
-    };
-    // An unstable mode the input cannot reach rules out a stabilising solution; a mode invisible
-    // in Q only does so on the stability boundary (strictly unstable ones are mirrored).
+    if let Some(cause) = unstabilizable_mode(time, std, roles) {
+        return cause.into();
+    }
+    // A mode invisible in Q only rules out a stabilising solution on the stability boundary
+    // (strictly unstable ones are mirrored).
     let on_boundary = |lambda: &Complex<f64>| match time {
         Time::Continuous => lambda.re.abs() <= 1e-9 * (1.0 + lambda.norm()),
         Time::Discrete => (lambda.norm() - 1.0).abs() <= 1e-9,
     };
     let open_loop = linalg::eigenvalues(&std.a);
-    for lambda in open_loop.iter().filter(|l| marginal(l)) {
-        if linalg::pbh_ratio(&std.a, &std.b, *lambda, true) <= RANK_TOLERANCE {
-            return NoSolution::NotStabilizable {
-                a: roles.a,
-                b: roles.b,
-                re: lambda.re,
-                im: lambda.im,
-            }
-            .into();
-        }
-    }
     let q_semidefinite = linalg::smallest_symmetric_eigenvalue(&std.q)
         >= -100.0 * n as f64 * f64::EPSILON * linalg::norm1(&std.q);
     if q_semidefinite {

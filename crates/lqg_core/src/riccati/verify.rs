@@ -8,7 +8,10 @@
 
 use nalgebra::DMatrix;
 
-use super::{condition_estimate, relative_residual, Problem, RiccatiSolution, Roles, Standard, Time};
+use super::{
+    condition_estimate, polish, relative_residual, unstabilizable_mode, Problem, RiccatiSolution, Roles,
+    Standard, Time,
+};
 use crate::error::{LqgError, NoSolution, Result};
 
 /// Relative residuals up to `CHEAP_FACTOR * n * eps` are accepted without a condition estimate.
@@ -33,19 +36,27 @@ pub(crate) fn residual_bound(n: usize, kappa: f64) -> f64 {
         .min(residual_ceiling())
 }
 
+/// Closed-loop eigenvalues this close (relative) to the stability boundary are checked for an
+/// unreachable mode there: rounding can put such a mode, which no feedback moves, just inside.
+const BOUNDARY_MARGIN: f64 = 1e-6;
+
+fn near_boundary(time: Time, s: &RiccatiSolution) -> bool {
+    s.closed_loop_eigenvalues.iter().any(|l| match time {
+        Time::Continuous => l.re >= -BOUNDARY_MARGIN * (1.0 + l.norm()),
+        Time::Discrete => l.norm() >= 1.0 - BOUNDARY_MARGIN,
+    })
+}
+
 /// The relative condition estimate of a candidate of the original problem.
-fn kappa(time: Time, p: &Problem, roles: &Roles, s: &RiccatiSolution) -> f64 {
+fn kappa(time: Time, p: &Problem, std: &Standard, s: &RiccatiSolution) -> f64 {
     if let Some(kappa) = s.info.condition_estimate {
         return kappa;
     }
-    let Ok(std) = Standard::new(p, roles) else {
-        return f64::INFINITY;
-    };
     let k_standard: DMatrix<f64> = match &std.cross_gain {
         Some(cross) => &s.gain - cross,
         None => s.gain.clone(),
     };
-    condition_estimate(time, &std, &k_standard, &s.x, p)
+    condition_estimate(time, std, &k_standard, &s.x, p)
 }
 
 /// The candidate if it passes the checks, else why not.
@@ -70,10 +81,29 @@ pub(crate) fn verify(
     }
     let residual = s.info.relative_residual;
     let n = p.a.nrows();
+    let near = near_boundary(time, &s);
+    if residual <= cheap_bound(n) && !near {
+        return Ok(s);
+    }
+    let std = Standard::new(p, roles)?;
+    if near {
+        if let Some(cause) = unstabilizable_mode(time, &std, roles) {
+            return Err(cause.into());
+        }
+    }
     if residual <= cheap_bound(n) {
         return Ok(s);
     }
-    let bound = residual_bound(n, kappa(time, p, roles, &s));
+    if let Some(polished) = polish::polish(time, p, &std, &s) {
+        if polished.info.relative_residual < residual {
+            s = polished;
+        }
+    }
+    let residual = s.info.relative_residual;
+    if residual <= cheap_bound(n) {
+        return Ok(s);
+    }
+    let bound = residual_bound(n, kappa(time, p, &std, &s));
     if residual <= bound {
         Ok(s)
     } else {

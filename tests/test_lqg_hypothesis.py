@@ -1,0 +1,318 @@
+"""Property-based fuzzing of every public function of ``excavator.lqg``.
+
+The oracle: each call returns a verified answer (a stabilising solution with a small residual,
+checked here independently with numpy / SciPy; an exponential matching SciPy's) or raises a
+clear error (``RiccatiError``, ``ValueError``, ``OverflowError``, ``TypeError``, never with NaN
+in the message), within a time bound.
+"""
+
+from __future__ import annotations
+
+import time
+
+import excavator
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from excavator import lqg
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra import numpy as hnp  # noqa: E402
+
+EXAMPLES = 200
+TIME_BOUND_S = 2.0
+RESIDUAL = 2e-8  # just above the solvers' ceiling sqrt(eps)
+CLEAR_ERRORS = (excavator.RiccatiError, ValueError, OverflowError)
+
+SETTINGS = settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+    derandomize=True,
+)
+
+entries = st.one_of(
+    st.floats(-10, 10, allow_nan=False, width=64),
+    st.sampled_from([0.0, 1.0, -1.0, 1e-8, 1e6, -1e6]),
+)
+
+
+def matrices(rows, cols):
+    return hnp.arrays(np.float64, (rows, cols), elements=entries)
+
+
+def symmetric(n):
+    return matrices(n, n).map(lambda m: (m + m.T) / 2)
+
+
+def psd(n):
+    return matrices(n, n).map(lambda m: m @ m.T / max(1.0, n))
+
+
+def pd(n):
+    return psd(n).map(lambda m: m + np.eye(n))
+
+
+@st.composite
+def problem(draw, indefinite=True):
+    n = draw(st.integers(1, 4))
+    m = draw(st.integers(1, 3))
+    A = draw(matrices(n, n))
+    B = draw(matrices(n, m))
+    Q = draw(symmetric(n) if indefinite else psd(n))
+    if indefinite and draw(st.booleans()):
+        R = draw(symmetric(m)) + np.diag(draw(st.sampled_from([1.0, -1.0, 3.0])) * np.ones(m))
+    else:
+        R = draw(pd(m))
+    S = draw(st.none() | matrices(n, m).map(lambda s: s / 10))
+    E = draw(st.none() | matrices(n, n).map(lambda e: np.eye(n) + e / 20))
+    return A, B, Q, R, S, E
+
+
+def timed(call):
+    started = time.perf_counter()
+    try:
+        out = call()
+    except CLEAR_ERRORS as e:
+        out = e
+    elapsed = time.perf_counter() - started
+    assert elapsed < TIME_BOUND_S, f"took {elapsed:.2f} s"
+    if isinstance(out, Exception):
+        assert "nan" not in str(out).lower(), str(out)
+        assert str(out)
+    return out
+
+
+def relres_care(A, B, Q, R, X, S, E):
+    n, m = B.shape
+    E = np.eye(n) if E is None else E
+    S = np.zeros((n, m)) if S is None else S
+    t1 = A.T @ X @ E
+    c = E.T @ X @ B + S
+    t3 = c @ np.linalg.solve(R, c.T)
+    scale = 2 * np.linalg.norm(t1) + np.linalg.norm(t3) + np.linalg.norm(Q)
+    return np.linalg.norm(t1 + t1.T - t3 + Q) / scale, np.linalg.solve(R, c.T)
+
+
+def relres_dare(A, B, Q, R, X, S, E):
+    n, m = B.shape
+    E = np.eye(n) if E is None else E
+    S = np.zeros((n, m)) if S is None else S
+    t1, t2 = A.T @ X @ A, E.T @ X @ E
+    c = A.T @ X @ B + S
+    mid = R + B.T @ X @ B
+    t3 = c @ np.linalg.solve(mid, c.T)
+    scale = sum(np.linalg.norm(t) for t in (t1, t2, t3, Q))
+    return np.linalg.norm(t1 - t2 - t3 + Q) / scale, np.linalg.solve(mid, c.T)
+
+
+def assert_stable(A, B, K, E, discrete):
+    n = A.shape[0]
+    E = np.eye(n) if E is None else E
+    lam = sla.eigvals(A - B @ K, E)
+    size = max(1.0, np.linalg.norm(A - B @ K))
+    if discrete:
+        assert np.all(np.abs(lam) < 1 + 1e-9), lam
+    else:
+        assert np.all(lam.real < 1e-9 * size), lam
+
+
+def check_riccati(args, discrete):
+    A, B, Q, R, S, E = args
+    solver = lqg.solve_dare if discrete else lqg.solve_care
+    out = timed(lambda: solver(A, B, Q, R, S=S, E=E))
+    if isinstance(out, Exception):
+        return
+    res, K = (relres_dare if discrete else relres_care)(A, B, Q, R, out, S, E)
+    assert res <= RESIDUAL, res
+    assert_stable(A, B, K, E, discrete)
+
+
+@SETTINGS
+@given(problem())
+def test_solve_care(args):
+    check_riccati(args, discrete=False)
+
+
+@SETTINGS
+@given(problem())
+def test_solve_dare(args):
+    check_riccati(args, discrete=True)
+
+
+@st.composite
+def regulator(draw):
+    A, B, Q, R, S, _ = draw(problem(indefinite=False))
+    return A, B, Q, R, S
+
+
+@SETTINGS
+@given(regulator())
+def test_lqr(args):
+    A, B, Q, R, N = args
+    out = timed(lambda: lqg.lqr(A, B, Q, R, N))
+    if isinstance(out, Exception):
+        return
+    K, X, _ = out
+    res, K_check = relres_care(A, B, Q, R, X, N, None)
+    assert res <= RESIDUAL
+    assert np.allclose(K, K_check, rtol=1e-6, atol=1e-9 * max(1, np.abs(K).max()))
+    assert_stable(A, B, K, None, False)
+
+
+@SETTINGS
+@given(regulator())
+def test_dlqr(args):
+    A, B, Q, R, N = args
+    out = timed(lambda: lqg.dlqr(A, B, Q, R, N))
+    if isinstance(out, Exception):
+        return
+    K, X, _ = out
+    res, _ = relres_dare(A, B, Q, R, X, N, None)
+    assert res <= RESIDUAL
+    assert_stable(A, B, K, None, True)
+
+
+@st.composite
+def estimator(draw):
+    n = draw(st.integers(1, 4))
+    p = draw(st.integers(1, 3))
+    g = draw(st.integers(1, 3))
+    return (
+        draw(matrices(n, n)),
+        draw(matrices(n, g)),
+        draw(matrices(p, n)),
+        draw(psd(g)),
+        draw(pd(p)),
+    )
+
+
+@SETTINGS
+@given(estimator())
+def test_lqe(args):
+    A, G, C, W, V = args
+    out = timed(lambda: lqg.lqe(A, G, C, W, V))
+    if isinstance(out, Exception):
+        return
+    L, P, _ = out
+    res, _ = relres_care(A.T, C.T, G @ W @ G.T, V, P, None, None)
+    assert res <= RESIDUAL
+    assert_stable(A.T, C.T, L.T, None, False)
+
+
+@pytest.mark.parametrize("predictor", [False, True])
+@SETTINGS
+@given(args=estimator())
+def test_dlqe(predictor, args):
+    A, G, C, W, V = args
+    fn = lqg.dlqe_predictor if predictor else lqg.dlqe
+    out = timed(lambda: fn(A, G, C, W, V))
+    if isinstance(out, Exception):
+        return
+    gain, P = out[0], out[1]
+    res, _ = relres_dare(A.T, C.T, G @ W @ G.T, V, P, None, None)
+    assert res <= RESIDUAL
+    L = gain if predictor else A @ gain
+    assert_stable(A.T, C.T, L.T, None, True)
+
+
+@st.composite
+def integral(draw):
+    n = draw(st.integers(1, 4))
+    m = draw(st.integers(1, 3))
+    p = draw(st.integers(1, 3))
+    dt = draw(st.none() | st.sampled_from([1e-3, 0.1, 1.0]))
+    return (
+        draw(matrices(n, n)),
+        draw(matrices(n, m)),
+        draw(matrices(p, n)),
+        draw(psd(n + p)) + 1e-3 * np.eye(n + p),
+        draw(pd(m)),
+        dt,
+    )
+
+
+@SETTINGS
+@given(integral())
+def test_lqi(args):
+    A, B, C, Q, R, dt = args
+    out = timed(lambda: lqg.lqi(A, B, C, Q, R, dt=dt))
+    if isinstance(out, Exception):
+        return
+    K, _, _ = out
+    n, m = B.shape
+    p = C.shape[0]
+    Aa = np.zeros((n + p, n + p))
+    Aa[:n, :n] = A
+    Ba = np.vstack([B, np.zeros((p, m))])
+    if dt is None:
+        Aa[n:, :n] = -C
+    else:
+        Aa[n:, :n] = -C * dt
+        Aa[n:, n:] = np.eye(p)
+    assert_stable(Aa, Ba, K, None, dt is not None)
+
+
+exponents = st.sampled_from([1e-3, 0.01, 1.0, 10.0, 1e3, 1e6, 1e42, 1e200])
+
+
+@SETTINGS
+@given(matrices(2, 2), matrices(2, 1), exponents, st.floats(1e-4, 1.0))
+def test_c2d(A, B, scale, dt):
+    A = A * scale / 10
+    out = timed(lambda: lqg.c2d(A, B, dt))
+    if isinstance(out, Exception):
+        return
+    Ad, Bd = out
+    assert np.all(np.isfinite(Ad)) and np.all(np.isfinite(Bd))
+    if np.linalg.norm(A * dt, 1) < 50:
+        F = sla.expm(np.block([[A, B], [np.zeros((1, 3))]]) * dt)
+        assert np.allclose(Ad, F[:2, :2], rtol=1e-8, atol=1e-10 * max(1, np.abs(F).max()))
+        assert np.allclose(Bd, F[:2, 2:], rtol=1e-8, atol=1e-10 * max(1, np.abs(F).max()))
+
+
+@SETTINGS
+@given(matrices(2, 2), psd(2), exponents, st.floats(1e-4, 1.0))
+def test_c2d_noise(A, W, scale, dt):
+    A = A * scale / 10
+    out = timed(lambda: lqg.c2d_noise(A, W, dt))
+    if isinstance(out, Exception):
+        return
+    assert np.all(np.isfinite(out))
+    if np.linalg.norm(A * dt, 1) < 20:
+        F = sla.expm(np.block([[-A, W], [np.zeros((2, 2)), A.T]]) * dt)
+        Wd = F[2:, 2:].T @ F[:2, 2:]
+        assert np.allclose(out, (Wd + Wd.T) / 2, rtol=1e-7, atol=1e-9 * max(1, np.abs(Wd).max()))
+
+
+@SETTINGS
+@given(
+    st.lists(st.floats(1e-6, 1e6), min_size=1, max_size=4),
+    st.lists(st.floats(1e-6, 1e6), min_size=1, max_size=3),
+)
+def test_bryson(max_x, max_u):
+    Q, R = lqg.bryson(max_x, max_u)
+    assert np.allclose(np.diag(Q), 1 / np.array(max_x) ** 2)
+    assert np.allclose(np.diag(R), 1 / np.array(max_u) ** 2)
+
+
+@SETTINGS
+@given(
+    st.sampled_from([0.5, 1.0, 1e3, 1e200]),
+    st.lists(st.sampled_from([0.0, 1.0, -3.0, 1e100, 1e308]), min_size=1, max_size=6),
+)
+def test_kalman_filter_steps_are_finite_or_refused(a, inputs):
+    kf = timed(lambda: lqg.KalmanFilter([[a]], [[1.0]], [[1.0]], [[1.0]], [[1.0]], P0=[[1.0]]))
+    if isinstance(kf, Exception):
+        return
+    for k, u in enumerate(inputs):
+        before = (kf.x.copy(), kf.P.copy())
+        step = (lambda: kf.predict([u])) if k % 2 == 0 else (lambda: kf.update([u]))
+        out = timed(step)
+        if isinstance(out, Exception):
+            assert isinstance(out, OverflowError)
+            np.testing.assert_array_equal(kf.x, before[0])
+            np.testing.assert_array_equal(kf.P, before[1])
+        assert np.all(np.isfinite(kf.x)) and np.all(np.isfinite(kf.P))
