@@ -9,7 +9,7 @@
 use nalgebra::DMatrix;
 
 use super::{
-    condition_estimate, polish, relative_residual, unstabilizable_mode, Problem, RiccatiSolution, Roles,
+    condition_estimate, diagnose, polish, relative_residual, Problem, RiccatiSolution, Roles,
     Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
@@ -36,8 +36,11 @@ pub(crate) fn residual_bound(n: usize, kappa: f64) -> f64 {
         .min(residual_ceiling())
 }
 
-/// Closed-loop eigenvalues this close (relative) to the stability boundary are checked for an
-/// unreachable mode there: rounding can put such a mode, which no feedback moves, just inside.
+/// Closed-loop eigenvalues this close (relative) to the stability boundary are checked for a
+/// structural cause there (an unreachable or unobservable boundary mode, Hamiltonian eigenvalues
+/// on the imaginary axis, symplectic ones on the unit circle), as `diagnose` finds them:
+/// rounding can put such an eigenvalue, which no feedback moves off the boundary, just inside
+/// (a defective pair on the axis by sqrt(eps)).
 const BOUNDARY_MARGIN: f64 = 1e-6;
 
 fn near_boundary(time: Time, s: &RiccatiSolution) -> bool {
@@ -87,8 +90,15 @@ pub(crate) fn verify(
     }
     let std = Standard::new(p, roles)?;
     if near {
-        if let Some(cause) = unstabilizable_mode(time, &std, roles) {
-            return Err(cause.into());
+        // What `diagnose` returns when it finds no structural cause (then ignored).
+        let probe = NoSolution::NotConverged {
+            method: "boundary check",
+            iterations: 0,
+        };
+        if let LqgError::NoStabilizingSolution(cause) = diagnose(time, &std, roles, probe) {
+            if structural(&cause) {
+                return Err(cause.into());
+            }
         }
     }
     if residual <= cheap_bound(n) {
