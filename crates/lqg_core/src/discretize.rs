@@ -66,7 +66,9 @@ pub fn c2d_cancellable(
     let beta = block_scale(norm1(&b_dt), norm1(&a_dt));
     let mut block = DMatrix::zeros(n + m, n + m);
     block.view_mut((0, 0), (n, n)).copy_from(&a_dt);
-    block.view_mut((0, n), (n, m)).copy_from(&times_power_of_two(b_dt, -beta));
+    block
+        .view_mut((0, n), (n, m))
+        .copy_from(&times_power_of_two(b_dt, -beta));
     let e = expm(&block, cancel)?;
     let bd = scaled_back(e.view((0, n), (n, m)).into_owned(), beta, "Bd")?;
     Ok((e.view((0, 0), (n, n)).into_owned(), bd))
@@ -101,7 +103,9 @@ pub fn c2d_noise_cancellable(
     let beta = block_scale(norm1(&w_dt), norm1(&a_dt));
     let mut block = DMatrix::zeros(2 * n, 2 * n);
     block.view_mut((0, 0), (n, n)).copy_from(&(-&a_dt));
-    block.view_mut((0, n), (n, n)).copy_from(&times_power_of_two(w_dt, -beta));
+    block
+        .view_mut((0, n), (n, n))
+        .copy_from(&times_power_of_two(w_dt, -beta));
     block.view_mut((n, n), (n, n)).copy_from(&a_dt.transpose());
     let e = expm(&block, cancel)?;
     let phi_t = e.view((n, n), (n, n));
@@ -125,8 +129,14 @@ mod tests {
             )
             .unwrap();
             let e = std::f64::consts::E;
-            assert!((ad[(0, 0)] - e).abs() <= 4.0 * f64::EPSILON * e, "b = {b:e}");
-            assert!((bd[(0, 0)] - (e - 1.0) * b).abs() <= 1e-14 * (e - 1.0) * b, "b = {b:e}");
+            assert!(
+                (ad[(0, 0)] - e).abs() <= 4.0 * f64::EPSILON * e,
+                "b = {b:e}"
+            );
+            assert!(
+                (bd[(0, 0)] - (e - 1.0) * b).abs() <= 1e-14 * (e - 1.0) * b,
+                "b = {b:e}"
+            );
         }
     }
 
@@ -135,7 +145,10 @@ mod tests {
         let one = DMatrix::from_element(1, 1, 1.0);
         for (a, dt) in [(1000.0, 1.0), (1e6, 0.01), (1e42, 0.01)] {
             let r = c2d(&DMatrix::from_element(1, 1, a), &one, dt);
-            assert!(matches!(r, Err(LqgError::Overflow { .. })), "{a} {dt}: {r:?}");
+            assert!(
+                matches!(r, Err(LqgError::Overflow { .. })),
+                "{a} {dt}: {r:?}"
+            );
         }
         let (ad, bd) = c2d(&DMatrix::from_element(1, 1, -1e42), &one, 0.01).unwrap();
         assert_eq!(ad[(0, 0)], 0.0);

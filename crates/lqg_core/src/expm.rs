@@ -16,7 +16,7 @@ pub type Cancel<'a> = &'a mut dyn FnMut() -> bool;
 /// Largest ||A||_1 for which the Padé approximant of each degree is accurate to double precision.
 const THETA: [(usize, f64); 4] = [
     (3, 1.495585217958292e-2),
-    (5, 2.539398330063230e-1),
+    (5, 2.53939833006323e-1),
     (9, 9.504178996162932e-1),
     (13, 5.371920351148152),
 ];
@@ -146,7 +146,9 @@ mod tests {
 
     #[test]
     fn scalar_exponentials_match_exp() {
-        for x in [-700.0, -30.0, -1.0, -1e-3, 0.0, 1e-8, 0.1, 0.5, 2.0, 7.0, 50.0, 700.0] {
+        for x in [
+            -700.0, -30.0, -1.0, -1e-3, 0.0, 1e-8, 0.1, 0.5, 2.0, 7.0, 50.0, 700.0,
+        ] {
             let e = expm(&DMatrix::from_element(1, 1, x), &mut || false).unwrap();
             let expected: f64 = f64::exp(x);
             assert!((e[(0, 0)] - expected).abs() <= 1e-13 * expected, "{x}");

@@ -11,9 +11,9 @@ pub mod expm;
 pub mod gains;
 pub mod kalman;
 mod linalg;
-mod schur;
 pub mod lqg;
 pub mod riccati;
+mod schur;
 mod validate;
 
 pub use discretize::{c2d, c2d_cancellable, c2d_noise, c2d_noise_cancellable};

@@ -72,7 +72,11 @@ fn eigenvalues_2x2(a: f64, b: f64, c: f64, d: f64) -> (Complex<f64>, Complex<f64
         let root = discriminant.sqrt();
         // The larger root without cancellation, the other from the determinant.
         let big = half_trace + root.copysign(half_trace);
-        let small = if big != 0.0 { (a * d - b * c) / big } else { 0.0 };
+        let small = if big != 0.0 {
+            (a * d - b * c) / big
+        } else {
+            0.0
+        };
         (Complex::new(big, 0.0), Complex::new(small, 0.0))
     } else {
         let im = (-discriminant).sqrt();
@@ -187,12 +191,7 @@ fn swap_1x1(t: &mut DMatrix<f64>, u: &mut DMatrix<f64>, j: usize) {
 }
 
 /// Swap the adjacent blocks `k` and `k + 1`; `None` when the swap is refused.
-fn swap(
-    t: &mut DMatrix<f64>,
-    u: &mut DMatrix<f64>,
-    blocks: &mut [Block],
-    k: usize,
-) -> Option<()> {
+fn swap(t: &mut DMatrix<f64>, u: &mut DMatrix<f64>, blocks: &mut [Block], k: usize) -> Option<()> {
     let (first, second) = (blocks[k], blocks[k + 1]);
     let (j, p, q) = (first.start, first.size, second.size);
     if p == 1 && q == 1 {
@@ -242,7 +241,8 @@ fn swap(
     // Refuse the swap unless the swapped block is upper triangular to the rounding level.
     let swapped = rotation.transpose() * &local * &rotation;
     let leak = swapped.view((q, 0), (p, q)).amax();
-    if !(leak <= 10.0 * f64::EPSILON * local_norm.max(f64::MIN_POSITIVE)) {
+    let tolerance = 10.0 * f64::EPSILON * local_norm.max(f64::MIN_POSITIVE);
+    if leak.is_nan() || leak > tolerance {
         return None;
     }
     let n = t.nrows();

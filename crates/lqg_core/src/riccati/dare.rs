@@ -11,8 +11,8 @@ use nalgebra::DMatrix;
 
 use super::{
     accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
-    newton, relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
-    SolveInfo, SolveOptions, Standard, Time,
+    newton, relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
+    Scaled, SolveInfo, SolveOptions, Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;

@@ -19,10 +19,7 @@ fn residual(time: Time, p: &Problem, x: &DMatrix<f64>) -> Option<(DMatrix<f64>, 
     let e = p.e.cloned().unwrap_or_else(|| DMatrix::identity(n, n));
     let (coupling, middle) = match time {
         Time::Continuous => (e.transpose() * x * p.b, p.r.clone()),
-        Time::Discrete => (
-            p.a.transpose() * x * p.b,
-            p.r + p.b.transpose() * x * p.b,
-        ),
+        Time::Discrete => (p.a.transpose() * x * p.b, p.r + p.b.transpose() * x * p.b),
     };
     let coupling = match p.s {
         Some(s) => coupling + s,
@@ -34,9 +31,7 @@ fn residual(time: Time, p: &Problem, x: &DMatrix<f64>) -> Option<(DMatrix<f64>, 
             let t1 = p.a.transpose() * x * &e;
             &t1 + t1.transpose() - &coupling * &k + p.q
         }
-        Time::Discrete => {
-            p.a.transpose() * x * p.a - e.transpose() * x * &e - &coupling * &k + p.q
-        }
+        Time::Discrete => p.a.transpose() * x * p.a - e.transpose() * x * &e - &coupling * &k + p.q,
     };
     linalg::symmetrize(&mut res);
     Some((res, k))

@@ -62,7 +62,9 @@ pub(super) fn stable_solution(time: Time, s: &Scaled) -> Result<DMatrix<f64>, Fa
         Time::Discrete => {
             // M - L and M + L.
             let mut minus = DMatrix::zeros(2 * n, 2 * n);
-            minus.view_mut((0, 0), (n, n)).copy_from(&(&s.a - &identity));
+            minus
+                .view_mut((0, 0), (n, n))
+                .copy_from(&(&s.a - &identity));
             minus.view_mut((0, n), (n, n)).copy_from(&(-&s.g));
             minus.view_mut((n, 0), (n, n)).copy_from(&(-&s.q));
             minus
