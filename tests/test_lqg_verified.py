@@ -129,7 +129,9 @@ def test_singular_or_nonsymmetric_r_stays_a_value_error(solver):
     if solver is lqg.solve_care:
         with pytest.raises(ValueError, match="singular"):
             solver(A, B, np.eye(2), np.diag([1.0, 0.0]))
-    with pytest.raises(ValueError, match="singular"):
+    # The DARE accepts a singular positive semidefinite R (only R + B'XB must be invertible),
+    # not a singular indefinite one.
+    with pytest.raises(ValueError, match="singular|semidefinite"):
         solver(A, B, np.eye(2), np.diag([-1.0, 0.0]))
 
 

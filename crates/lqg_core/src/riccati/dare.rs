@@ -81,7 +81,7 @@ pub(crate) fn solve_validated(
     let Err(LqgError::NoStabilizingSolution(NoSolution::BothFailed { .. })) = &result else {
         return result;
     };
-    match shifted(problem, roles, options, two_methods) {
+    match shifted(problem, roles, options, two_methods, ShiftSize::DominateR) {
         Ok(solution) => verify::verify(
             Time::Discrete,
             problem,
@@ -154,7 +154,14 @@ fn solve_with_singular_r(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
-    shifted(problem, roles, options, solve_dare)
+    shifted(problem, roles, options, solve_dare, ShiftSize::SingularR)
+}
+
+/// How large the shift g of `shifted` is chosen.
+#[derive(Clone, Copy)]
+enum ShiftSize {
+    SingularR,
+    DominateR,
 }
 
 /// The equation for Y = X - g I solved by `solve`, and X = Y + g I with its residual.
@@ -163,6 +170,7 @@ fn shifted(
     roles: &Roles,
     options: &SolveOptions,
     solve: fn(&Problem, &Roles, &SolveOptions) -> Result<RiccatiSolution>,
+    size: ShiftSize,
 ) -> Result<RiccatiSolution> {
     let n = problem.a.nrows();
     let btb = problem.b.transpose() * problem.b;
@@ -172,10 +180,14 @@ fn shifted(
     } else {
         0.0
     };
-    let g = [r_scale, linalg::norm1(problem.q), 1.0]
-        .into_iter()
-        .find(|v| *v > 0.0)
-        .unwrap_or(1.0);
+    // A singular R needs only R + g B'B nonsingular (g at R's scale); a tiny R needs g B'B to
+    // dominate it, at the scale of X, which Q sets in the cheap-control limit.
+    let q_scale = linalg::norm1(problem.q);
+    let candidates = match size {
+        ShiftSize::SingularR => [r_scale, q_scale, 1.0],
+        ShiftSize::DominateR => [r_scale.max(q_scale), 1.0, 1.0],
+    };
+    let g = candidates.into_iter().find(|v| *v > 0.0).unwrap_or(1.0);
     let e = problem
         .e
         .cloned()
