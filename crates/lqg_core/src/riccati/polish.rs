@@ -6,7 +6,7 @@
 //! A candidate whose residual is not already at the rounding level is therefore refined once
 //! more on the equation as given: the Newton correction of the CARE solves the Lyapunov equation
 //! `F' D + D F = -res(X)`, of the DARE the Stein equation `F' D F - D = -res(X)`, with
-//! `F = (A - B K) E^-1` and `E' dX E = D`.
+//! `F = E^-1 (A - B K)` and `E' dX E = D`.
 
 use nalgebra::DMatrix;
 
@@ -66,7 +66,7 @@ pub(super) fn polish(
         |_, res, k| {
             let closed = p.a - p.b * k;
             let f = match e_inverse {
-                Some(ei) => closed * ei,
+                Some(ei) => ei * closed,
                 None => closed,
             };
             let d = match time {

@@ -16,6 +16,10 @@ use crate::error::{LqgError, NoSolution, Result};
 
 /// Relative residuals up to `CHEAP_FACTOR * n * eps` are accepted without a condition estimate.
 const CHEAP_FACTOR: f64 = 64.0;
+/// Above `POLISH_FACTOR * n * eps` a candidate is first refined on the original equation
+/// (`polish.rs`), which the methods' refinement in the scaled standard coordinates cannot
+/// replace when the cross term or the descriptor was removed inexactly.
+const POLISH_FACTOR: f64 = 4.0;
 /// Above that, up to `CONDITION_FACTOR * n * eps * kappa` (kappa: Byers' estimate of X's
 /// relative condition number)...
 const CONDITION_FACTOR: f64 = 64.0;
@@ -85,7 +89,8 @@ pub(crate) fn verify(
     let residual = s.info.relative_residual;
     let n = p.a.nrows();
     let near = near_boundary(time, &s);
-    if residual <= cheap_bound(n) && !near {
+    let polish_bound = POLISH_FACTOR * n as f64 * f64::EPSILON;
+    if residual <= polish_bound && !near {
         return Ok(s);
     }
     let std = Standard::new(p, roles)?;
@@ -101,12 +106,11 @@ pub(crate) fn verify(
             }
         }
     }
-    if residual <= cheap_bound(n) {
-        return Ok(s);
-    }
-    if let Some(polished) = polish::polish(time, p, &std, &s) {
-        if polished.info.relative_residual < residual {
-            s = polished;
+    if residual > polish_bound {
+        if let Some(polished) = polish::polish(time, p, &std, &s) {
+            if polished.info.relative_residual < residual {
+                s = polished;
+            }
         }
     }
     let residual = s.info.relative_residual;
