@@ -97,12 +97,11 @@ pub(super) fn stable_solution(time: Time, s: &Scaled) -> Result<DMatrix<f64>, Fa
     }
     let u11 = schur.u.view((0, 0), (n, n)).into_owned();
     let u21 = schur.u.view((n, 0), (n, n)).into_owned();
-    // Z = U21 U11^-1, i.e. U11' Z' = U21'; U11 is singular to working precision when the stable
-    // subspace is not a graph.
-    let lu = u11.transpose().lu();
-    let packed = lu.lu_internal();
-    linalg::pivot_log_det(n, |i| packed[(i, i)], false).ok_or(Failure::NoGraph)?;
-    let mut z = lu
+    // Z = U21 U11^-1, i.e. U11' Z' = U21'. An ill-conditioned U11 (a huge X, as from a
+    // barely stabilisable pair) is not refused here: the verification of the result decides.
+    let mut z = u11
+        .transpose()
+        .lu()
         .solve(&u21.transpose())
         .ok_or(Failure::NoGraph)?
         .transpose();
