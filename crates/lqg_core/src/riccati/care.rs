@@ -50,8 +50,14 @@ pub(crate) fn solve_validated(
         Time::Continuous,
         problem,
         roles,
-        ("matrix sign method", first),
-        ("Schur method", &|| schur_method(problem, roles, options)),
+        (
+            verify::Method {
+                name: "matrix sign method",
+                selects: false,
+            },
+            first,
+        ),
+        (verify::SCHUR, &|| schur_method(problem, roles, options)),
     )
 }
 

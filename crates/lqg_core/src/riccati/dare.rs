@@ -86,7 +86,10 @@ pub(crate) fn solve_validated(
             Time::Discrete,
             problem,
             roles,
-            "shifted problem",
+            verify::Method {
+                name: "shifted problem",
+                selects: true,
+            },
             Ok(solution),
         )
         .or(result),
@@ -111,8 +114,14 @@ fn two_methods(
         Time::Discrete,
         problem,
         roles,
-        ("doubling method", first),
-        ("Schur method", &|| schur_method(problem, roles, options)),
+        (
+            verify::Method {
+                name: "doubling method",
+                selects: false,
+            },
+            first,
+        ),
+        (verify::SCHUR, &|| schur_method(problem, roles, options)),
     )
 }
 

@@ -9,8 +9,8 @@
 use nalgebra::DMatrix;
 
 use super::{
-    condition_estimate, diagnose, polish, relative_residual, Problem, RiccatiSolution, Roles,
-    Standard, Time,
+    condition_estimate, diagnose, polish, relative_residual, unstabilizable_mode, Problem,
+    RiccatiSolution, Roles, Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
 
@@ -41,10 +41,13 @@ pub(crate) fn residual_bound(n: usize, kappa: f64) -> f64 {
 }
 
 /// Closed-loop eigenvalues this close (relative) to the stability boundary are checked for a
-/// structural cause there (an unreachable or unobservable boundary mode, Hamiltonian eigenvalues
-/// on the imaginary axis, symplectic ones on the unit circle), as `diagnose` finds them:
-/// rounding can put such an eigenvalue, which no feedback moves off the boundary, just inside
-/// (a defective pair on the axis by sqrt(eps)).
+/// structural cause there: rounding can put an eigenvalue that no feedback moves off the
+/// boundary just inside it. Every candidate is checked for an unreachable boundary mode (the PBH
+/// test). A Schur-method candidate is also checked for Hamiltonian eigenvalues on the imaginary
+/// axis (symplectic ones on the unit circle), as `diagnose` finds them: that method selects
+/// eigenvalues by the computed sign of their real part, so it "separates" a defective pair on
+/// the axis that rounding split by sqrt(eps), where the sign iteration and the doubling do not
+/// converge (their success is itself evidence that the spectrum is split).
 const BOUNDARY_MARGIN: f64 = 1e-6;
 
 fn near_boundary(time: Time, s: &RiccatiSolution) -> bool {
@@ -66,14 +69,31 @@ fn kappa(time: Time, p: &Problem, std: &Standard, s: &RiccatiSolution) -> f64 {
     condition_estimate(time, std, &k_standard, &s.x, p)
 }
 
+/// A method as the verification sees it: its name for messages, and whether it selects the
+/// stable eigenvalues (the Schur method) rather than converging to them.
+#[derive(Clone, Copy)]
+pub(crate) struct Method {
+    pub name: &'static str,
+    pub selects: bool,
+}
+
+pub(crate) const SCHUR: Method = Method {
+    name: "Schur method",
+    selects: true,
+};
+
 /// The candidate if it passes the checks, else why not.
 pub(crate) fn verify(
     time: Time,
     p: &Problem,
     roles: &Roles,
-    method: &'static str,
+    method: Method,
     candidate: Result<RiccatiSolution>,
 ) -> Result<RiccatiSolution> {
+    let Method {
+        name: method,
+        selects,
+    } = method;
     let mut s = candidate?;
     let finite = s.x.iter().chain(s.gain.iter()).all(|v| v.is_finite());
     if !finite {
@@ -95,6 +115,11 @@ pub(crate) fn verify(
     }
     let std = Standard::new(p, roles)?;
     if near {
+        if let Some(cause) = unstabilizable_mode(time, &std, roles) {
+            return Err(cause.into());
+        }
+    }
+    if near && selects {
         // What `diagnose` returns when it finds no structural cause (then ignored).
         let probe = NoSolution::NotConverged {
             method: "boundary check",
@@ -147,8 +172,8 @@ pub(crate) fn first_verified(
     time: Time,
     p: &Problem,
     roles: &Roles,
-    first: (&'static str, Result<RiccatiSolution>),
-    second: (&'static str, &dyn Fn() -> Result<RiccatiSolution>),
+    first: (Method, Result<RiccatiSolution>),
+    second: (Method, &dyn Fn() -> Result<RiccatiSolution>),
 ) -> Result<RiccatiSolution> {
     let first_error = match verify(time, p, roles, first.0, first.1) {
         Ok(s) => return Ok(s),
@@ -167,8 +192,8 @@ pub(crate) fn first_verified(
         return Err(second_error.into());
     }
     Err(NoSolution::BothFailed {
-        first: format!("{}: {first_error}", first.0),
-        second: format!("{}: {second_error}", second.0),
+        first: format!("{}: {first_error}", first.0.name),
+        second: format!("{}: {second_error}", second.0.name),
     }
     .into())
 }
