@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 
 import excavator
+import mpmath
 import numpy as np
 import pytest
 import scipy.linalg as sla
@@ -85,27 +86,46 @@ def timed(call):
     return out
 
 
-def relres_care(A, B, Q, R, X, S, E):
+def _mp(M):
+    M = np.atleast_2d(M)
+    return mpmath.matrix([[mpmath.mpf(float(v)) for v in row] for row in M])
+
+
+def _norm(M):
+    return mpmath.sqrt(sum(M[i, j] ** 2 for i in range(M.rows) for j in range(M.cols)))
+
+
+def _relres(discrete, A, B, Q, R, X, S, E):
+    """The relative residual in 40-digit arithmetic (an ill-conditioned R makes the float64
+    evaluation itself inaccurate), and the gain in float64."""
     n, m = B.shape
     E = np.eye(n) if E is None else E
     S = np.zeros((n, m)) if S is None else S
-    t1 = A.T @ X @ E
-    c = E.T @ X @ B + S
-    t3 = c @ np.linalg.solve(R, c.T)
-    scale = 2 * np.linalg.norm(t1) + np.linalg.norm(t3) + np.linalg.norm(Q)
-    return np.linalg.norm(t1 + t1.T - t3 + Q) / scale, np.linalg.solve(R, c.T)
+    with mpmath.workdps(40):
+        a, b, q, r, x, s, e = map(_mp, (A, B, Q, R, X, S, E))
+        if discrete:
+            t1, t2 = a.T * x * a, e.T * x * e
+            c = a.T * x * b + s
+            mid = r + b.T * x * b
+        else:
+            t1, t2 = a.T * x * e, e.T * x * a
+            c = e.T * x * b + s
+            mid = r
+        k = mpmath.inverse(mid) * c.T
+        t3 = c * k
+        res = (t1 - t2 if discrete else t1 + t2) - t3 + q
+        scale = _norm(t1) + _norm(t2) + _norm(t3) + _norm(q)
+        value = float(_norm(res) / scale) if scale > 0 else float(_norm(res))
+        gain = np.array([[float(k[i, j]) for j in range(k.cols)] for i in range(k.rows)])
+    return value, gain
+
+
+def relres_care(A, B, Q, R, X, S, E):
+    return _relres(False, A, B, Q, R, X, S, E)
 
 
 def relres_dare(A, B, Q, R, X, S, E):
-    n, m = B.shape
-    E = np.eye(n) if E is None else E
-    S = np.zeros((n, m)) if S is None else S
-    t1, t2 = A.T @ X @ A, E.T @ X @ E
-    c = A.T @ X @ B + S
-    mid = R + B.T @ X @ B
-    t3 = c @ np.linalg.solve(mid, c.T)
-    scale = sum(np.linalg.norm(t) for t in (t1, t2, t3, Q))
-    return np.linalg.norm(t1 - t2 - t3 + Q) / scale, np.linalg.solve(mid, c.T)
+    return _relres(True, A, B, Q, R, X, S, E)
 
 
 def assert_stable(A, B, K, E, discrete):

@@ -65,6 +65,13 @@ pub enum NoSolution {
         residual: f64,
         bound: f64,
     },
+    /// The equation's residual cannot be evaluated accurately enough to tell a solution from a
+    /// non-solution: solving with the matrix named loses more than half the digits.
+    #[error(
+        "no solution can be certified: {name} has componentwise condition number {condition:.3e}, \
+         so the residual's own rounding error exceeds sqrt(eps)"
+    )]
+    Uncertifiable { name: &'static str, condition: f64 },
     /// Both methods failed without a structural cause; why each did.
     #[error("neither method found a verified solution ({first}; {second})")]
     BothFailed { first: String, second: String },

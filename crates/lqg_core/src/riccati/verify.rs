@@ -69,6 +69,34 @@ fn kappa(time: Time, p: &Problem, std: &Standard, s: &RiccatiSolution) -> f64 {
     condition_estimate(time, std, &k_standard, &s.x, p)
 }
 
+/// Skeel's componentwise condition number || |M^-1| |M| ||_inf of the matrix the residual solves
+/// with (R for the CARE, R + B'XB for the DARE): the residual's own relative rounding error is
+/// about eps times it. 1 for a diagonal matrix (exact row scaling), infinite when singular.
+fn skeel_condition(m: &DMatrix<f64>) -> f64 {
+    let k = m.nrows();
+    let diagonal = (0..k).all(|i| (0..k).all(|j| i == j || m[(i, j)] == 0.0));
+    if diagonal {
+        return 1.0;
+    }
+    let Some((inverse, _)) = crate::linalg::inverse_and_log_det(m, false) else {
+        return f64::INFINITY;
+    };
+    let product = inverse.abs() * m.abs();
+    product.row_iter().map(|row| row.sum()).fold(0.0, f64::max)
+}
+
+/// The matrix the residual of the candidate solves with, and its name.
+fn residual_solve_matrix(
+    time: Time,
+    p: &Problem,
+    x: &DMatrix<f64>,
+) -> (DMatrix<f64>, &'static str) {
+    match time {
+        Time::Continuous => (p.r.clone(), "R"),
+        Time::Discrete => (p.r + p.b.transpose() * x * p.b, "R + B'XB"),
+    }
+}
+
 /// A method as the verification sees it: its name for messages, and whether it selects the
 /// stable eigenvalues (the Schur method) rather than converging to them.
 #[derive(Clone, Copy)]
@@ -105,6 +133,11 @@ pub(crate) fn verify(
     }
     if s.info.relative_residual.is_nan() {
         s.info.relative_residual = relative_residual(time, p, &s.x);
+    }
+    let (middle, name) = residual_solve_matrix(time, p, &s.x);
+    let condition = skeel_condition(&middle);
+    if condition * f64::EPSILON > residual_ceiling() {
+        return Err(NoSolution::Uncertifiable { name, condition }.into());
     }
     let residual = s.info.relative_residual;
     let n = p.a.nrows();
