@@ -96,12 +96,12 @@ def _norm(M):
 
 
 def _relres(discrete, A, B, Q, R, X, S, E):
-    """The relative residual in 40-digit arithmetic (an ill-conditioned R makes the float64
+    """The relative residual in 30-digit arithmetic (an ill-conditioned R makes the float64
     evaluation itself inaccurate), and the gain in float64."""
     n, m = B.shape
     E = np.eye(n) if E is None else E
     S = np.zeros((n, m)) if S is None else S
-    with mpmath.workdps(40):
+    with mpmath.workdps(30):
         a, b, q, r, x, s, e = map(_mp, (A, B, Q, R, X, S, E))
         if discrete:
             t1, t2 = a.T * x * a, e.T * x * e
@@ -275,6 +275,15 @@ def test_lqi(args):
     assert_stable(Aa, Ba, K, None, dt is not None)
 
 
+def power_of_two_scale(off, diag):
+    """2^k bringing ||off|| to about max(||diag||, 1): the oracle's exponential then does not
+    lose e^{A dt} to a huge off-diagonal block (which enters the result linearly)."""
+    size = np.abs(off).sum(axis=0).max()
+    if size == 0:
+        return 1.0
+    return 2.0 ** round(np.log2(size / max(np.abs(diag).sum(axis=0).max(), 1.0)))
+
+
 exponents = st.sampled_from([1e-3, 0.01, 1.0, 10.0, 1e3, 1e6, 1e42, 1e200])
 
 
@@ -288,9 +297,11 @@ def test_c2d(A, B, scale, dt):
     Ad, Bd = out
     assert np.all(np.isfinite(Ad)) and np.all(np.isfinite(Bd))
     if np.linalg.norm(A * dt, 1) < 50:
-        F = sla.expm(np.block([[A, B], [np.zeros((1, 3))]]) * dt)
-        assert np.allclose(Ad, F[:2, :2], rtol=1e-8, atol=1e-10 * max(1, np.abs(F).max()))
-        assert np.allclose(Bd, F[:2, 2:], rtol=1e-8, atol=1e-10 * max(1, np.abs(F).max()))
+        beta = power_of_two_scale(B * dt, A * dt)
+        F = sla.expm(np.block([[A, B / beta], [np.zeros((1, 3))]]) * dt)
+        assert np.allclose(Ad, F[:2, :2], rtol=1e-8, atol=1e-10 * max(1, np.abs(F[:2, :2]).max()))
+        Bd_ref = F[:2, 2:] * beta
+        assert np.allclose(Bd, Bd_ref, rtol=1e-8, atol=1e-10 * max(1e-300, np.abs(Bd_ref).max()))
 
 
 @SETTINGS
@@ -302,9 +313,13 @@ def test_c2d_noise(A, W, scale, dt):
         return
     assert np.all(np.isfinite(out))
     if np.linalg.norm(A * dt, 1) < 20:
-        F = sla.expm(np.block([[-A, W], [np.zeros((2, 2)), A.T]]) * dt)
-        Wd = F[2:, 2:].T @ F[:2, 2:]
-        assert np.allclose(out, (Wd + Wd.T) / 2, rtol=1e-7, atol=1e-9 * max(1, np.abs(Wd).max()))
+        beta = power_of_two_scale(W * dt, A * dt)
+        F = sla.expm(np.block([[-A, W / beta], [np.zeros((2, 2)), A.T]]) * dt)
+        Wd = F[2:, 2:].T @ F[:2, 2:] * beta
+        # Van Loan's product F22' F12 carries rounding of eps |F22| |F12| (large for a stiff,
+        # stable A: e^{-A dt} is then huge), in SciPy's evaluation as in ours.
+        inherent = 100 * np.finfo(float).eps * np.abs(F[2:, 2:]).max() * np.abs(F[:2, 2:]).max()
+        assert np.allclose(out, (Wd + Wd.T) / 2, rtol=1e-7, atol=1e-9 + inherent * beta)
 
 
 @SETTINGS

@@ -134,6 +134,13 @@ pub(crate) fn verify(
     if s.info.relative_residual.is_nan() {
         s.info.relative_residual = relative_residual(time, p, &s.x);
     }
+    if !s.info.relative_residual.is_finite() {
+        return Err(NoSolution::Breakdown {
+            method,
+            reason: "the residual is not finite (the solution's terms overflow)",
+        }
+        .into());
+    }
     let (middle, name) = residual_solve_matrix(time, p, &s.x);
     let condition = skeel_condition(&middle);
     if condition * f64::EPSILON > residual_ceiling() {
@@ -172,6 +179,13 @@ pub(crate) fn verify(
         }
     }
     let residual = s.info.relative_residual;
+    if !residual.is_finite() {
+        return Err(NoSolution::Breakdown {
+            method,
+            reason: "the residual is not finite (the solution's terms overflow)",
+        }
+        .into());
+    }
     if residual <= cheap_bound(n) {
         return Ok(s);
     }
