@@ -98,7 +98,7 @@ fn residual_solve_matrix(
 }
 
 /// Whether the closed loop stays stable under the perturbation the rounding of K makes in
-/// A - B K, `delta = eps || |A| + |B| |K| ||`, by the Lyapunov (Stein) certificate: with
+/// A - B K, `delta = 64 n eps (||A|| + ||B|| ||K||)`, by the Lyapunov (Stein) certificate: with
 /// F'P + PF = -I, F + D is stable for ||D|| < 1 / (2 ||P||); with F'PF - P = -I, for
 /// (2 ||F|| + ||D||) ||D|| ||P|| < 1. Only checked for a strongly non-normal closed loop (Henrici
 /// departure from normality above 100 times the eigenvalue margin), where eigenvalues can move
@@ -130,9 +130,7 @@ fn certify_closed_loop(
     if departure <= 100.0 * margin {
         return Ok(());
     }
-    // Componentwise: B K is formed entry by entry, so a tiny row of B times a huge column of K
-    // (a barely reachable mode) is rounded at its own, moderate size.
-    let delta = f64::EPSILON * (p.a.abs() + p.b.abs() * s.gain.abs()).norm();
+    let delta = 64.0 * n as f64 * f64::EPSILON * (p.a.norm() + p.b.norm() * s.gain.norm());
     let identity = DMatrix::identity(n, n);
     let certificate = match time {
         Time::Continuous => crate::linalg::lyapunov(&f, &identity),
