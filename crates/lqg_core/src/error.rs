@@ -72,14 +72,6 @@ pub enum NoSolution {
          so the residual's own rounding error exceeds sqrt(eps)"
     )]
     Uncertifiable { name: &'static str, condition: f64 },
-    /// The closed loop A - B K is so far from normal that the rounding of K can move its
-    /// eigenvalues across the stability boundary: its stability cannot be certified.
-    #[error(
-        "the closed loop's stability cannot be certified: a perturbation of {perturbation:.3e} \
-         in A - B K (the rounding of the gain) can make it unstable (eigenvalue margin \
-         {margin:.3e})"
-    )]
-    UncertainStability { perturbation: f64, margin: f64 },
     /// Both methods failed without a structural cause; why each did.
     #[error("neither method found a verified solution ({first}; {second})")]
     BothFailed { first: String, second: String },

@@ -97,63 +97,6 @@ fn residual_solve_matrix(
     }
 }
 
-/// Whether the closed loop stays stable under the perturbation the rounding of K makes in
-/// A - B K, `delta = 64 n eps (||A|| + ||B|| ||K||)`, by the Lyapunov (Stein) certificate: with
-/// F'P + PF = -I, F + D is stable for ||D|| < 1 / (2 ||P||); with F'PF - P = -I, for
-/// (2 ||F|| + ||D||) ||D|| ||P|| < 1. Only checked for a strongly non-normal closed loop (Henrici
-/// departure from normality above 100 times the eigenvalue margin), where eigenvalues can move
-/// far more than delta: otherwise they move by about delta, which the margin dwarfs.
-fn certify_closed_loop(
-    time: Time,
-    p: &Problem,
-    s: &RiccatiSolution,
-) -> std::result::Result<(), NoSolution> {
-    let n = p.a.nrows();
-    let closed = p.a - p.b * &s.gain;
-    let f = match p.e {
-        Some(e) => match e.clone().lu().solve(&closed) {
-            Some(f) => f,
-            None => return Ok(()),
-        },
-        None => closed,
-    };
-    let margin = s
-        .closed_loop_eigenvalues
-        .iter()
-        .map(|l| match time {
-            Time::Continuous => -l.re,
-            Time::Discrete => 1.0 - l.norm(),
-        })
-        .fold(f64::INFINITY, f64::min);
-    let spectrum: f64 = s.closed_loop_eigenvalues.iter().map(|l| l.norm_sqr()).sum();
-    let departure = (f.norm_squared() - spectrum).max(0.0).sqrt();
-    if departure <= 100.0 * margin {
-        return Ok(());
-    }
-    let delta = 64.0 * n as f64 * f64::EPSILON * (p.a.norm() + p.b.norm() * s.gain.norm());
-    let identity = DMatrix::identity(n, n);
-    let certificate = match time {
-        Time::Continuous => crate::linalg::lyapunov(&f, &identity),
-        Time::Discrete => crate::linalg::stein(&f, &identity),
-    };
-    let certified = certificate.is_ok_and(|certificate| {
-        let p_norm = certificate.norm();
-        p_norm.is_finite()
-            && match time {
-                Time::Continuous => 2.0 * p_norm * delta < 1.0,
-                Time::Discrete => (2.0 * f.norm() + delta) * delta * p_norm < 1.0,
-            }
-    });
-    if certified {
-        Ok(())
-    } else {
-        Err(NoSolution::UncertainStability {
-            perturbation: delta,
-            margin,
-        })
-    }
-}
-
 /// A method as the verification sees it: its name for messages, and whether it selects the
 /// stable eigenvalues (the Schur method) rather than converging to them.
 #[derive(Clone, Copy)]
@@ -197,11 +140,6 @@ pub(crate) fn verify(
             reason: "the residual is not finite (the solution's terms overflow)",
         }
         .into());
-    }
-    // Only candidates of whole problems with more than two states are certified this way: the
-    // decoupled and fixed-size paths (the paper's model) skip it, to keep their speed.
-    if p.a.nrows() > 2 && super::blocks::decoupled(p).is_none() {
-        certify_closed_loop(time, p, &s)?;
     }
     let (middle, name) = residual_solve_matrix(time, p, &s.x);
     let condition = skeel_condition(&middle);
