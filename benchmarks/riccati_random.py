@@ -52,8 +52,10 @@ def main() -> int:
     for o in (refused + worse + wrong)[:20]:
         print("FAIL", o)
     for o in only_ours[:20]:
-        print(f"  only ours: seed {o.seed} ({o.kind}, n={o.n}, m={o.m}, "
-              f"{'DARE' if o.discrete else 'CARE'}): residual {o.ours:.1e}")
+        print(
+            f"  only ours: seed {o.seed} ({o.kind}, n={o.n}, m={o.m}, "
+            f"{'DARE' if o.discrete else 'CARE'}): residual {o.ours:.1e}"
+        )
     if args.json:
         summary = dict(
             cases=len(outcomes),

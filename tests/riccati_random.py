@@ -14,10 +14,9 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 
+import excavator
 import numpy as np
 import scipy.linalg as sla
-
-import excavator
 from excavator import lqg
 
 # SciPy's answer counts as a solution below this relative residual.
@@ -111,11 +110,13 @@ def stabilising(case: Case, X: np.ndarray) -> bool:
     S = np.zeros((n, m)) if case.S is None else case.S
     if case.discrete:
         K = np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A + S.T)
-        lam = sla.eigvals(A - B @ K, E)
-        return bool(np.all(np.abs(lam) < 1))
-    K = np.linalg.solve(R, B.T @ X @ E + S.T)
-    lam = sla.eigvals(A - B @ K, E)
-    return bool(np.all(lam.real < 0))
+    else:
+        K = np.linalg.solve(R, B.T @ X @ E + S.T)
+    # E^-1 (A - B K) and the QR algorithm rather than QZ on the pencil: with the huge gains of a
+    # barely reachable mode the closed loop is far from normal, and QZ's (equally backward
+    # stable) answer can land on the wrong side of the boundary where QR's does not.
+    lam = np.linalg.eigvals(np.linalg.solve(E, A - B @ K))
+    return bool(np.all(np.abs(lam) < 1)) if case.discrete else bool(np.all(lam.real < 0))
 
 
 def scipy_solution(case: Case) -> np.ndarray | None:

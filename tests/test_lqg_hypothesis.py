@@ -129,14 +129,21 @@ def relres_dare(A, B, Q, R, X, S, E):
 
 
 def assert_stable(A, B, K, E, discrete):
+    """The closed loop of the returned (float) gain, its eigenvalues in 30-digit arithmetic: a
+    strongly non-normal A - B K has eigenvalues that float64 eigensolvers (numpy's included)
+    cannot place to within their distance from the boundary."""
     n = A.shape[0]
     E = np.eye(n) if E is None else E
-    lam = sla.eigvals(A - B @ K, E)
-    size = max(1.0, np.linalg.norm(A - B @ K))
-    if discrete:
-        assert np.all(np.abs(lam) < 1 + 1e-9), lam
-    else:
-        assert np.all(lam.real < 1e-9 * size), lam
+    with mpmath.workdps(30):
+        closed = mpmath.inverse(_mp(E)) * (_mp(A) - _mp(B) * _mp(K))
+        if closed.rows == 1:
+            lam = [closed[0, 0]]  # mpmath.eig does not take a 1 x 1 matrix
+        else:
+            lam = mpmath.eig(closed, left=False, right=False)
+        if discrete:
+            assert all(abs(x) < 1 for x in lam), lam
+        else:
+            assert all(mpmath.re(x) < 0 for x in lam), lam
 
 
 def check_riccati(args, discrete):
@@ -344,7 +351,7 @@ def test_kalman_filter_steps_are_finite_or_refused(a, inputs):
         return
     for k, u in enumerate(inputs):
         before = (kf.x.copy(), kf.P.copy())
-        step = (lambda: kf.predict([u])) if k % 2 == 0 else (lambda: kf.update([u]))
+        step = (lambda u=u: kf.predict([u])) if k % 2 == 0 else (lambda u=u: kf.update([u]))
         out = timed(step)
         if isinstance(out, Exception):
             assert isinstance(out, OverflowError)
