@@ -85,18 +85,6 @@ fn skeel_condition(m: &DMatrix<f64>) -> f64 {
     product.row_iter().map(|row| row.sum()).fold(0.0, f64::max)
 }
 
-/// The matrix the residual of the candidate solves with, and its name.
-fn residual_solve_matrix(
-    time: Time,
-    p: &Problem,
-    x: &DMatrix<f64>,
-) -> (DMatrix<f64>, &'static str) {
-    match time {
-        Time::Continuous => (p.r.clone(), "R"),
-        Time::Discrete => (p.r + p.b.transpose() * x * p.b, "R + B'XB"),
-    }
-}
-
 /// A method as the verification sees it: its name for messages, and whether it selects the
 /// stable eigenvalues (the Schur method) rather than converging to them.
 #[derive(Clone, Copy)]
@@ -141,8 +129,14 @@ pub(crate) fn verify(
         }
         .into());
     }
-    let (middle, name) = residual_solve_matrix(time, p, &s.x);
-    let condition = skeel_condition(&middle);
+    // The matrix the residual solves with (no copy of R on the CARE's fast path).
+    let (condition, name) = match time {
+        Time::Continuous => (skeel_condition(p.r), "R"),
+        Time::Discrete => (
+            skeel_condition(&(p.r + p.b.transpose() * &s.x * p.b)),
+            "R + B'XB",
+        ),
+    };
     if condition * f64::EPSILON > residual_ceiling() {
         return Err(NoSolution::Uncertifiable { name, condition }.into());
     }
