@@ -8,14 +8,16 @@
 pub mod controller_file;
 pub mod discretize;
 pub mod error;
+pub mod expm;
 pub mod gains;
 pub mod kalman;
 mod linalg;
 pub mod lqg;
 pub mod riccati;
+mod schur;
 mod validate;
 
-pub use discretize::{c2d, c2d_noise};
+pub use discretize::{c2d, c2d_cancellable, c2d_noise, c2d_noise_cancellable};
 pub use error::{LqgError, NoSolution, Result};
 pub use gains::{dlqe, dlqr, lqe, lqi, lqr, DiscreteEstimator, Gain};
 pub use kalman::{FixedKalmanFilter, KalmanFilter, SteadyStateKalmanFilter};

@@ -13,7 +13,10 @@
 mod blocks;
 mod care;
 mod dare;
+mod polish;
+mod schur;
 mod small;
+mod verify;
 
 pub use care::solve_care;
 pub(crate) use care::solve_validated as solve_care_validated;
@@ -184,22 +187,25 @@ pub struct Problem<'a> {
 }
 
 impl Problem<'_> {
-    /// Shapes, finiteness, symmetry of Q, definiteness of R; Q need not be semidefinite here
-    /// (SciPy's `solve_*_are` accept any symmetric Q; `lqr` checks it separately).
+    /// Shapes, finiteness, symmetry of Q and R, R nonsingular; neither Q nor R need be definite
+    /// here (SciPy's `solve_*_are` and MATLAB's `icare` / `idare` accept any symmetric Q and
+    /// any symmetric nonsingular R; `lqr` and the estimators check definiteness separately).
     pub fn validate(&self, roles: &Roles) -> Result<(usize, usize)> {
         self.validate_with(roles, false)
     }
 
-    /// As `validate`, optionally accepting a singular positive semidefinite R (the DARE only
-    /// needs R + B'XB to be nonsingular).
+    /// As `validate`, also accepting a singular positive semidefinite R (the DARE only needs
+    /// R + B'XB to be nonsingular).
     pub fn validate_with(&self, roles: &Roles, semidefinite_r: bool) -> Result<(usize, usize)> {
         let n = validate::square(roles.a, self.a)?;
         let m = validate::with_rows(roles.b, self.b, n)?;
         validate::symmetric(roles.q, self.q, n)?;
-        if semidefinite_r {
-            validate::positive_semidefinite(roles.r, self.r, m)?;
-        } else {
-            validate::positive_definite(roles.r, self.r, m)?;
+        let nonsingular = validate::nonsingular_symmetric(roles.r, self.r, m);
+        match nonsingular {
+            Err(LqgError::Singular { .. }) if semidefinite_r => {
+                validate::positive_semidefinite(roles.r, self.r, m)?;
+            }
+            other => other?,
         }
         if let Some(s) = self.s {
             validate::shape(roles.s, s, n, m)?;
@@ -275,11 +281,15 @@ impl Standard {
             Some(ei) => (ei * p.a, ei * p.b),
             None => (p.a.clone(), p.b.clone()),
         };
-        let r_inverse =
-            p.r.clone()
-                .cholesky()
-                .ok_or(LqgError::NotPositiveDefinite { name: roles.r })?
-                .inverse();
+        // R may be indefinite (but nonsingular) in the Riccati equations themselves.
+        let r_inverse = match p.r.clone().cholesky() {
+            Some(chol) => chol.inverse(),
+            None => {
+                linalg::inverse_and_log_det(p.r, false)
+                    .ok_or(LqgError::Singular { name: roles.r })?
+                    .0
+            }
+        };
         let mut q = p.q.clone();
         let cross_gain = p.s.map(|s| {
             let k = &r_inverse * s.transpose();
@@ -318,14 +328,14 @@ impl Standard {
             Time::Discrete => {
                 let mut denominator = &self.r + &by * &self.b;
                 linalg::symmetrize(&mut denominator);
-                let Some(chol) = denominator.cholesky() else {
-                    let fallback = NoSolution::NotStabilizing {
-                        re: f64::NAN,
-                        im: f64::NAN,
+                let Some(k) = linalg::solve_symmetric(&denominator, &(by * &self.a)) else {
+                    let fallback = NoSolution::Breakdown {
+                        method: "gain computation",
+                        reason: "R + B'XB is singular",
                     };
                     return Err(diagnose(time, self, roles, fallback));
                 };
-                chol.solve(&(by * &self.a))
+                k
             }
         };
         Ok(k)
@@ -496,8 +506,8 @@ pub(crate) fn relative_residual(time: Time, p: &Problem, x: &DMatrix<f64>) -> f6
         Some(s) => coupling + s,
         None => coupling,
     };
-    let t3 = match middle.clone().cholesky() {
-        Some(chol) => &coupling * chol.solve(&coupling.transpose()),
+    let t3 = match linalg::solve_symmetric(&middle, &coupling.transpose()) {
+        Some(solved) => &coupling * solved,
         None => return f64::INFINITY,
     };
     let residual = match time {
@@ -512,6 +522,27 @@ pub(crate) fn relative_residual(time: Time, p: &Problem, x: &DMatrix<f64>) -> f6
     }
 }
 
+const RANK_TOLERANCE: f64 = 1e-9;
+
+/// An unstable or marginal mode of the standard problem that the input cannot reach (the PBH
+/// test at the open-loop eigenvalues), which rules out a stabilising solution.
+pub(crate) fn unstabilizable_mode(time: Time, std: &Standard, roles: &Roles) -> Option<NoSolution> {
+    let marginal = |lambda: &Complex<f64>| match time {
+        Time::Continuous => lambda.re >= -1e-9 * (1.0 + lambda.norm()),
+        Time::Discrete => lambda.norm() >= 1.0 - 1e-9,
+    };
+    linalg::eigenvalues(&std.a)
+        .into_iter()
+        .filter(|l| marginal(l))
+        .find(|l| linalg::pbh_ratio(&std.a, &std.b, *l, true) <= RANK_TOLERANCE)
+        .map(|l| NoSolution::NotStabilizable {
+            a: roles.a,
+            b: roles.b,
+            re: l.re,
+            im: l.im,
+        })
+}
+
 /// Why no stabilising solution came out: a structural cause when one is found, else `fallback`.
 pub(crate) fn diagnose(
     time: Time,
@@ -519,30 +550,17 @@ pub(crate) fn diagnose(
     roles: &Roles,
     fallback: NoSolution,
 ) -> LqgError {
-    const RANK_TOLERANCE: f64 = 1e-9;
     let n = std.a.nrows();
-    let marginal = |lambda: &Complex<f64>| match time {
-        Time::Continuous => lambda.re >= -1e-9 * (1.0 + lambda.norm()),
-        Time::Discrete => lambda.norm() >= 1.0 - 1e-9,
-    };
-    // An unstable mode the input cannot reach rules out a stabilising solution; a mode invisible
-    // in Q only does so on the stability boundary (strictly unstable ones are mirrored).
+    if let Some(cause) = unstabilizable_mode(time, std, roles) {
+        return cause.into();
+    }
+    // A mode invisible in Q only rules out a stabilising solution on the stability boundary
+    // (strictly unstable ones are mirrored).
     let on_boundary = |lambda: &Complex<f64>| match time {
         Time::Continuous => lambda.re.abs() <= 1e-9 * (1.0 + lambda.norm()),
         Time::Discrete => (lambda.norm() - 1.0).abs() <= 1e-9,
     };
     let open_loop = linalg::eigenvalues(&std.a);
-    for lambda in open_loop.iter().filter(|l| marginal(l)) {
-        if linalg::pbh_ratio(&std.a, &std.b, *lambda, true) <= RANK_TOLERANCE {
-            return NoSolution::NotStabilizable {
-                a: roles.a,
-                b: roles.b,
-                re: lambda.re,
-                im: lambda.im,
-            }
-            .into();
-        }
-    }
     let q_semidefinite = linalg::smallest_symmetric_eigenvalue(&std.q)
         >= -100.0 * n as f64 * f64::EPSILON * linalg::norm1(&std.q);
     if q_semidefinite {
@@ -617,14 +635,16 @@ pub(crate) fn checked_closed_loop(
         (Time::Continuous, true) => l.re > margin * (1.0 + l.norm()),
         (Time::Discrete, true) => l.norm() > 1.0 + margin,
     });
-    if eigenvalues.is_empty() || unstable.is_some() {
-        let (re, im) = unstable.map_or((f64::NAN, f64::NAN), |l| (l.re, l.im));
-        return Err(diagnose(
-            time,
-            std,
-            roles,
-            NoSolution::NotStabilizing { re, im },
-        ));
+    if eigenvalues.is_empty() {
+        let fallback = NoSolution::Breakdown {
+            method: "closed-loop check",
+            reason: "the closed-loop eigenvalues did not converge",
+        };
+        return Err(diagnose(time, std, roles, fallback));
+    }
+    if let Some(l) = unstable {
+        let fallback = NoSolution::NotStabilizing { re: l.re, im: l.im };
+        return Err(diagnose(time, std, roles, fallback));
     }
     Ok(eigenvalues)
 }
@@ -665,6 +685,9 @@ pub(crate) fn marginal_case(result: &Result<RiccatiSolution>) -> bool {
                 | NoSolution::NotDetectable { .. }
                 | NoSolution::NotStabilizing { .. }
                 | NoSolution::NotConverged { .. }
+                | NoSolution::Breakdown { .. }
+                | NoSolution::ResidualTooLarge { .. }
+                | NoSolution::BothFailed { .. }
         ))
     )
 }
