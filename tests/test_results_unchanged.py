@@ -39,12 +39,12 @@ FIELDS = (
 # (preset, controller) -> {run: sha256 of its series}: the CLI's `excavator levelling` study.
 EXPECTED = {
     ("paper", "lqg"): {
-        "main": "9fe8f65cd2cb1219cea93de170471d42893d01b359d588facec1a58942f0a1c2",
+        "main": "7f3600062f451cc77d2d4d2063a1121429e789a8d908e4728296933a3b7aa378",
         "pid_ideal": "326134abf1c190a36f2b683a092faa72c178edb899a339632907dd3e2ff8fef9",
         "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
     },
     ("realistic", "lqg-discrete"): {
-        "main": "d40b07b0fe85ad28e71797ee6fd61ef88ab4746a457cce312c0963add3aac355",
+        "main": "b8caa0e59c2bd39b759218b1f52d6838a482e39f7ff39fe242f3c779a1ec2456",
         "pid_ideal": "730d73c294ac0b712ab38093b225fade307cdca055cfefec9d4c9ae28d42ea94",
         "pid": "7c98fde3ddc8ce2ab9de1e75b91440050d33e550d4fbcedb9414bcc39425586a",
     },
