@@ -12,6 +12,8 @@
   levelling pass, by rod-length steps on the nonlinear plant (:mod:`excavator.rod_loops`).
 * ``excavator tune-rod-loop`` — search one cylinder's valve gains for its rod-position loop on the
   nonlinear plant (:func:`excavator.rod_loops.tune`); prints the gains as TOML.
+* ``excavator montecarlo`` / ``excavator sweep`` — design studies over the ``[uncertainty]``
+  spreads and over grids of keys, controllers and rates (:mod:`excavator.cli_studies`).
 * ``excavator config show`` / ``excavator config presets`` — a resolved configuration with every
   key documented, and the presets (:mod:`excavator.cli_config`). Every command that takes
   ``--preset`` / ``--config`` also takes ``--set KEY=VALUE`` (repeatable).
@@ -37,6 +39,7 @@ from . import __version__, paper
 from .cli_config import add_config_command, add_set_argument, with_sets
 from .cli_design import run_design
 from .cli_logs import add_excite_parser, add_identify_arguments, run_identify_log
+from .cli_studies import add_study_commands
 from .config import Config, load
 from .errors import ConfigError, ExcavatorError, SimulationError
 
@@ -415,6 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
     tune.set_defaults(run=_tune_rod_loop)
 
     add_config_command(sub, _Parser, _add_config_arguments, _config_of)
+    add_study_commands(sub, _add_config_arguments, _config_of, _progress, _writable_directory)
     return parser
 
 

@@ -90,6 +90,21 @@ def at_controller_period(cfg: Config, period: float) -> Config:
     return cfg.replace({"simulation": {"dt": refined}})
 
 
+def controller_spec(des: Design | None, controller: str, period: float) -> dict:
+    """The ``sim.run`` specification of ``controller`` (one of :data:`CONTROLLERS`) from the
+    design ``des``, sampled every ``period`` s: ``lqg`` the continuous LQG (``period`` its
+    physics step), ``lqg-discrete`` the DARE design (``des`` made with ``rate = 1 / period``),
+    ``pid`` the per-joint PID baseline (``des`` unused)."""
+    if controller == "lqg":
+        return sim.continuous_lqg(des.A, des.B, des.C, des.K, des.L, period=period)
+    if controller == "lqg-discrete":
+        d = des.discrete
+        return sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=period)
+    if controller == "pid":
+        return sim.pid(period=period)
+    raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+
+
 def _thinned(run: sim.RunResult, keep: int) -> sim.RunResult:
     """Every ``keep``-th sample of ``run``, always including the last one (the end of the pass)."""
     index = np.arange(0, len(run.t), keep)
@@ -157,7 +172,7 @@ def levelling_study(
     runs: dict[str, sim.RunResult] = {}
     if continuous:
         fine = cfg.replace({"simulation": {"dt": continuous_dt}})
-        spec = sim.continuous_lqg(des.A, des.B, des.C, des.K, des.L, period=continuous_dt)
+        spec = controller_spec(des, controller, continuous_dt)
         fine_reference = trajectory.levelling(cfg, dt=continuous_dt * 10)
         fine_run = sim.run(fine, fine_reference, spec, seeds=[seed])[0]
         # Metrics from every controller sample (1e5 per second); only what is stored is thinned.
@@ -165,11 +180,7 @@ def levelling_study(
         runs["main"] = _thinned(fine_run, max(1, round(1.0 / (STORED_RATE_HZ * continuous_dt))))
         main_rate, main_dt = round(1.0 / continuous_dt, 6), continuous_dt
     else:
-        if controller == "lqg-discrete":
-            d = des.discrete
-            spec = sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=period)
-        else:
-            spec = sim.pid(period=period)
+        spec = controller_spec(des, controller, period)
         runs["main"] = sim.run(sampled, reference, spec, seeds=[seed])[0]
         main = _summary(runs["main"])
         main_rate, main_dt = rate, sampled["simulation"]["dt"]

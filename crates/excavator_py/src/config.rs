@@ -25,6 +25,11 @@ impl PyConfig {
             inner: Arc::new(inner),
         }
     }
+
+    /// A configuration built in Rust (validated where it is used).
+    pub(crate) fn wrap(inner: core::Config) -> Self {
+        PyConfig::new(inner)
+    }
 }
 
 fn parse_sets(sets: &[String]) -> Result<Vec<Set>, SimError> {

@@ -10,6 +10,9 @@
 //! | `SimError::Kinematics`, `ControllerPeriod`, `Shape` | `ValueError` |
 //! | `SimError::Lqg(e)` | as `e` above (a Riccati failure inside a run is an `excavator.RiccatiError`) |
 //! | `SimError::ThreadPool` | `RuntimeError` |
+//!
+//! A run of a study that fails is not raised but becomes its row: `status` `diverged` for `SimError::Diverged`,
+//! `failed` for any other error, and `error` the message prefixed with the class above (`status_of`).
 
 use excavator_sim::SimError;
 use lqg_core::LqgError;
@@ -66,6 +69,25 @@ impl ToPyErr for SimError {
             SimError::ThreadPool(_) => PyRuntimeError::new_err(self.to_string()),
         }
     }
+}
+
+/// The study row of a failed run: (`status`, `error`), the error prefixed with the class it would raise.
+pub fn status_of(e: &SimError) -> (&'static str, String) {
+    let class = match e {
+        SimError::Config { .. } | SimError::Toml(_) | SimError::Io { .. } => "ConfigError",
+        SimError::Diverged { .. } => "SimulationError",
+        SimError::Kinematics(_) | SimError::ControllerPeriod { .. } | SimError::Shape(_) => {
+            "ValueError"
+        }
+        SimError::Lqg(LqgError::NoStabilizingSolution(_)) => "RiccatiError",
+        SimError::Lqg(_) => "ValueError",
+        SimError::ThreadPool(_) => "RuntimeError",
+    };
+    let status = match e {
+        SimError::Diverged { .. } => "diverged",
+        _ => "failed",
+    };
+    (status, format!("{class}: {e}"))
 }
 
 /// Map a core result into a Python one.

@@ -7,11 +7,13 @@ mod convert;
 mod errors;
 mod lqg;
 mod sim;
+mod study;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     config::register(m)?;
     lqg::register(m)?;
     sim::register(m)?;
+    study::register(m)?;
     Ok(())
 }

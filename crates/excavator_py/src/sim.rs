@@ -214,7 +214,7 @@ fn get_matrix(d: &Bound<'_, PyDict>, key: &str) -> PyResult<DMatrix<f64>> {
 }
 
 /// Controller description: a dict with "kind" in feedforward | pid | paper_lqg | continuous_lqg | discrete_lqg.
-fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<ControllerSpec> {
+pub(crate) fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<ControllerSpec> {
     let kind: String = item(d, "kind")?.extract()?;
     let period: f64 = item(d, "period")?.extract()?;
     let lqg = |e: lqg_core::LqgError| e.to_py_err(py);
@@ -265,7 +265,7 @@ fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Controller
     })
 }
 
-fn result_dict(py: Python<'_>, seed: u64, r: RunResult) -> PyResult<Bound<'_, PyDict>> {
+pub(crate) fn result_dict(py: Python<'_>, seed: u64, r: RunResult) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("seed", seed)?;
     d.set_item("dt", r.dt)?;
@@ -318,6 +318,7 @@ fn run_closed_loop<'py>(
         seed: 0,
         q0: q0.map(|v| three(&v, "q0")).transpose()?,
         passive,
+        ..Default::default()
     };
     let results = py.detach(|| core::run_batch(&cfg, &reference, &spec, &seeds, &opts));
     let mut out = Vec::with_capacity(results.len());

@@ -18,6 +18,7 @@ pub mod plant;
 pub mod runner;
 pub mod soil;
 pub mod trajectory;
+pub mod uncertainty;
 pub mod urdf;
 
 pub use config::Config;

@@ -150,6 +150,10 @@ impl Plant {
     pub fn soil(&self) -> &Soil {
         &self.soil
     }
+    /// The soil, to give it a strength that varies along the path (`Soil::set_strength`).
+    pub fn soil_mut(&mut self) -> &mut Soil {
+        &mut self.soil
+    }
     /// The soil force on the tooth tip applied at the last step (x, z), N.
     pub fn soil_force(&self) -> [f64; 2] {
         self.soil_force

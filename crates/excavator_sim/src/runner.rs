@@ -19,6 +19,8 @@ pub struct RunOptions {
     pub q0: Option<[f64; 3]>,
     /// `passive = true` runs the free arm (no cylinder force, no soil).
     pub passive: bool,
+    /// Factor on the soil force at each terrain node (`Soil::set_strength`), if the soil varies along the path.
+    pub soil_strength: Option<std::sync::Arc<Vec<f64>>>,
 }
 
 /// The recorded time series, one entry per controller sample (before the sample's command is applied).
@@ -66,6 +68,9 @@ pub fn run(
     opts: &RunOptions,
 ) -> Result<RunResult> {
     let mut plant = Plant::new(cfg, opts.seed, opts.passive)?;
+    if let Some(factor) = &opts.soil_strength {
+        plant.soil_mut().set_strength(factor.to_vec())?;
+    }
     let dt = plant.dt();
     let period = controller.period();
     if !(period > 0.0 && period.is_finite()) {

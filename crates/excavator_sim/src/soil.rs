@@ -40,10 +40,29 @@ impl Terrain {
 
     /// Linear interpolation of the current surface at x (clamped to the grid).
     pub fn height(&self, x: f64) -> f64 {
-        let s = ((x - self.x_min) / self.resolution).clamp(0.0, (self.z.len() - 1) as f64);
-        let i = (s.floor() as usize).min(self.z.len() - 2);
+        self.interpolate(&self.z, x)
+    }
+
+    /// Number of grid nodes.
+    pub fn len(&self) -> usize {
+        self.z.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.z.is_empty()
+    }
+
+    /// x of grid node `i`, m.
+    pub fn x(&self, i: usize) -> f64 {
+        self.x_min + i as f64 * self.resolution
+    }
+
+    /// Linear interpolation at x (clamped to the grid) of `values` given at the grid nodes.
+    fn interpolate(&self, values: &[f64], x: f64) -> f64 {
+        let s = ((x - self.x_min) / self.resolution).clamp(0.0, (values.len() - 1) as f64);
+        let i = (s.floor() as usize).min(values.len() - 2);
         let f = s - i as f64;
-        self.z[i] * (1.0 - f) + self.z[i + 1] * f
+        values[i] * (1.0 - f) + values[i + 1] * f
     }
 
     /// Height of the first grid node ahead of x in the direction `dir` (+1 or -1): the soil not yet cut.
@@ -91,6 +110,8 @@ pub struct Soil {
     capacity: f64,
     fee: Option<(FeeSoil, f64, f64)>,
     swept_area: f64,
+    /// Factor on the soil force at each terrain node (a soil that varies along the path), if any.
+    strength: Option<Vec<f64>>,
     /// Failure angle of the last FEE evaluation (warm start).
     fee_beta: Option<f64>,
     last_tip: Option<[f64; 2]>,
@@ -124,6 +145,7 @@ impl Soil {
             capacity: cfg.machine.bucket_capacity,
             fee,
             swept_area: 0.0,
+            strength: None,
             fee_beta: None,
             last_tip: None,
             dir: -1.0,
@@ -143,6 +165,30 @@ impl Soil {
         self.depth = 0.0;
         self.velocity_jacobian = [[0.0; 2]; 2];
         self.force_bound = 0.0;
+    }
+
+    /// A soil that varies along the path: the force of every model multiplied by `factor` (one positive finite
+    /// value per terrain node, interpolated linearly between them); it outlives `reset`.
+    pub fn set_strength(&mut self, factor: Vec<f64>) -> Result<()> {
+        if factor.len() != self.terrain.len() {
+            return Err(crate::SimError::Shape(format!(
+                "soil strength profile has {} values, the terrain {} nodes",
+                factor.len(),
+                self.terrain.len()
+            )));
+        }
+        if let Some(bad) = factor.iter().find(|f| !(f.is_finite() && **f > 0.0)) {
+            return Err(crate::SimError::Shape(format!(
+                "soil strength factors must be positive and finite, got {bad}"
+            )));
+        }
+        self.strength = Some(factor);
+        Ok(())
+    }
+
+    /// The strength factor along the path, if set.
+    pub fn strength(&self) -> Option<&[f64]> {
+        self.strength.as_deref()
     }
 
     /// Current cut depth at the tip, m.
@@ -224,6 +270,12 @@ impl Soil {
                 }
                 SoilModel::None => {}
             }
+        }
+        if let Some(factor) = &self.strength {
+            let m = self.terrain.interpolate(factor, tip[0]);
+            f = f.map(|v| v * m);
+            d = d.map(|row| row.map(|v| v * m));
+            bound *= m;
         }
         if let Some(p) = prev {
             self.terrain.cut(p[0], p[1], tip[0], tip[1]);

@@ -14,6 +14,7 @@ mod render;
 pub mod schema;
 mod simulation;
 mod soil;
+mod uncertainty;
 
 use serde::{Deserialize, Serialize};
 
@@ -31,6 +32,7 @@ pub use soil::{
     FeeSoil, Soil, SoilFee, SoilModel, SoilPaper, SoilSwept, Terrain, FEE_SOIL_NAMES,
     FEE_SOIL_PRESETS,
 };
+pub use uncertainty::{MachineSpread, SoilSpread, Uncertainty};
 
 /// The `paper` preset: the reference machine with the idealised servo of the paper's Table 1.
 pub const PRESET_PAPER: &str = include_str!("../../presets/paper.toml");
@@ -51,6 +53,7 @@ pub const SCHEMA: &[schema::Key] = &[
     paper::PAPER,
     noise::NOISE,
     simulation::SIMULATION,
+    uncertainty::UNCERTAINTY,
 ];
 
 /// The shipped preset's TOML text as written (with its comments), by name.
@@ -84,6 +87,9 @@ pub struct Config {
     pub paper: Option<Paper>,
     pub noise: Noise,
     pub simulation: Simulation,
+    /// The spreads of a Monte Carlo study (data for `crate::uncertainty`; not used by the plant).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<Uncertainty>,
 }
 
 impl Config {
@@ -157,6 +163,9 @@ impl Config {
         self.cylinders.validate()?;
         self.hydraulics.validate()?;
         self.soil.validate()?;
+        if let Some(u) = &self.uncertainty {
+            u.validate()?;
+        }
         self.simulation.validate(self.hydraulics.relief_pressure)
     }
 }

@@ -132,12 +132,19 @@ pub fn check(prefix: &str, keys: &[Key], doc: &toml::Table) -> Result<()> {
         match (key.kind, value) {
             (Kind::Table(sub), toml::Value::Table(t)) => check(&full, sub, t)?,
             (Kind::Number { bound, .. }, v) => check_number(&full, v, bound)?,
-            (Kind::Text(allowed), toml::Value::String(s)) => {
-                if !allowed.is_empty() && !allowed.contains(&s.as_str()) {
-                    return Err(SimError::config(
-                        full,
-                        format!("unknown value `{s}`; allowed: {}", allowed.join(", ")),
-                    ));
+            (Kind::Text(allowed), toml::Value::String(s)) => check_text(&full, s, allowed)?,
+            (Kind::Text(allowed), toml::Value::Array(items)) => {
+                for (i, item) in items.iter().enumerate() {
+                    let key = format!("{full}[{i}]");
+                    match item {
+                        toml::Value::String(s) => check_text(&key, s, allowed)?,
+                        other => {
+                            return Err(SimError::config(
+                                key,
+                                format!("must be a string, got {}", type_name(other)),
+                            ))
+                        }
+                    }
                 }
             }
             (Kind::Flag, toml::Value::Boolean(_)) => {}
@@ -148,6 +155,16 @@ pub fn check(prefix: &str, keys: &[Key], doc: &toml::Table) -> Result<()> {
                 ))
             }
         }
+    }
+    Ok(())
+}
+
+fn check_text(key: &str, s: &str, allowed: &[&str]) -> Result<()> {
+    if !allowed.is_empty() && !allowed.contains(&s) {
+        return Err(SimError::config(
+            key,
+            format!("unknown value `{s}`; allowed: {}", allowed.join(", ")),
+        ));
     }
     Ok(())
 }
