@@ -10,13 +10,12 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pandas as pd
 import pytest
-
 from excavator import config, sim, studies, trajectory
 from excavator.errors import ConfigError
 from excavator.study import at_controller_period, levelling_study
 
 PAPER = config.load("paper", sets=["levelling.duration=2.0"])
-REALISTIC = config.load("realistic", sets=["levelling.duration=1.0"])
+REALISTIC = config.load("realistic", sets=["levelling.x_end=3.64", "levelling.duration=2.0"])
 
 
 def _reproducible(table: pd.DataFrame) -> pd.DataFrame:

@@ -32,7 +32,10 @@ def _common(parser: argparse.ArgumentParser, out: str) -> None:
         f"{studies.DEFAULT_CONTROLLER})",
     )
     parser.add_argument(
-        "--rate", type=float, default=None, help=f"controller rate in Hz (default {DEFAULT_RATE_HZ:g})"
+        "--rate",
+        type=float,
+        default=None,
+        help=f"controller rate in Hz (default {DEFAULT_RATE_HZ:g})",
     )
     parser.add_argument("--seed", type=int, default=0, help="the study's seed (default 0)")
     parser.add_argument(
@@ -129,7 +132,9 @@ def _sweep(args, config_of: Callable, progress: Callable, writable: Callable) ->
         ok = rows[rows["status"] == "ok"]
         points_out.append(
             {
-                **dict(zip(keys, (c.item() if hasattr(c, "item") else c for c in combo), strict=True)),
+                **dict(
+                    zip(keys, (c.item() if hasattr(c, "item") else c for c in combo), strict=True)
+                ),
                 "runs": len(rows),
                 "failures": int(len(rows) - len(ok)),
                 "levelling_error_m": {k: studies.percentiles(ok[k]) for k in studies.ERRORS},

@@ -42,6 +42,7 @@ __all__ = [
     "MonteCarloResult",
     "connect",
     "monte_carlo",
+    "nominal",
     "percentiles",
     "sweep",
 ]
@@ -182,12 +183,25 @@ def write_table(table: pd.DataFrame, stem: Path) -> Path:
     return path
 
 
-def _with_uncertainty(cfg: Config, uncertainty: Mapping | None) -> Config:
-    if uncertainty is None:
+def nominal(cfg: Config) -> Config:
+    """``cfg`` without its ``[uncertainty]`` section: only the noise seed varies between runs."""
+    lines, keep = [], True
+    for line in cfg.toml.splitlines():
+        if line.startswith("["):
+            keep = not line.strip("[] ").startswith("uncertainty")
+        if keep:
+            lines.append(line)
+    return Config("\n".join(lines) + "\n", f"{cfg.source} without [uncertainty]")
+
+
+def _with_uncertainty(cfg: Config, uncertainty: Mapping | bool | None) -> Config:
+    if uncertainty is None or uncertainty is True:
         return cfg
+    if uncertainty is False:
+        return nominal(cfg)
     if not isinstance(uncertainty, Mapping):
         raise TypeError(
-            "uncertainty must be a mapping like {'soil': {'k_c_cov': 0.25}}, "
+            "uncertainty must be None, False or a mapping like {'soil': {'k_c_cov': 0.25}}, "
             f"got {type(uncertainty).__name__}"
         )
     return cfg.replace({"uncertainty": uncertainty})
@@ -199,7 +213,7 @@ def monte_carlo(
     *,
     controller: str = DEFAULT_CONTROLLER,
     seed: int = 0,
-    uncertainty: Mapping | None = None,
+    uncertainty: Mapping | bool | None = None,
     redesign: bool = False,
     executor=None,
     keep_series: bool = False,
@@ -220,8 +234,9 @@ def monte_carlo(
         One of :data:`CONTROLLERS`, at ``rate`` Hz (default 1000).
     seed : int
         The study's seed.
-    uncertainty : mapping, optional
-        Merged into the configuration's ``[uncertainty]`` (``docs/configuration.md``).
+    uncertainty : mapping or False, optional
+        Merged into the configuration's ``[uncertainty]`` (``docs/configuration.md``);
+        ``False`` drops it (the nominal machine and soil, only the noise seed varies).
     redesign : bool
         Identify and design the controller on each run's drawn machine instead of once on the
         nominal one (much slower: an identification per run).
@@ -380,7 +395,10 @@ def sweep(
                 seed=seed,
                 indices=chunk,
                 keep_series=False,
-                columns={"_point": point, **{k: v for k, v in columns.items() if k != "controller"}},
+                columns={
+                    "_point": point,
+                    **{k: v for k, v in columns.items() if k != "controller"},
+                },
             )
             tasks.append(task)
     rows, _, _ = _gather(tasks, executor, progress)
