@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from excavator import config, paper, rod_loops, study
+from excavator import config, paper, rod_loops, studies, study
 
 DOCUMENT = Path(__file__).with_name("results.md")
 JOINTS = paper.JOINTS
@@ -94,6 +94,33 @@ def realistic_table(result: study.StudyResult) -> str:
     )
 
 
+#: Runs of the realistic machine's Monte Carlo in the document (p99 of 100 runs is its
+#: second-largest value: read it as a rough figure).
+MC_RUNS = 100
+
+
+def montecarlo_table(mc: studies.MonteCarloResult) -> str:
+    s = mc.summary()
+    e = s["levelling_error_m"]
+    rows = [
+        f"| {s['runs']} runs (preset `realistic`, seed {s['seed']}, {s['controller']} at "
+        f"{s['controller_rate_hz']:g} Hz; {s['failures']} failed) | p50 | p95 | p99 | max |",
+        "|---|---|---|---|---|",
+    ]
+    for key, label in (
+        ("x_max_abs", "max abs e_x"),
+        ("z_max_abs", "max abs e_z"),
+        ("x_rmse", "RMSE e_x"),
+        ("z_rmse", "RMSE e_z"),
+    ):
+        rows.append(
+            f"| {label} | "
+            + " | ".join(_cm(e[key][p]) for p in ("p50", "p95", "p99", "max"))
+            + " |"
+        )
+    return "\n".join(rows)
+
+
 def _span(values, fmt: str) -> str:
     lo, hi = min(values), max(values)
     return f"{lo:{fmt}}-{hi:{fmt}}"
@@ -135,6 +162,9 @@ def measure() -> dict[str, str]:
         "levelling": lambda: levelling_table(lqg, discrete),
         "realistic-levelling": lambda: realistic_table(realistic),
         "rod-loops": rod_loops_table,
+        "realistic-montecarlo": lambda: montecarlo_table(
+            studies.monte_carlo("realistic", MC_RUNS, controller="lqg-discrete")
+        ),
     }
     return {name: make() for name, make in makers.items()}
 
