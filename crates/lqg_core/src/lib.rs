@@ -13,8 +13,10 @@ pub mod gains;
 pub mod kalman;
 mod linalg;
 pub mod lqg;
+mod lu;
 pub mod riccati;
 mod schur;
+mod tolerances;
 mod validate;
 
 pub use discretize::{c2d, c2d_cancellable, c2d_noise, c2d_noise_cancellable};

@@ -1,20 +1,25 @@
-//! Dense kernels the Riccati solvers are built from: norms, the matrix sign function with
+//! Kernels the Riccati solvers are built from: norms, the matrix sign function with
 //! determinant scaling, Lyapunov and Stein solvers, eigenvalues and the PBH rank test.
 //!
-//! nalgebra offers no ordered Schur form, so nothing here needs one: the sign function gives the
-//! stable invariant subspace of a Hamiltonian, and the Lyapunov / Stein equations of the Newton
-//! refinement are solved by the sign function and by Smith doubling respectively.
+//! The kernels both the dynamic solvers and the fixed-size fast path use are generic over
+//! nalgebra's dimension types (the LU behind them is `lu::Factor`'s); the iterative Lyapunov and
+//! Stein solvers and the PBH test serve only the dynamic path.
 
-use nalgebra::{Complex, DMatrix, Schur};
+use nalgebra::allocator::Allocator;
+use nalgebra::{Complex, DMatrix, DefaultAllocator, Dim, DimDiff, DimSub, Matrix, OMatrix, Schur};
+use nalgebra::{RawStorage, RawStorageMut, U1};
+
+use crate::lu::Factor;
+use crate::tolerances as tol;
 
 /// Induced 1-norm (largest absolute column sum).
-pub fn norm1(m: &DMatrix<f64>) -> f64 {
+pub fn norm1<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(m: &Matrix<f64, R, C, S>) -> f64 {
     m.column_iter()
         .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
         .fold(0.0, f64::max)
 }
 
-pub fn symmetrize(m: &mut DMatrix<f64>) {
+pub fn symmetrize<D: Dim, S: RawStorageMut<f64, D, D>>(m: &mut Matrix<f64, D, D, S>) {
     let n = m.nrows();
     for j in 0..n {
         for i in (j + 1)..n {
@@ -36,25 +41,36 @@ pub fn smallest_symmetric_eigenvalue(m: &DMatrix<f64>) -> f64 {
 
 /// M^-1 C for a symmetric M: by Cholesky when M is positive definite, else by LU; `None` when M
 /// is singular to working precision.
-pub fn solve_symmetric(m: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+pub fn solve_symmetric<D: Factor, C: Dim>(
+    m: &OMatrix<f64, D, D>,
+    c: &OMatrix<f64, D, C>,
+) -> Option<OMatrix<f64, D, C>>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D, C> + Allocator<D>,
+{
     if let Some(chol) = m.clone().cholesky() {
         return Some(chol.solve(c));
     }
-    let lu = m.clone().lu();
-    let packed = lu.lu_internal();
-    pivot_log_det(packed.nrows(), |i| packed[(i, i)], false)?;
-    let x = lu.solve(c)?;
+    let lu = D::lu(m.clone())?;
+    pivot_log_det(m.nrows(), |i| D::pivot(&lu, i), false)?;
+    let x = D::lu_solve(&lu, c)?;
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// Inverse and log |det| of a square matrix, or `None` when it is singular to working precision;
 /// the logarithm is only computed when `with_log` (else 0 is returned in its place).
-pub fn inverse_and_log_det(m: &DMatrix<f64>, with_log: bool) -> Option<(DMatrix<f64>, f64)> {
-    let lu = m.clone().lu();
+pub fn inverse_and_log_det<D: Factor>(
+    m: &OMatrix<f64, D, D>,
+    with_log: bool,
+) -> Option<(OMatrix<f64, D, D>, f64)>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    let (n, _) = m.shape_generic();
+    let lu = D::lu(m.clone())?;
     // The pivots, read in the packed factorisation (no copy of U).
-    let packed = lu.lu_internal();
-    let log_det = pivot_log_det(packed.nrows(), |i| packed[(i, i)], with_log)?;
-    let inverse = lu.try_inverse()?;
+    let log_det = pivot_log_det(n.value(), |i| D::pivot(&lu, i), with_log)?;
+    let inverse = D::lu_solve(&lu, &OMatrix::identity_generic(n, n))?;
     inverse
         .iter()
         .all(|v| v.is_finite())
@@ -86,17 +102,20 @@ pub struct NotConverged {
     pub iterations: usize,
 }
 
-pub const MAX_SIGN_ITERATIONS: usize = 100;
-
 /// sign(H) by Newton's iteration Z <- (c Z + (c Z)^-1) / 2 with determinant scaling
 /// c = |det Z|^(-1/n) (Byers 1987), which takes a badly scaled Hamiltonian to convergence in
 /// a dozen steps. Returns the sign and the iteration count.
-pub fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), NotConverged> {
+pub fn matrix_sign<D: Factor>(
+    h: OMatrix<f64, D, D>,
+) -> Result<(OMatrix<f64, D, D>, usize), NotConverged>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
     let n = h.nrows() as f64;
-    let mut z = h.clone();
+    let mut z = h;
     let mut scaling = true;
     let mut previous_change = f64::INFINITY;
-    for iteration in 1..=MAX_SIGN_ITERATIONS {
+    for iteration in 1..=tol::MAX_SIGN_ITERATIONS {
         let Some((inverse, log_det)) = inverse_and_log_det(&z, scaling) else {
             return Err(NotConverged {
                 iterations: iteration,
@@ -107,12 +126,14 @@ pub fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), NotConverg
         let change = norm1(&(&next - &z));
         let size = norm1(&next);
         z = next;
-        if change <= 1e-2 * size {
+        if change <= tol::SIGN_STOP_SCALING * size {
             scaling = false;
         }
         // Converged, or stagnating at the level the conditioning allows (Newton's refinement
         // of the Riccati solution takes it from there).
-        if change <= 1e-13 * size || (change <= 1e-7 * size && change >= 0.5 * previous_change) {
+        if change <= tol::SIGN_CONVERGED * size
+            || (change <= tol::SIGN_STAGNATION * size && change >= 0.5 * previous_change)
+        {
             return Ok((z, iteration));
         }
         if !size.is_finite() {
@@ -121,7 +142,7 @@ pub fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), NotConverg
         previous_change = change;
     }
     Err(NotConverged {
-        iterations: MAX_SIGN_ITERATIONS,
+        iterations: tol::MAX_SIGN_ITERATIONS,
     })
 }
 
@@ -134,7 +155,7 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotC
     let mut ck = c.clone();
     let mut scaling = true;
     let mut previous_change = f64::INFINITY;
-    for iteration in 1..=MAX_SIGN_ITERATIONS {
+    for iteration in 1..=tol::MAX_SIGN_ITERATIONS {
         let Some((inverse, log_det)) = inverse_and_log_det(&fk, scaling) else {
             return Err(NotConverged {
                 iterations: iteration,
@@ -148,17 +169,19 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotC
         let size = norm1(&next_f);
         fk = next_f;
         ck = next_c;
-        if change <= 1e-2 * size {
+        if change <= tol::SIGN_STOP_SCALING * size {
             scaling = false;
         }
-        if change <= 1e-13 * size || (change <= 1e-10 * size && change >= 0.5 * previous_change) {
+        if change <= tol::SIGN_CONVERGED * size
+            || (change <= tol::LYAPUNOV_STAGNATION * size && change >= 0.5 * previous_change)
+        {
             // F has converged to -I: the fixed point of the C recursion is reached too.
             return Ok(ck * 0.5);
         }
         previous_change = change;
     }
     Err(NotConverged {
-        iterations: MAX_SIGN_ITERATIONS,
+        iterations: tol::MAX_SIGN_ITERATIONS,
     })
 }
 
@@ -167,7 +190,7 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotC
 pub fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotConverged> {
     let mut power = f.clone();
     let mut x = c.clone();
-    for iteration in 1..=64 {
+    for _ in 0..tol::MAX_STEIN_DOUBLINGS {
         let increment = power.transpose() * &x * &power;
         let size = norm1(&x);
         x += &increment;
@@ -175,29 +198,43 @@ pub fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotConv
         if !change.is_finite() {
             break;
         }
-        if change <= 1e-16 * size {
+        if change <= tol::STEIN_CONVERGED * size {
             symmetrize(&mut x);
             return Ok(x);
         }
         power = &power * &power;
-        let _ = iteration;
     }
-    Err(NotConverged { iterations: 64 })
+    Err(NotConverged {
+        iterations: tol::MAX_STEIN_DOUBLINGS,
+    })
 }
 
 /// Eigenvalues of a square matrix (empty when the Schur iteration fails to converge).
+pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    eigenvalues_generic(m)
+        .map(|values| values.iter().copied().collect())
+        .unwrap_or_default()
+}
+
+/// Eigenvalues of a square matrix of any dimension type, `None` when the Schur iteration fails.
 ///
 /// nalgebra's Schur iteration can stall when asked to deflate at the rounding level itself, so
 /// the deflation tolerance is relaxed step by step (each attempt bounded as LAPACK bounds its
 /// QR sweeps: 30 per eigenvalue).
-pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
+pub fn eigenvalues_generic<D: DimSub<U1>>(
+    m: &OMatrix<f64, D, D>,
+) -> Option<OMatrix<Complex<f64>, D, U1>>
+where
+    DefaultAllocator:
+        Allocator<D, D> + Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D>,
+{
     let budget = 30 * m.nrows().max(10);
-    for tolerance in [8.0 * f64::EPSILON, 1e-14, 1e-12] {
+    for tolerance in tol::SCHUR_DEFLATION {
         if let Some(schur) = Schur::try_new(m.clone(), tolerance, budget) {
-            return schur.complex_eigenvalues().iter().copied().collect();
+            return Some(schur.complex_eigenvalues());
         }
     }
-    Vec::new()
+    None
 }
 
 /// Smallest singular value of [A - lambda I, B] relative to its largest (by_columns = true),
@@ -268,7 +305,7 @@ mod tests {
     #[test]
     fn sign_of_diagonal_matrix() {
         let h = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1e4, 3.0, -0.5, 2e-3]));
-        let (s, _) = matrix_sign(&h).unwrap();
+        let (s, _) = matrix_sign(h).unwrap();
         let expected =
             DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1.0, 1.0, -1.0, 1.0]));
         assert!((s - expected).norm() < 1e-13);

@@ -8,6 +8,7 @@
 
 use nalgebra::DMatrix;
 
+use super::residual::ResidualTerms;
 use super::{
     relative_residual, small, Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions, Time,
 };
@@ -118,7 +119,7 @@ pub(crate) fn solve(
     let mut condition: Option<f64> = None;
     // The residual's terms while every block is solved on the small path (the residual is
     // block diagonal); with any dense block, the assembled solution's residual is computed.
-    let mut residual_terms = Some(small::ResidualTerms::default());
+    let mut residual_terms = Some(ResidualTerms::default());
     for block in blocks {
         let (s, u) = (&block.states, &block.inputs);
         // Blocks of at most two states and inputs: the stack-matrix path; any failure there
@@ -130,6 +131,9 @@ pub(crate) fn solve(
             refinement_steps = refinement_steps.max(counts.refinement_steps);
             if let Some(terms) = &mut residual_terms {
                 terms.add(&counts.residual);
+            }
+            if let Some(c) = counts.condition {
+                condition = Some(condition.map_or(c, |worst: f64| worst.max(c)));
             }
             continue;
         }
@@ -161,7 +165,7 @@ pub(crate) fn solve(
         iterations = iterations.max(solution.info.iterations);
         refinement_steps = refinement_steps.max(solution.info.refinement_steps);
         if let Some(c) = solution.info.condition_estimate {
-            condition = Some(condition.map_or(c, |best: f64| best.max(c)));
+            condition = Some(condition.map_or(c, |worst: f64| worst.max(c)));
         }
     }
     Ok(RiccatiSolution {

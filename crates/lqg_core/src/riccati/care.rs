@@ -7,8 +7,9 @@
 //! region of quadratic convergence of Newton's method, and determinant scaling makes it fast
 //! even when the eigenvalues span many decades (the paper's have |lambda| from 50 to 6e4).
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Dyn};
 
+use super::methods::{self, SubspaceFailure};
 use super::{
     accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
     newton, relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
@@ -91,50 +92,6 @@ fn schur_method(
         true,
         (0, refinement_steps),
     )
-}
-
-/// Why the stable invariant subspace of the Hamiltonian did not give a solution.
-enum SubspaceFailure {
-    NotConverged(usize),
-    NoGraph,
-}
-
-/// The solution Z of the scaled equation whose graph span([I; Z]) is the stable invariant
-/// subspace of the Hamiltonian [[A, -G], [-Q, -A']], by its matrix sign function.
-fn stable_subspace(scaled: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), SubspaceFailure> {
-    let n = scaled.a.nrows();
-    let mut h = DMatrix::zeros(2 * n, 2 * n);
-    h.view_mut((0, 0), (n, n)).copy_from(&scaled.a);
-    h.view_mut((0, n), (n, n)).copy_from(&(-&scaled.g));
-    h.view_mut((n, 0), (n, n)).copy_from(&(-&scaled.q));
-    h.view_mut((n, n), (n, n))
-        .copy_from(&(-scaled.a.transpose()));
-
-    let (sign, iterations) =
-        linalg::matrix_sign(&h).map_err(|e| SubspaceFailure::NotConverged(e.iterations))?;
-    // The stable invariant subspace span([I; Z]) is the null space of sign(H) + I:
-    // [W12; W22 + I] Z = -[W11 + I; W21], solved in the least-squares sense.
-    let mut lhs = DMatrix::zeros(2 * n, n);
-    let mut rhs = DMatrix::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n))
-        .copy_from(&sign.view((0, n), (n, n)));
-    lhs.view_mut((n, 0), (n, n))
-        .copy_from(&(sign.view((n, n), (n, n)) + DMatrix::identity(n, n)));
-    rhs.view_mut((0, 0), (n, n))
-        .copy_from(&(-(sign.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
-    rhs.view_mut((n, 0), (n, n))
-        .copy_from(&(-sign.view((n, 0), (n, n))));
-    let qr = lhs.qr();
-    let upper = qr.r();
-    let rank_floor = upper.diagonal().amax() * 1e3 * f64::EPSILON * n as f64;
-    if upper.diagonal().iter().any(|d| d.abs() <= rank_floor) {
-        return Err(SubspaceFailure::NoGraph);
-    }
-    let mut z = upper
-        .solve_upper_triangular(&(qr.q().transpose() * rhs))
-        .ok_or(SubspaceFailure::NoGraph)?;
-    linalg::symmetrize(&mut z);
-    Ok((z, iterations))
 }
 
 /// The CARE without looking for decoupled blocks (the input is already validated).
@@ -225,7 +182,7 @@ fn finish(
     with_residual: bool,
     (iterations, refinement_steps): (usize, usize),
 ) -> Result<RiccatiSolution> {
-    let gain = std.original_gain(&k_standard);
+    let gain = std.original_gain(k_standard.clone());
     let x = std.original_solution(y);
     let relative_residual = if with_residual {
         relative_residual(Time::Continuous, problem, &x)
@@ -248,20 +205,12 @@ fn finish(
     })
 }
 
-fn residual(s: &Scaled, z: &DMatrix<f64>) -> DMatrix<f64> {
-    let za = z * &s.a;
-    let mut r = za.transpose() + &za - z * &s.g * z + &s.q;
-    linalg::symmetrize(&mut r);
-    r
+/// Newton–Kleinman with the dynamic Lyapunov solver.
+fn newton_kleinman(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
+    newton::newton_kleinman(s, z, policy, |f, c| linalg::lyapunov(f, c).ok())
 }
 
-/// Newton's method on the scaled equation: (A - G Z)' D + D (A - G Z) = -res(Z).
-fn newton_kleinman(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
-    newton(
-        z,
-        policy,
-        |z| Some((residual(s, z), ())),
-        |z| (z * &s.a).norm() * 2.0 + (z * &s.g * z).norm() + s.q.norm(),
-        |z, res, _| linalg::lyapunov(&(&s.a - &s.g * z), res).ok(),
-    )
+/// The stable subspace of the scaled problem's Hamiltonian.
+fn stable_subspace(scaled: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), SubspaceFailure> {
+    methods::sign_subspace(scaled, Dyn(2 * scaled.a.nrows()))
 }

@@ -9,6 +9,7 @@
 
 use nalgebra::DMatrix;
 
+use super::methods::{self, DoublingFailure};
 use super::{
     accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
     newton, relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
@@ -17,8 +18,6 @@ use super::{
 use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
 use crate::validate;
-
-const MAX_DOUBLING_STEPS: usize = 100;
 
 /// Solve the DARE; see the module documentation for the equation.
 pub fn solve_dare(
@@ -296,7 +295,7 @@ pub(super) fn dense(
     // modes (Q = 0 on an unstable mode, for instance). Solve with Q + delta I, whose solution is
     // stabilising and close, and let Newton's method (which keeps a stabilising gain
     // stabilising) converge to the solution of the original equation.
-    let delta = 1e-6
+    let delta = crate::tolerances::DOUBLING_REGULARISATION
         * linalg::norm1(&scaled.q)
             .max(linalg::norm1(&scaled.g))
             .max(1.0);
@@ -349,7 +348,7 @@ fn finish(
     let k_standard = std.standard_gain(Time::Discrete, &y, roles)?;
     let closed_loop_eigenvalues =
         checked_closed_loop(Time::Discrete, std, &k_standard, roles, marginal)?;
-    let gain = std.original_gain(&k_standard);
+    let gain = std.original_gain(k_standard.clone());
     let x = std.original_solution(y);
     let relative_residual = if with_residual {
         relative_residual(Time::Discrete, problem, &x)
@@ -372,67 +371,12 @@ fn finish(
     })
 }
 
-/// Why the doubling stopped without a solution.
-enum DoublingFailure {
-    /// I + G H is singular (it can be for an indefinite Q).
-    Singular,
-    NotConverged(usize),
-}
-
-/// SDA-1: A <- A (I + G H)^-1 A, G <- G + A (I + G H)^-1 G A', H <- H + A' H (I + G H)^-1 A,
-/// with H -> the stabilising solution of Z = A' Z (I + G Z)^-1 A + Q.
+/// Doubling on the dynamic problem.
 fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), DoublingFailure> {
-    let n = s.a.nrows();
-    let identity = DMatrix::<f64>::identity(n, n);
-    let (mut a, mut g, mut h) = (s.a.clone(), s.g.clone(), s.q.clone());
-    for iteration in 1..=MAX_DOUBLING_STEPS {
-        let w = &identity + &g * &h;
-        let lu = w.lu();
-        let (Some(wa), Some(wg)) = (lu.solve(&a), lu.solve(&g)) else {
-            return Err(DoublingFailure::Singular);
-        };
-        let mut h_next = &h + a.transpose() * &h * &wa;
-        let mut g_next = &g + &a * wg * a.transpose();
-        linalg::symmetrize(&mut h_next);
-        linalg::symmetrize(&mut g_next);
-        let change = linalg::norm1(&(&h_next - &h));
-        let size = linalg::norm1(&h_next);
-        a = &a * wa;
-        g = g_next;
-        h = h_next;
-        if !size.is_finite() {
-            break;
-        }
-        if change <= 1e-14 * size || size == 0.0 {
-            return Ok((h, iteration));
-        }
-    }
-    Err(DoublingFailure::NotConverged(MAX_DOUBLING_STEPS))
+    methods::doubling(s)
 }
 
-/// The residual of the scaled equation and the gain at Z.
-fn residual(
-    s: &Scaled,
-    r: &DMatrix<f64>,
-    z: &DMatrix<f64>,
-) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
-    let bz = s.b.transpose() * z;
-    let mut middle = r + &bz * &s.b;
-    linalg::symmetrize(&mut middle);
-    let k = linalg::solve_symmetric(&middle, &(&bz * &s.a))?;
-    let aza = s.a.transpose() * z * &s.a;
-    let mut res = aza - z - (bz * &s.a).transpose() * &k + &s.q;
-    linalg::symmetrize(&mut res);
-    Some((res, k))
-}
-
-/// Newton's method on the scaled equation: the Stein equation (A - B K)' D (A - B K) - D = -res.
+/// Newton–Hewer with the dynamic Stein solver.
 fn newton_hewer(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
-    newton(
-        z,
-        policy,
-        |z| residual(s, &s.r, z),
-        |z| 2.0 * (s.a.transpose() * z * &s.a).norm() + z.norm() + s.q.norm(),
-        |_, res, k| linalg::stein(&(&s.a - &s.b * k), res).ok(),
-    )
+    newton::newton_hewer(s, z, policy, |f, c| linalg::stein(f, c).ok())
 }

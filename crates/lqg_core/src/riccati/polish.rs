@@ -58,7 +58,7 @@ pub(super) fn polish(
 ) -> Option<RiccatiSolution> {
     let mut x = s.x.clone();
     let e_inverse = std.e_inverse.as_ref();
-    let steps = newton(
+    let steps = newton::newton(
         &mut x,
         NewtonPolicy::REFINE,
         |x| residual(time, p, x),
@@ -90,11 +90,7 @@ pub(super) fn polish(
         None => closed,
     };
     let eigenvalues = linalg::eigenvalues(&closed);
-    let stable = !eigenvalues.is_empty()
-        && eigenvalues.iter().all(|l| match time {
-            Time::Continuous => l.re < 0.0,
-            Time::Discrete => l.norm() < 1.0,
-        });
+    let stable = !eigenvalues.is_empty() && eigenvalues.iter().all(|l| time.stable(l));
     if !stable {
         return None;
     }

@@ -1,24 +1,26 @@
 //! The fast path for small problems and blocks: one or two states, one or two inputs, no
-//! descriptor. The same method as the dense solvers (`care.rs`, `dare.rs`) step for step --
-//! removal of the cross term, power-of-two balancing with the same 5 % rule, scalar scaling, the
-//! matrix sign iteration with determinant scaling and the same stopping tests (CARE) or SDA-1
-//! doubling with the same test (DARE), the least-squares stable subspace, Newton refinement that
-//! only accepts steps reducing the residual, and the closed-loop stability check -- on nalgebra's
-//! stack matrices, with no heap allocation. Only the Newton correction equations are solved
-//! differently: the 2 x 2 Lyapunov and Stein equations through their (at most 4 x 4) Kronecker
-//! form, directly, instead of by the sign iteration and Smith's doubling.
+//! descriptor, on nalgebra's stack matrices. It runs the dynamic solvers' own generic code
+//! (`standard.rs`, `methods.rs`, `newton.rs`, `residual.rs`, the closed-loop eigenvalues and
+//! Byers' condition estimate) at fixed sizes, where the LU factorisations are `lu::SmallLu`'s
+//! straight loops; what is specific to it is kept here: picking a block out of the problem and
+//! writing its answer back, and the Newton correction equations (and the condition estimate's
+//! operator inverse), the 2 x 2 Lyapunov and Stein equations, solved directly through their
+//! (at most 4 x 4) Kronecker form instead of by the sign iteration and Smith's doubling.
 //!
-//! Every failure (no convergence, a singular matrix, a non-stabilising result) returns `None`;
-//! the caller then runs the dense solver on the same problem, so errors and their diagnostics
-//! come from one place. A successful result agrees with the dense solver's to rounding.
+//! Every failure (no convergence, a singular matrix, an indefinite R, a non-stabilising result)
+//! returns `None`; the caller then runs the dense solver on the same problem, so errors and
+//! their diagnostics come from one place. A successful result agrees with the dense solver's to
+//! rounding.
 
-use nalgebra::{Complex, Const, DMatrix, DimMin, Matrix2, SMatrix, Schur};
+use nalgebra::{Complex, Const, DMatrix, DimMin, Matrix1, Matrix2, SMatrix};
 
-use super::{balancing_factor, Problem, SolveOptions, Time};
-use crate::linalg::MAX_SIGN_ITERATIONS;
-
-const MAX_DOUBLING_STEPS: usize = 100;
-const MAX_NEWTON_STEPS: usize = 8;
+use super::methods;
+use super::newton::{newton_hewer, newton_kleinman, NewtonPolicy};
+use super::residual::{residual_terms, Equation, ResidualTerms};
+use super::standard::{ScaledOf, StandardOf};
+use super::{diagnose::byers_estimate, Problem, SolveOptions, Time};
+use crate::linalg;
+use crate::lu::Factor;
 
 type M<const R: usize, const C: usize> = SMatrix<f64, R, C>;
 
@@ -28,35 +30,8 @@ pub(crate) struct Counts {
     pub refinement_steps: usize,
     /// The block's share of the original equation's relative residual.
     pub residual: ResidualTerms,
-}
-
-/// Squared Frobenius norms of the residual and of the equation's four terms (as
-/// `relative_residual` in `mod.rs` forms them), for a block of a decoupled problem: the
-/// residual of the assembled solution is block diagonal, so these add up over the blocks.
-#[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct ResidualTerms {
-    pub residual: f64,
-    pub terms: [f64; 4],
-}
-
-impl ResidualTerms {
-    pub fn add(&mut self, other: &ResidualTerms) {
-        self.residual += other.residual;
-        for (t, o) in self.terms.iter_mut().zip(other.terms) {
-            *t += o;
-        }
-    }
-
-    /// The relative residual, as `relative_residual` computes it.
-    pub fn relative(&self) -> f64 {
-        let residual = self.residual.sqrt();
-        let scale: f64 = self.terms.iter().map(|t| t.sqrt()).sum();
-        if scale == 0.0 {
-            residual
-        } else {
-            residual / scale
-        }
-    }
+    /// Byers' condition estimate of the block's solution, when asked for.
+    pub condition: Option<f64>,
 }
 
 /// Solve the sub-problem of `p` on the given states and inputs (all of them for a whole
@@ -73,7 +48,7 @@ pub(crate) fn solve(
     gain: &mut DMatrix<f64>,
     eigenvalues: &mut Vec<Complex<f64>>,
 ) -> Option<Counts> {
-    if p.e.is_some() || options.condition_estimate {
+    if p.e.is_some() {
         return None;
     }
     let out = Outputs {
@@ -83,11 +58,12 @@ pub(crate) fn solve(
         gain,
         eigenvalues,
     };
+    let condition = options.condition_estimate;
     match (states.len(), inputs.len()) {
-        (1, 1) => solve_fixed::<1, 1, 2, 1>(time, p, out),
-        (1, 2) => solve_fixed::<1, 2, 2, 1>(time, p, out),
-        (2, 1) => solve_fixed::<2, 1, 4, 4>(time, p, out),
-        (2, 2) => solve_fixed::<2, 2, 4, 4>(time, p, out),
+        (1, 1) => solve_fixed::<1, 1, 2, 1>(time, p, condition, out),
+        (1, 2) => solve_fixed::<1, 2, 2, 1>(time, p, condition, out),
+        (2, 1) => solve_fixed::<2, 1, 4, 4>(time, p, condition, out),
+        (2, 2) => solve_fixed::<2, 2, 4, 4>(time, p, condition, out),
         _ => None,
     }
 }
@@ -100,118 +76,79 @@ struct Outputs<'a> {
     eigenvalues: &'a mut Vec<Complex<f64>>,
 }
 
-/// The scaled standard problem (as `Scaled` in `mod.rs`).
-struct Scaled<const N: usize, const K: usize> {
-    a: M<N, N>,
-    b: M<N, K>,
-    q: M<N, N>,
-    r: M<K, K>,
-    g: M<N, N>,
-}
-
 /// N states, K inputs, H = 2N (the Hamiltonian's size), NN = N^2 (the Kronecker form's size).
 fn solve_fixed<const N: usize, const K: usize, const H: usize, const NN: usize>(
     time: Time,
     p: &Problem,
+    with_condition: bool,
     out: Outputs,
 ) -> Option<Counts>
 where
-    Const<N>: DimMin<Const<N>, Output = Const<N>>,
-    Const<H>: DimMin<Const<H>, Output = Const<H>> + DimMin<Const<N>, Output = Const<N>>,
-    Const<NN>: DimMin<Const<NN>, Output = Const<NN>>,
+    Const<H>: DimMin<Const<N>, Output = Const<N>>,
 {
     debug_assert!(H == 2 * N && NN == N * N);
     let (st, inp) = (out.states, out.inputs);
     let a = M::<N, N>::from_fn(|i, j| p.a[(st[i], st[j])]);
     let b = M::<N, K>::from_fn(|i, k| p.b[(st[i], inp[k])]);
-    let q_original = M::<N, N>::from_fn(|i, j| p.q[(st[i], st[j])]);
+    let q = M::<N, N>::from_fn(|i, j| p.q[(st[i], st[j])]);
     let r = M::<K, K>::from_fn(|k, l| p.r[(inp[k], inp[l])]);
-    let s_block = p.s.map(|s| M::<N, K>::from_fn(|i, k| s[(st[i], inp[k])]));
-    let mut q = q_original;
+    let s = p.s.map(|s| M::<N, K>::from_fn(|i, k| s[(st[i], inp[k])]));
 
-    // The standard problem (`Standard::new`).
-    let r_inverse = r.cholesky()?.inverse();
-    let mut a_std = a;
-    let cross_gain = s_block.map(|s| {
-        let k = r_inverse * s.transpose();
-        a_std -= b * k;
-        q -= s * k;
-        k
-    });
-    symmetrize(&mut q);
-    let mut g = b * r_inverse * b.transpose();
-    symmetrize(&mut g);
-
-    // Balancing and scaling (`Scaled::new`).
-    let d = balance(&a_std, &g, &q);
-    let sa = M::<N, N>::from_fn(|i, j| a_std[(i, j)] * d[j] / d[i]);
-    let sb = M::<N, K>::from_fn(|i, j| b[(i, j)] / d[i]);
-    let sq = M::<N, N>::from_fn(|i, j| q[(i, j)] * d[i] * d[j]);
-    let sg = M::<N, N>::from_fn(|i, j| g[(i, j)] / (d[i] * d[j]));
-    let (q_norm, g_norm) = (sq.norm(), sg.norm());
-    let alpha = if q_norm > 0.0 && g_norm > 0.0 {
-        (q_norm / g_norm).sqrt()
-    } else {
-        1.0
-    };
-    let scaled = Scaled {
-        a: sa,
-        b: sb,
-        q: sq / alpha,
-        r: r / alpha,
-        g: sg * alpha,
-    };
-
+    let std = StandardOf::from_parts(a, b, &q, &r, s.as_ref(), None)?;
+    if !std.r_definite {
+        return None;
+    }
+    let scaled = ScaledOf::new(&std);
     let (z, iterations, refinement_steps) = match time {
         Time::Continuous => {
-            let (mut z, iterations) = care_sign::<N, K, H>(&scaled)?;
-            let steps = newton_kleinman::<N, K, NN>(&scaled, &mut z);
+            let (mut z, iterations) = methods::sign_subspace(&scaled, Const::<H>).ok()?;
+            let steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::REFINE, |f, c| {
+                kronecker_solve::<N, NN>(f, c, false)
+            });
             (z, iterations, steps)
         }
         Time::Discrete => {
-            let (mut z, iterations) = doubling::<N, K>(&scaled)?;
-            let steps = newton_hewer::<N, K, NN>(&scaled, &mut z);
+            let (mut z, iterations) = methods::doubling(&scaled).ok()?;
+            let steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE, |f, c| {
+                kronecker_solve::<N, NN>(f, c, true)
+            });
             (z, iterations, steps)
         }
     };
     if !z.iter().all(|v| v.is_finite()) {
         return None;
     }
-
-    // Back to the standard problem (`Scaled::unscale`, `Standard::standard_gain`).
-    let y = M::<N, N>::from_fn(|i, j| alpha * z[(i, j)] / (d[i] * d[j]));
-    let by = b.transpose() * y;
-    let k_standard = match time {
-        Time::Continuous => r_inverse * by,
-        Time::Discrete => {
-            let mut denominator = r + by * b;
-            symmetrize(&mut denominator);
-            denominator.cholesky()?.solve(&(by * a_std))
-        }
-    };
-    // The closed-loop check (`checked_closed_loop`).
-    let closed = a_std - b * k_standard;
+    let y = scaled.unscale(&z);
+    let k_standard = std.gain_at(time, &y)?;
+    let closed = std.a - std.b * k_standard;
     let mut lambda = [Complex::new(0.0, 0.0); N];
-    if !small_eigenvalues(closed.as_slice(), &mut lambda) {
+    if !eigenvalues(&closed, &mut lambda) || !lambda.iter().all(|l| time.stable(l)) {
         return None;
     }
-    let stable = lambda.iter().all(|l| match time {
-        Time::Continuous => l.re < 0.0,
-        Time::Discrete => l.norm() < 1.0,
-    });
-    if !stable {
-        return None;
-    }
-    let gain = match cross_gain {
-        Some(cross) => k_standard + cross,
-        None => k_standard,
-    };
-    let mut x = y;
-    symmetrize(&mut x);
+    let gain = std.original_gain(k_standard);
+    let x = std.original_solution(y);
     if !(x.iter().chain(gain.iter()).all(|v| v.is_finite())) {
         return None;
     }
-    let residual = original_residual(time, &a, &b, &q_original, &r, s_block.as_ref(), &x);
+    let condition = if with_condition {
+        let inverse_at_identity =
+            kronecker_solve::<N, NN>(&closed, &M::<N, N>::identity(), time == Time::Discrete);
+        let norms = [q.norm(), a.norm(), std.g().norm(), x.norm()];
+        Some(inverse_at_identity.map_or(f64::INFINITY, |omega| {
+            byers_estimate(time, norms, omega.norm())
+        }))
+    } else {
+        None
+    };
+    let equation = Equation {
+        a: &a,
+        b: &b,
+        q: &q,
+        r: &r,
+        s: s.as_ref(),
+        e: None,
+    };
+    let residual = residual_terms(time, &equation, &x);
     for (i, &si) in st.iter().enumerate() {
         for (j, &sj) in st.iter().enumerate() {
             out.x[(si, sj)] = x[(i, j)];
@@ -225,272 +162,8 @@ where
         iterations,
         refinement_steps,
         residual,
+        condition,
     })
-}
-
-/// `relative_residual`'s terms for one block in the original coordinates (no descriptor).
-fn original_residual<const N: usize, const K: usize>(
-    time: Time,
-    a: &M<N, N>,
-    b: &M<N, K>,
-    q: &M<N, N>,
-    r: &M<K, K>,
-    s: Option<&M<N, K>>,
-    x: &M<N, N>,
-) -> ResidualTerms {
-    let (t1, t2, coupling, middle) = match time {
-        Time::Continuous => (a.transpose() * x, x.transpose() * a, x * b, *r),
-        Time::Discrete => (
-            a.transpose() * x * a,
-            *x,
-            a.transpose() * x * b,
-            r + b.transpose() * x * b,
-        ),
-    };
-    let coupling = match s {
-        Some(s) => coupling + s,
-        None => coupling,
-    };
-    let Some(chol) = middle.cholesky() else {
-        return ResidualTerms {
-            residual: f64::INFINITY,
-            terms: [1.0; 4],
-        };
-    };
-    let t3 = coupling * chol.solve(&coupling.transpose());
-    let residual = match time {
-        Time::Continuous => t1 + t2 - t3 + q,
-        Time::Discrete => t1 - t2 - t3 + q,
-    };
-    ResidualTerms {
-        residual: residual.norm_squared(),
-        terms: [
-            t1.norm_squared(),
-            t2.norm_squared(),
-            t3.norm_squared(),
-            q.norm_squared(),
-        ],
-    }
-}
-
-fn symmetrize<const N: usize>(m: &mut M<N, N>) {
-    for j in 0..N {
-        for i in (j + 1)..N {
-            let mean = 0.5 * (m[(i, j)] + m[(j, i)]);
-            m[(i, j)] = mean;
-            m[(j, i)] = mean;
-        }
-    }
-}
-
-fn norm1<const R: usize, const C: usize>(m: &M<R, C>) -> f64 {
-    m.column_iter()
-        .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
-        .fold(0.0, f64::max)
-}
-
-/// `balance` in `mod.rs`, on stack matrices.
-fn balance<const N: usize>(a: &M<N, N>, g: &M<N, N>, q: &M<N, N>) -> [f64; N] {
-    let (a, g, q) = (a.abs(), g.abs(), q.abs());
-    let mut d = [1.0; N];
-    for _sweep in 0..40 {
-        let mut changed = false;
-        for i in 0..N {
-            let (mut up, mut down) = (0.0, 0.0);
-            for k in 0..N {
-                if k != i {
-                    up += a[(k, i)] * d[i] / d[k] + q[(i, k)] * d[i] * d[k];
-                    down += a[(i, k)] * d[k] / d[i] + g[(i, k)] / (d[i] * d[k]);
-                }
-            }
-            let up2 = q[(i, i)] * d[i] * d[i];
-            let down2 = g[(i, i)] / (d[i] * d[i]);
-            let (grow, shrink) = (up + up2, down + down2);
-            if grow == 0.0 || shrink == 0.0 || !(grow.is_finite() && shrink.is_finite()) {
-                continue;
-            }
-            let Some((exponent, f)) = balancing_factor(shrink / grow) else {
-                continue;
-            };
-            let norm_after = up * f + up2 * f * f + down / f + down2 / (f * f);
-            if exponent != 0 && norm_after < 0.95 * (grow + shrink) {
-                d[i] *= f;
-                changed = true;
-            }
-        }
-        if !changed {
-            break;
-        }
-    }
-    d
-}
-
-/// LU factorisation with partial pivoting of a stack matrix, the same arithmetic as nalgebra's
-/// `LU` (first largest pivot, multipliers by the reciprocal pivot, the same substitutions), in
-/// straight loops over the fixed size; `None` on an exactly zero pivot (where nalgebra's solves
-/// fail).
-struct SmallLu<const S: usize> {
-    /// Row-major packed factors (unit lower L below the diagonal, U on and above it).
-    lu: [[f64; S]; S],
-    swaps: [usize; S],
-}
-
-impl<const S: usize> SmallLu<S> {
-    fn new(m: M<S, S>) -> Option<Self> {
-        let mut a = [[0.0; S]; S];
-        for (r, row) in a.iter_mut().enumerate() {
-            for (c, v) in row.iter_mut().enumerate() {
-                *v = m[(r, c)];
-            }
-        }
-        let mut swaps = [0; S];
-        for i in 0..S {
-            let mut piv = i;
-            let mut best = a[i][i].abs();
-            for (r, row) in a.iter().enumerate().skip(i + 1) {
-                let v = row[i].abs();
-                if v > best {
-                    best = v;
-                    piv = r;
-                }
-            }
-            swaps[i] = piv;
-            let diag = a[piv][i];
-            if diag == 0.0 {
-                return None;
-            }
-            a.swap(i, piv);
-            let inv_diag = 1.0 / diag;
-            let pivot_row = a[i];
-            for row in a.iter_mut().skip(i + 1) {
-                let l = row[i] * inv_diag;
-                row[i] = l;
-                for c in i + 1..S {
-                    row[c] += -pivot_row[c] * l;
-                }
-            }
-        }
-        Some(SmallLu { lu: a, swaps })
-    }
-
-    fn pivot(&self, i: usize) -> f64 {
-        self.lu[i][i]
-    }
-
-    fn solve<const C: usize>(&self, b: &M<S, C>) -> M<S, C> {
-        let mut out = M::<S, C>::zeros();
-        for k in 0..C {
-            let mut x = [0.0; S];
-            for (i, v) in x.iter_mut().enumerate() {
-                *v = b[(i, k)];
-            }
-            for (i, &piv) in self.swaps.iter().enumerate() {
-                x.swap(i, piv);
-            }
-            for i in 0..S {
-                let coeff = x[i];
-                for (xr, row) in x[i + 1..].iter_mut().zip(&self.lu[i + 1..]) {
-                    *xr += -coeff * row[i];
-                }
-            }
-            for i in (0..S).rev() {
-                let coeff = x[i] / self.lu[i][i];
-                x[i] = coeff;
-                for (xr, row) in x[..i].iter_mut().zip(&self.lu[..i]) {
-                    *xr += -coeff * row[i];
-                }
-            }
-            for (i, v) in x.iter().enumerate() {
-                out[(i, k)] = *v;
-            }
-        }
-        out
-    }
-}
-
-/// `linalg::inverse_and_log_det` on a stack matrix.
-fn inverse_and_log_det<const S: usize>(m: &M<S, S>, with_log: bool) -> Option<(M<S, S>, f64)> {
-    let lu = SmallLu::new(*m)?;
-    let log_det = crate::linalg::pivot_log_det(S, |i| lu.pivot(i), with_log)?;
-    let inverse = lu.solve(&M::<S, S>::identity());
-    inverse
-        .iter()
-        .all(|v| v.is_finite())
-        .then_some((inverse, log_det))
-}
-
-/// The sign iteration of `linalg::matrix_sign` on the scaled Hamiltonian, then the stable
-/// subspace by least squares (as in `care::dense`): the scaled solution and the iteration count.
-fn care_sign<const N: usize, const K: usize, const H: usize>(
-    s: &Scaled<N, K>,
-) -> Option<(M<N, N>, usize)>
-where
-    Const<H>: DimMin<Const<H>, Output = Const<H>> + DimMin<Const<N>, Output = Const<N>>,
-{
-    let mut z = M::<H, H>::zeros();
-    z.fixed_view_mut::<N, N>(0, 0).copy_from(&s.a);
-    z.fixed_view_mut::<N, N>(0, N).copy_from(&(-s.g));
-    z.fixed_view_mut::<N, N>(N, 0).copy_from(&(-s.q));
-    z.fixed_view_mut::<N, N>(N, N)
-        .copy_from(&(-s.a.transpose()));
-    let size_h = H as f64;
-    let mut scaling = true;
-    let mut previous_change = f64::INFINITY;
-    let mut converged = None;
-    for iteration in 1..=MAX_SIGN_ITERATIONS {
-        let (inverse, log_det) = inverse_and_log_det(&z, scaling)?;
-        let c = if scaling {
-            (-log_det / size_h).exp()
-        } else {
-            1.0
-        };
-        let next = (z * (0.5 * c)) + (inverse * (0.5 / c));
-        let change = norm1(&(next - z));
-        let size = norm1(&next);
-        z = next;
-        if change <= 1e-2 * size {
-            scaling = false;
-        }
-        if change <= 1e-13 * size || (change <= 1e-7 * size && change >= 0.5 * previous_change) {
-            converged = Some(iteration);
-            break;
-        }
-        if !size.is_finite() {
-            break;
-        }
-        previous_change = change;
-    }
-    let iterations = converged?;
-    let identity = M::<N, N>::identity();
-    let mut lhs = M::<H, N>::zeros();
-    let mut rhs = M::<H, N>::zeros();
-    lhs.fixed_view_mut::<N, N>(0, 0)
-        .copy_from(&z.fixed_view::<N, N>(0, N));
-    lhs.fixed_view_mut::<N, N>(N, 0)
-        .copy_from(&(z.fixed_view::<N, N>(N, N) + identity));
-    rhs.fixed_view_mut::<N, N>(0, 0)
-        .copy_from(&(-(z.fixed_view::<N, N>(0, 0) + identity)));
-    rhs.fixed_view_mut::<N, N>(N, 0)
-        .copy_from(&(-z.fixed_view::<N, N>(N, 0)));
-    let qr = lhs.qr();
-    let upper: M<N, N> = qr.r();
-    let largest = upper.diagonal().amax();
-    let rank_floor = largest * 1e3 * f64::EPSILON * N as f64;
-    if upper.diagonal().iter().any(|d| d.abs() <= rank_floor) {
-        return None;
-    }
-    let q: M<H, N> = qr.q();
-    let mut solution = upper.solve_upper_triangular(&(q.transpose() * rhs))?;
-    symmetrize(&mut solution);
-    Some((solution, iterations))
-}
-
-/// The scaled CARE residual (`care::residual`).
-fn care_residual<const N: usize, const K: usize>(s: &Scaled<N, K>, z: &M<N, N>) -> M<N, N> {
-    let za = z * s.a;
-    let mut r = za.transpose() + za - z * s.g * z + s.q;
-    symmetrize(&mut r);
-    r
 }
 
 /// Solve F' D + D F = -C (Lyapunov, `stein == false`) or F' D F - D = -C (Stein) through the
@@ -499,10 +172,7 @@ fn kronecker_solve<const N: usize, const NN: usize>(
     f: &M<N, N>,
     c: &M<N, N>,
     stein: bool,
-) -> Option<M<N, N>>
-where
-    Const<NN>: DimMin<Const<NN>, Output = Const<NN>>,
-{
+) -> Option<M<N, N>> {
     let kron = M::<NN, NN>::from_fn(|row, col| {
         let (i, j) = (row % N, row / N);
         let (k, l) = (col % N, col / N);
@@ -516,154 +186,29 @@ where
     });
     let sign = if stein { 1.0 } else { -1.0 };
     let rhs = nalgebra::SVector::<f64, NN>::from_iterator(c.iter().map(|v| sign * v));
-    let delta = SmallLu::new(kron)?.solve(&rhs);
+    let delta = Const::<NN>::lu_solve(&Const::<NN>::lu(kron)?, &rhs)?;
     if !delta.iter().all(|v| v.is_finite()) {
         return None;
     }
     let mut d = M::<N, N>::from_iterator(delta.iter().copied());
-    symmetrize(&mut d);
+    linalg::symmetrize(&mut d);
     Some(d)
 }
 
-/// `care::newton_kleinman`: steps that do not reduce the residual are rejected.
-fn newton_kleinman<const N: usize, const K: usize, const NN: usize>(
-    s: &Scaled<N, K>,
-    z: &mut M<N, N>,
-) -> usize
-where
-    Const<NN>: DimMin<Const<NN>, Output = Const<NN>>,
-{
-    let mut res = care_residual(s, z);
-    let mut res_norm = res.norm();
-    let q_norm = s.q.norm();
-    let mut steps = 0;
-    for _ in 0..MAX_NEWTON_STEPS {
-        let scale = (*z * s.a).norm() * 2.0 + (*z * s.g * *z).norm() + q_norm;
-        if res_norm <= f64::EPSILON * scale {
-            break;
-        }
-        let closed = s.a - s.g * *z;
-        let Some(delta) = kronecker_solve::<N, NN>(&closed, &res, false) else {
-            break;
-        };
-        let candidate = *z + delta;
-        let candidate_res = care_residual(s, &candidate);
-        let candidate_norm = candidate_res.norm();
-        if candidate_norm.is_nan() || candidate_norm >= res_norm {
-            break;
-        }
-        *z = candidate;
-        res = candidate_res;
-        res_norm = candidate_norm;
-        steps += 1;
-    }
-    steps
-}
-
-/// `dare::doubling` (SDA-1).
-fn doubling<const N: usize, const K: usize>(s: &Scaled<N, K>) -> Option<(M<N, N>, usize)>
-where
-    Const<N>: DimMin<Const<N>, Output = Const<N>>,
-{
-    let identity = M::<N, N>::identity();
-    let (mut a, mut g, mut h) = (s.a, s.g, s.q);
-    for iteration in 1..=MAX_DOUBLING_STEPS {
-        let lu = SmallLu::new(identity + g * h)?;
-        let (wa, wg) = (lu.solve(&a), lu.solve(&g));
-        let mut h_next = h + a.transpose() * h * wa;
-        let mut g_next = g + a * wg * a.transpose();
-        symmetrize(&mut h_next);
-        symmetrize(&mut g_next);
-        let change = norm1(&(h_next - h));
-        let size = norm1(&h_next);
-        a *= wa;
-        g = g_next;
-        h = h_next;
-        if !size.is_finite() {
-            return None;
-        }
-        if change <= 1e-14 * size || size == 0.0 {
-            return Some((h, iteration));
-        }
-    }
-    None
-}
-
-/// The scaled DARE residual and the gain at Z (`dare::residual`).
-fn dare_residual<const N: usize, const K: usize>(
-    s: &Scaled<N, K>,
-    z: &M<N, N>,
-) -> Option<(M<N, N>, M<K, N>)> {
-    let bz = s.b.transpose() * z;
-    let mut middle = s.r + bz * s.b;
-    symmetrize(&mut middle);
-    let bza = bz * s.a;
-    let k = middle.cholesky()?.solve(&bza);
-    let aza = s.a.transpose() * z * s.a;
-    let mut res = aza - z - bza.transpose() * k + s.q;
-    symmetrize(&mut res);
-    Some((res, k))
-}
-
-/// `dare::newton_hewer`: steps that do not reduce the residual are rejected.
-fn newton_hewer<const N: usize, const K: usize, const NN: usize>(
-    s: &Scaled<N, K>,
-    z: &mut M<N, N>,
-) -> usize
-where
-    Const<NN>: DimMin<Const<NN>, Output = Const<NN>>,
-{
-    let Some((mut res, mut k)) = dare_residual(s, z) else {
-        return 0;
+/// The eigenvalues of a 1 x 1 or 2 x 2 matrix by `linalg`'s Schur routine (at the concrete size);
+/// false if it fails.
+fn eigenvalues<const N: usize>(m: &M<N, N>, out: &mut [Complex<f64>; N]) -> bool {
+    let values = match N {
+        1 => linalg::eigenvalues_generic(&Matrix1::from_column_slice(m.as_slice()))
+            .map(|v| v.as_slice().to_owned()),
+        2 => linalg::eigenvalues_generic(&Matrix2::from_column_slice(m.as_slice()))
+            .map(|v| v.as_slice().to_owned()),
+        _ => None,
     };
-    let mut res_norm = res.norm();
-    let q_norm = s.q.norm();
-    let mut steps = 0;
-    for _ in 0..MAX_NEWTON_STEPS {
-        let scale = 2.0 * (s.a.transpose() * *z * s.a).norm() + z.norm() + q_norm;
-        if res_norm <= f64::EPSILON * scale {
-            break;
-        }
-        let closed = s.a - s.b * k;
-        let Some(delta) = kronecker_solve::<N, NN>(&closed, &res, true) else {
-            break;
-        };
-        let candidate = *z + delta;
-        let Some((candidate_res, candidate_k)) = dare_residual(s, &candidate) else {
-            break;
-        };
-        let candidate_norm = candidate_res.norm();
-        if candidate_norm.is_nan() || candidate_norm >= res_norm {
-            break;
-        }
-        *z = candidate;
-        res = candidate_res;
-        k = candidate_k;
-        res_norm = candidate_norm;
-        steps += 1;
-    }
-    steps
-}
-
-/// Eigenvalues of a 1 x 1 or 2 x 2 matrix (column-major `m`) by the same Schur routine and
-/// tolerances as `linalg::eigenvalues`; false if it fails.
-fn small_eigenvalues(m: &[f64], out: &mut [Complex<f64>]) -> bool {
-    match out.len() {
-        1 => {
-            out[0] = Complex::new(m[0], 0.0);
-            m[0].is_finite()
-        }
-        2 => {
-            let matrix = Matrix2::from_column_slice(m);
-            let budget = 30 * 10;
-            for tolerance in [8.0 * f64::EPSILON, 1e-14, 1e-12] {
-                if let Some(schur) = Schur::try_new(matrix, tolerance, budget) {
-                    let values = schur.complex_eigenvalues();
-                    out.copy_from_slice(values.as_slice());
-                    return true;
-                }
-            }
-            false
+    match values {
+        Some(v) if v.len() == N => {
+            out.copy_from_slice(&v);
+            true
         }
         _ => false,
     }
@@ -696,7 +241,7 @@ pub(crate) fn solve_whole(
     Some(super::RiccatiSolution {
         info: super::SolveInfo {
             relative_residual: counts.residual.relative(),
-            condition_estimate: None,
+            condition_estimate: counts.condition,
             iterations: counts.iterations,
             refinement_steps: counts.refinement_steps,
         },
@@ -724,7 +269,6 @@ mod tests {
     #[test]
     fn small_path_matches_dense_solver() {
         let mut state = 99u64;
-        let options = SolveOptions::default();
         let with_condition = SolveOptions {
             condition_estimate: true,
             ..SolveOptions::default()
@@ -756,7 +300,7 @@ mod tests {
                     Time::Continuous => care::dense(&p, &Roles::RICCATI, &with_condition, true),
                     Time::Discrete => dare::dense(&p, &Roles::RICCATI, &with_condition, true),
                 };
-                let small = super::solve_whole(time, &p, &options);
+                let small = super::solve_whole(time, &p, &with_condition);
                 match (dense, small) {
                     (Ok(d), Some(s)) => {
                         let dx = (&d.x - &s.x).norm() / d.x.norm().max(1e-300);
@@ -769,6 +313,13 @@ mod tests {
                             "case {case} {time:?}: {dx:e} {dk:e}, condition {cond:e}"
                         );
                         worst = worst.max(dx.max(dk) / (cond * f64::EPSILON));
+                        // The same estimate, with the operator inverted directly.
+                        let small_cond = s.info.condition_estimate.unwrap();
+                        assert!(
+                            (small_cond - cond).abs()
+                                <= (1e-6 + 100.0 * cond * f64::EPSILON) * cond,
+                            "case {case} {time:?}: condition {small_cond:e} vs {cond:e}"
+                        );
                         assert!(
                             cond > 1e8
                                 || s.info.relative_residual

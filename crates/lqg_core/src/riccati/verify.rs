@@ -4,7 +4,7 @@
 //! and its relative residual (`relative_residual`) is at most a small multiple of the rounding
 //! level scaled by the solution's condition number: a residual the problem's conditioning cannot
 //! explain means the candidate is not a solution, whatever produced it. The tolerances of the
-//! check live here and nowhere else.
+//! check are in `tolerances.rs` with the solvers' others.
 
 use nalgebra::DMatrix;
 
@@ -13,47 +13,32 @@ use super::{
     RiccatiSolution, Roles, Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
-
-/// Relative residuals up to `CHEAP_FACTOR * n * eps` are accepted without a condition estimate.
-const CHEAP_FACTOR: f64 = 64.0;
-/// Above `POLISH_FACTOR * n * eps` a candidate is first refined on the original equation
-/// (`polish.rs`), which the methods' refinement in the scaled standard coordinates cannot
-/// replace when the cross term or the descriptor was removed inexactly.
-const POLISH_FACTOR: f64 = 4.0;
-/// Above that, up to `CONDITION_FACTOR * n * eps * kappa` (kappa: Byers' estimate of X's
-/// relative condition number)...
-const CONDITION_FACTOR: f64 = 64.0;
-/// ...and never above sqrt(eps): a solution with fewer than half the digits right is refused.
-fn residual_ceiling() -> f64 {
-    f64::EPSILON.sqrt()
-}
+use crate::tolerances as tol;
 
 fn cheap_bound(n: usize) -> f64 {
-    CHEAP_FACTOR * n as f64 * f64::EPSILON
+    tol::CHEAP_FACTOR * n as f64 * f64::EPSILON
 }
 
 /// The residual bound for a solution of condition `kappa`.
 pub(crate) fn residual_bound(n: usize, kappa: f64) -> f64 {
     let kappa = if kappa.is_nan() { f64::INFINITY } else { kappa };
-    (CONDITION_FACTOR * n as f64 * f64::EPSILON * kappa.max(1.0))
+    (tol::CONDITION_FACTOR * n as f64 * f64::EPSILON * kappa.max(1.0))
         .max(cheap_bound(n))
-        .min(residual_ceiling())
+        .min(tol::residual_ceiling())
 }
 
-/// Closed-loop eigenvalues this close (relative) to the stability boundary are checked for a
-/// structural cause there: rounding can put an eigenvalue that no feedback moves off the
+/// Closed-loop eigenvalues within `BOUNDARY_MARGIN` (relative) of the stability boundary are
+/// checked for a structural cause there: rounding can put an eigenvalue that no feedback moves off the
 /// boundary just inside it. Every candidate is checked for an unreachable boundary mode (the PBH
 /// test). A Schur-method candidate is also checked for Hamiltonian eigenvalues on the imaginary
 /// axis (symplectic ones on the unit circle), as `diagnose` finds them: that method selects
 /// eigenvalues by the computed sign of their real part, so it "separates" a defective pair on
 /// the axis that rounding split by sqrt(eps), where the sign iteration and the doubling do not
 /// converge (their success is itself evidence that the spectrum is split).
-const BOUNDARY_MARGIN: f64 = 1e-6;
-
 fn near_boundary(time: Time, s: &RiccatiSolution) -> bool {
     s.closed_loop_eigenvalues.iter().any(|l| match time {
-        Time::Continuous => l.re >= -BOUNDARY_MARGIN * (1.0 + l.norm()),
-        Time::Discrete => l.norm() >= 1.0 - BOUNDARY_MARGIN,
+        Time::Continuous => l.re >= -tol::BOUNDARY_MARGIN * (1.0 + l.norm()),
+        Time::Discrete => l.norm() >= 1.0 - tol::BOUNDARY_MARGIN,
     })
 }
 
@@ -137,13 +122,13 @@ pub(crate) fn verify(
             "R + B'XB",
         ),
     };
-    if condition * f64::EPSILON > residual_ceiling() {
+    if condition * f64::EPSILON > tol::residual_ceiling() {
         return Err(NoSolution::Uncertifiable { name, condition }.into());
     }
     let residual = s.info.relative_residual;
     let n = p.a.nrows();
     let near = near_boundary(time, &s);
-    let polish_bound = POLISH_FACTOR * n as f64 * f64::EPSILON;
+    let polish_bound = tol::POLISH_FACTOR * n as f64 * f64::EPSILON;
     if residual <= polish_bound && !near {
         return Ok(s);
     }
