@@ -9,6 +9,7 @@
 use nalgebra::DMatrix;
 
 use super::residual::ResidualTerms;
+use super::solve::DenseSolver;
 use super::{
     relative_residual, small, Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions, Time,
 };
@@ -95,10 +96,6 @@ pub(crate) fn decoupled(p: &Problem) -> Option<Vec<Block>> {
 fn select(m: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
     DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
 }
-
-/// A dense solver; its last argument says whether to compute the residual (the blocks skip it:
-/// the assembled solution's residual is computed once).
-type DenseSolver = fn(&Problem, &Roles, &SolveOptions, bool) -> Result<RiccatiSolution>;
 
 /// Solve each block with `dense` and assemble the block-diagonal solution.
 pub(crate) fn solve(

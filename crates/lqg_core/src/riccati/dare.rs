@@ -10,14 +10,17 @@
 use nalgebra::DMatrix;
 
 use super::methods::{self, DoublingFailure};
+use super::solve::{finish, first_then_schur, maximal_start, refine, Finishing};
 use super::{
-    accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
-    newton, relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
-    Scaled, SolveInfo, SolveOptions, Standard, Time,
+    accept_maximal, diagnose, marginal_case, relative_residual, verify, NewtonPolicy, Problem,
+    RiccatiSolution, Roles, Scaled, SolveOptions, Standard, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
+use crate::tolerances as tol;
 use crate::validate;
+
+const TIME: Time = Time::Discrete;
 
 /// Solve the DARE; see the module documentation for the equation.
 pub fn solve_dare(
@@ -39,31 +42,40 @@ pub fn solve_dare(
 }
 
 /// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the
-/// stabilising solution of the same problem with Q replaced by a multiple of the identity.
+/// stabilising solution of `maximal_start`.
 fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
     let std = Standard::new(problem, roles)?;
     let scaled = Scaled::new(&std);
-    let n = scaled.a.nrows();
-    let weight = scaled.q.norm().max(scaled.g.norm()).max(1.0) / (n as f64).sqrt();
-    let start_q = DMatrix::identity(n, n) * weight;
     let (z, iterations, steps) =
-        newton_from(&scaled, start_q, NewtonPolicy::CONVERGE).map_err(|e| {
-            let fallback = match e {
-                DoublingFailure::Singular => NoSolution::Breakdown {
-                    method: "doubling iteration",
-                    reason: "I + G H is singular",
-                },
-                DoublingFailure::NotConverged(iterations) => NoSolution::NotConverged {
-                    method: "doubling iteration",
-                    iterations,
-                },
-            };
-            diagnose(Time::Discrete, &std, roles, fallback)
-        })?;
+        newton_from(&scaled, maximal_start(&scaled), NewtonPolicy::CONVERGE)
+            .map_err(|e| diagnose(TIME, &std, roles, doubling_failure(e)))?;
+    let how = Finishing {
+        with_residual: true,
+        marginal: true,
+    };
     let solution = finish(
-        problem, roles, options, &std, &scaled, &z, iterations, steps, true, true,
+        TIME,
+        (problem, roles, options),
+        (&std, &scaled),
+        &z,
+        (iterations, steps),
+        how,
     )?;
-    accept_maximal(Time::Discrete, solution, &std, roles)
+    accept_maximal(TIME, solution, &std, roles)
+}
+
+/// What a doubling failure says about the equation (before `diagnose` looks for a cause).
+fn doubling_failure(e: DoublingFailure) -> NoSolution {
+    match e {
+        DoublingFailure::Singular => NoSolution::Breakdown {
+            method: "doubling iteration",
+            reason: "I + G H is singular",
+        },
+        DoublingFailure::NotConverged(iterations) => NoSolution::NotConverged {
+            method: "doubling iteration",
+            iterations,
+        },
+    }
 }
 
 /// `solve_dare` for a problem whose data already passed `Problem::validate` (R nonsingular).
@@ -82,7 +94,7 @@ pub(crate) fn solve_validated(
     };
     match shifted(problem, roles, options, two_methods, ShiftSize::DominateR) {
         Ok(solution) => verify::verify(
-            Time::Discrete,
+            TIME,
             problem,
             roles,
             verify::Method {
@@ -102,56 +114,7 @@ fn two_methods(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
-    let first = match blocks::decoupled(problem) {
-        Some(blocks) => blocks::solve(Time::Discrete, problem, roles, options, &blocks, dense),
-        None => match small::solve_whole(Time::Discrete, problem, options) {
-            Some(solution) => Ok(solution),
-            None => dense(problem, roles, options, true),
-        },
-    };
-    verify::first_verified(
-        Time::Discrete,
-        problem,
-        roles,
-        (
-            verify::Method {
-                name: "doubling method",
-                selects: false,
-            },
-            first,
-        ),
-        (verify::SCHUR, &|| schur_method(problem, roles, options)),
-    )
-}
-
-/// The second method (`schur.rs`) with the same refinement and checks as the first.
-fn schur_method(
-    problem: &Problem,
-    roles: &Roles,
-    options: &SolveOptions,
-) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let mut z = schur::stable_solution(Time::Discrete, &scaled).map_err(|failure| {
-        let fallback = NoSolution::Breakdown {
-            method: "Schur method",
-            reason: failure.reason(),
-        };
-        diagnose(Time::Discrete, &std, roles, fallback)
-    })?;
-    let refinement_steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
-    finish(
-        problem,
-        roles,
-        options,
-        &std,
-        &scaled,
-        &z,
-        0,
-        refinement_steps,
-        true,
-        false,
-    )
+    first_then_schur(TIME, problem, roles, options, "doubling method", dense)
 }
 
 /// R singular (but R + B'XB not): X = Y + g I turns the equation into one for Y with
@@ -229,7 +192,7 @@ fn shifted(
     for i in 0..n {
         solution.x[(i, i)] += g;
     }
-    solution.info.relative_residual = relative_residual(Time::Discrete, problem, &solution.x);
+    solution.info.relative_residual = relative_residual(TIME, problem, &solution.x);
     Ok(solution)
 }
 
@@ -242,46 +205,24 @@ pub(super) fn dense(
 ) -> Result<RiccatiSolution> {
     let std = Standard::new(problem, roles)?;
     let scaled = Scaled::new(&std);
-
-    let not_converged = |iterations| {
-        diagnose(
-            Time::Discrete,
-            &std,
-            roles,
-            NoSolution::NotConverged {
-                method: "doubling iteration",
-                iterations,
-            },
-        )
+    let (mut z, iterations) =
+        methods::doubling(&scaled).map_err(|e| diagnose(TIME, &std, roles, doubling_failure(e)))?;
+    let refinement_steps = refine(TIME, &scaled, &mut z, NewtonPolicy::REFINE);
+    let how = Finishing {
+        with_residual,
+        marginal: false,
     };
-    let (mut z, iterations) = doubling(&scaled).map_err(|e| match e {
-        DoublingFailure::Singular => diagnose(
-            Time::Discrete,
-            &std,
-            roles,
-            NoSolution::Breakdown {
-                method: "doubling iteration",
-                reason: "I + G H is singular",
-            },
-        ),
-        DoublingFailure::NotConverged(iterations) => not_converged(iterations),
-    })?;
-    let refinement_steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
-    let finish_at = |z: &DMatrix<f64>, iterations, steps| {
+    let finish_at = |z: &DMatrix<f64>, counts| {
         finish(
-            problem,
-            roles,
-            options,
-            &std,
-            &scaled,
+            TIME,
+            (problem, roles, options),
+            (&std, &scaled),
             z,
-            iterations,
-            steps,
-            with_residual,
-            false,
+            counts,
+            how,
         )
     };
-    let first = finish_at(&z, iterations, refinement_steps);
+    let first = finish_at(&z, (iterations, refinement_steps));
     // Only a solution that came out non-stabilising for no structural reason is retried.
     let Err(LqgError::NoStabilizingSolution(
         NoSolution::NotStabilizing { .. }
@@ -295,14 +236,18 @@ pub(super) fn dense(
     // modes (Q = 0 on an unstable mode, for instance). Solve with Q + delta I, whose solution is
     // stabilising and close, and let Newton's method (which keeps a stabilising gain
     // stabilising) converge to the solution of the original equation.
-    let delta = crate::tolerances::DOUBLING_REGULARISATION
+    let delta = tol::DOUBLING_REGULARISATION
         * linalg::norm1(&scaled.q)
             .max(linalg::norm1(&scaled.g))
             .max(1.0);
-    let regularised = &scaled.q + DMatrix::identity(scaled.q.nrows(), scaled.q.ncols()) * delta;
+    let n = scaled.q.nrows();
+    let regularised = Scaled {
+        q: &scaled.q + DMatrix::identity(n, n) * delta,
+        ..scaled.clone()
+    };
     match newton_from(&scaled, regularised, NewtonPolicy::REFINE) {
         Ok((z, more, steps)) => {
-            let second = finish_at(&z, iterations + more, refinement_steps + steps);
+            let second = finish_at(&z, (iterations + more, refinement_steps + steps));
             if second.is_ok() {
                 second
             } else {
@@ -313,70 +258,15 @@ pub(super) fn dense(
     }
 }
 
-/// Doubling on the problem with `start_q` in place of Q (a start whose solution is stabilising),
-/// then Newton's method on the original equation from there: the regularised retry and the
-/// maximal solution. Returns the solution, the doubling iterations and the Newton steps.
+/// Doubling on `start` (the problem with another Q, whose solution is stabilising), then
+/// Newton's method on the original equation from there: the regularised retry and the maximal
+/// solution. Returns the solution, the doubling iterations and the Newton steps.
 fn newton_from(
     scaled: &Scaled,
-    start_q: DMatrix<f64>,
+    start: Scaled,
     policy: NewtonPolicy,
 ) -> std::result::Result<(DMatrix<f64>, usize, usize), DoublingFailure> {
-    let start = Scaled {
-        q: start_q,
-        ..scaled.clone()
-    };
-    let (mut z, iterations) = doubling(&start)?;
-    let steps = newton_hewer(scaled, &mut z, policy);
+    let (mut z, iterations) = methods::doubling(&start)?;
+    let steps = refine(TIME, scaled, &mut z, policy);
     Ok((z, iterations, steps))
-}
-
-/// From the scaled solution to the checked solution of the original problem.
-#[allow(clippy::too_many_arguments)]
-fn finish(
-    problem: &Problem,
-    roles: &Roles,
-    options: &SolveOptions,
-    std: &Standard,
-    scaled: &Scaled,
-    z: &DMatrix<f64>,
-    iterations: usize,
-    refinement_steps: usize,
-    with_residual: bool,
-    marginal: bool,
-) -> Result<RiccatiSolution> {
-    let y = scaled.unscale(z);
-    let k_standard = std.standard_gain(Time::Discrete, &y, roles)?;
-    let closed_loop_eigenvalues =
-        checked_closed_loop(Time::Discrete, std, &k_standard, roles, marginal)?;
-    let gain = std.original_gain(k_standard.clone());
-    let x = std.original_solution(y);
-    let relative_residual = if with_residual {
-        relative_residual(Time::Discrete, problem, &x)
-    } else {
-        f64::NAN
-    };
-    let condition_estimate = options
-        .condition_estimate
-        .then(|| condition_estimate(Time::Discrete, std, &k_standard, &x, problem));
-    Ok(RiccatiSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues,
-        info: SolveInfo {
-            relative_residual,
-            condition_estimate,
-            iterations,
-            refinement_steps,
-        },
-    })
-}
-
-/// Doubling on the dynamic problem.
-fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), DoublingFailure> {
-    methods::doubling(s)
-}
-
-/// Newton–Hewer with the dynamic Stein solver.
-fn newton_hewer(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
-    newton::newton_hewer(s, z, policy, |f, c| linalg::stein(f, c).ok())
 }

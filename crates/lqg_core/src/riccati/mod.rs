@@ -22,6 +22,7 @@ mod polish;
 mod residual;
 mod schur;
 mod small;
+mod solve;
 mod standard;
 mod verify;
 
