@@ -59,6 +59,15 @@ fn solution_tuple<'py>(py: Python<'py>, s: core::RiccatiSolution) -> PyResult<So
     ))
 }
 
+/// The owned nalgebra copies of numpy arguments, shadowing them: `matrices!(a, b; n)` for the
+/// required `a`, `b` and the optional `n`.
+macro_rules! matrices {
+    ($($required:ident),+ $(; $($optional:ident),+)?) => {
+        $(let $required = matrix(&$required);)+
+        $($(let $optional = optional(&$optional);)+)?
+    };
+}
+
 #[allow(clippy::too_many_arguments)]
 fn riccati<'py>(
     py: Python<'py>,
@@ -72,65 +81,48 @@ fn riccati<'py>(
     condition: bool,
     allow_marginal: bool,
 ) -> PyResult<SolutionTuple<'py>> {
-    let (a, b, q, r, s, e) = (
-        matrix(&a),
-        matrix(&b),
-        matrix(&q),
-        matrix(&r),
-        optional(&s),
-        optional(&e),
-    );
+    matrices!(a, b, q, r; s, e);
     let options = core::SolveOptions {
         condition_estimate: condition,
         allow_marginal,
     };
+    let solver = if discrete {
+        core::solve_dare
+    } else {
+        core::solve_care
+    };
     let solution = solve(py, a.nrows(), || {
-        let solver = if discrete {
-            core::solve_dare
-        } else {
-            core::solve_care
-        };
         solver(&a, &b, &q, &r, s.as_ref(), e.as_ref(), &options)
     })
     .py_result(py)?;
     solution_tuple(py, solution)
 }
 
-/// (X, K, closed-loop eigenvalues, info) of the CARE.
-#[pyfunction]
-#[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false, allow_marginal=false))]
-#[allow(clippy::too_many_arguments)]
-fn solve_care<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    q: Matrix<'py>,
-    r: Matrix<'py>,
-    s: Option<Matrix<'py>>,
-    e: Option<Matrix<'py>>,
-    condition: bool,
-    allow_marginal: bool,
-) -> PyResult<SolutionTuple<'py>> {
-    riccati(py, false, a, b, q, r, s, e, condition, allow_marginal)
+/// `solve_care` and `solve_dare`: (X, K, closed-loop eigenvalues, info).
+macro_rules! riccati_function {
+    ($name:ident, $discrete:expr) => {
+        #[doc = concat!("(X, K, closed-loop eigenvalues, info) of `", stringify!($name), "`.")]
+        #[pyfunction]
+        #[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false, allow_marginal=false))]
+        #[allow(clippy::too_many_arguments)]
+        fn $name<'py>(
+            py: Python<'py>,
+            a: Matrix<'py>,
+            b: Matrix<'py>,
+            q: Matrix<'py>,
+            r: Matrix<'py>,
+            s: Option<Matrix<'py>>,
+            e: Option<Matrix<'py>>,
+            condition: bool,
+            allow_marginal: bool,
+        ) -> PyResult<SolutionTuple<'py>> {
+            riccati(py, $discrete, a, b, q, r, s, e, condition, allow_marginal)
+        }
+    };
 }
 
-/// (X, K, closed-loop eigenvalues, info) of the DARE.
-#[pyfunction]
-#[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false, allow_marginal=false))]
-#[allow(clippy::too_many_arguments)]
-fn solve_dare<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    q: Matrix<'py>,
-    r: Matrix<'py>,
-    s: Option<Matrix<'py>>,
-    e: Option<Matrix<'py>>,
-    condition: bool,
-    allow_marginal: bool,
-) -> PyResult<SolutionTuple<'py>> {
-    riccati(py, true, a, b, q, r, s, e, condition, allow_marginal)
-}
+riccati_function!(solve_care, false);
+riccati_function!(solve_dare, true);
 
 type GainTuple<'py> = (PyMatrix<'py>, PyMatrix<'py>, PyComplexVector<'py>);
 
@@ -142,71 +134,49 @@ fn gain_tuple<'py>(py: Python<'py>, g: core::Gain) -> GainTuple<'py> {
     )
 }
 
-fn regulator<'py>(
-    py: Python<'py>,
-    discrete: bool,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    q: Matrix<'py>,
-    r: Matrix<'py>,
-    n: Option<Matrix<'py>>,
-) -> PyResult<GainTuple<'py>> {
-    let (a, b, q, r, n) = (matrix(&a), matrix(&b), matrix(&q), matrix(&r), optional(&n));
-    let gain = solve(py, a.nrows(), || {
-        let design = if discrete { core::dlqr } else { core::lqr };
-        design(&a, &b, &q, &r, n.as_ref())
-    })
-    .py_result(py)?;
-    Ok(gain_tuple(py, gain))
+/// `lqr` and `dlqr`: (K, S, E).
+macro_rules! regulator_function {
+    ($name:ident) => {
+        #[pyfunction]
+        #[pyo3(signature = (a, b, q, r, n=None))]
+        fn $name<'py>(
+            py: Python<'py>,
+            a: Matrix<'py>,
+            b: Matrix<'py>,
+            q: Matrix<'py>,
+            r: Matrix<'py>,
+            n: Option<Matrix<'py>>,
+        ) -> PyResult<GainTuple<'py>> {
+            matrices!(a, b, q, r; n);
+            let gain = solve(py, a.nrows(), || core::$name(&a, &b, &q, &r, n.as_ref()));
+            Ok(gain_tuple(py, gain.py_result(py)?))
+        }
+    };
 }
 
-#[pyfunction]
-#[pyo3(signature = (a, b, q, r, n=None))]
-fn lqr<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    q: Matrix<'py>,
-    r: Matrix<'py>,
-    n: Option<Matrix<'py>>,
-) -> PyResult<GainTuple<'py>> {
-    regulator(py, false, a, b, q, r, n)
-}
+regulator_function!(lqr);
+regulator_function!(dlqr);
 
-#[pyfunction]
-#[pyo3(signature = (a, b, q, r, n=None))]
-fn dlqr<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    q: Matrix<'py>,
-    r: Matrix<'py>,
-    n: Option<Matrix<'py>>,
-) -> PyResult<GainTuple<'py>> {
-    regulator(py, true, a, b, q, r, n)
-}
-
-#[pyfunction]
-#[pyo3(signature = (a, g, c, w, v, n=None))]
-fn lqe<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    g: Matrix<'py>,
-    c: Matrix<'py>,
-    w: Matrix<'py>,
-    v: Matrix<'py>,
-    n: Option<Matrix<'py>>,
-) -> PyResult<GainTuple<'py>> {
-    let (a, g, c, w, v, n) = (
-        matrix(&a),
-        matrix(&g),
-        matrix(&c),
-        matrix(&w),
-        matrix(&v),
-        optional(&n),
-    );
-    let gain = solve(py, a.nrows(), || core::lqe(&a, &g, &c, &w, &v, n.as_ref())).py_result(py)?;
-    Ok(gain_tuple(py, gain))
+/// `lqe` (K, P, E) and `dlqe` (filter gain M, predictor gain L, prior P, posterior covariance,
+/// eig(A - L C)), each with its conversion of the result.
+macro_rules! estimator_function {
+    ($name:ident -> $out:ty, $convert:expr) => {
+        #[pyfunction]
+        #[pyo3(signature = (a, g, c, w, v, n=None))]
+        fn $name<'py>(
+            py: Python<'py>,
+            a: Matrix<'py>,
+            g: Matrix<'py>,
+            c: Matrix<'py>,
+            w: Matrix<'py>,
+            v: Matrix<'py>,
+            n: Option<Matrix<'py>>,
+        ) -> PyResult<$out> {
+            matrices!(a, g, c, w, v; n);
+            let result = solve(py, a.nrows(), || core::$name(&a, &g, &c, &w, &v, n.as_ref()));
+            Ok($convert(py, result.py_result(py)?))
+        }
+    };
 }
 
 type EstimatorTuple<'py> = (
@@ -217,35 +187,18 @@ type EstimatorTuple<'py> = (
     PyComplexVector<'py>,
 );
 
-/// (filter gain M, predictor gain L, prior P, posterior covariance, eig(A - L C)).
-#[pyfunction]
-#[pyo3(signature = (a, g, c, w, v, n=None))]
-fn dlqe<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    g: Matrix<'py>,
-    c: Matrix<'py>,
-    w: Matrix<'py>,
-    v: Matrix<'py>,
-    n: Option<Matrix<'py>>,
-) -> PyResult<EstimatorTuple<'py>> {
-    let (a, g, c, w, v, n) = (
-        matrix(&a),
-        matrix(&g),
-        matrix(&c),
-        matrix(&w),
-        matrix(&v),
-        optional(&n),
-    );
-    let e = solve(py, a.nrows(), || core::dlqe(&a, &g, &c, &w, &v, n.as_ref())).py_result(py)?;
-    Ok((
+fn estimator_tuple<'py>(py: Python<'py>, e: core::DiscreteEstimator) -> EstimatorTuple<'py> {
+    (
         to_numpy(py, &e.filter_gain),
         to_numpy(py, &e.predictor_gain),
         to_numpy(py, &e.prior_covariance),
         to_numpy(py, &e.posterior_covariance),
         eigenvalues_to_numpy(py, &e.eigenvalues),
-    ))
+    )
 }
+
+estimator_function!(lqe -> GainTuple<'py>, gain_tuple);
+estimator_function!(dlqe -> EstimatorTuple<'py>, estimator_tuple);
 
 #[pyfunction]
 #[pyo3(signature = (a, b, c, q, r, n=None, dt=None))]
@@ -260,14 +213,7 @@ fn lqi<'py>(
     n: Option<Matrix<'py>>,
     dt: Option<f64>,
 ) -> PyResult<GainTuple<'py>> {
-    let (a, b, c, q, r, n) = (
-        matrix(&a),
-        matrix(&b),
-        matrix(&c),
-        matrix(&q),
-        matrix(&r),
-        optional(&n),
-    );
+    matrices!(a, b, c, q, r; n);
     let gain = solve(py, a.nrows(), || {
         core::lqi(&a, &b, &c, &q, &r, n.as_ref(), dt)
     })
@@ -302,7 +248,7 @@ fn c2d<'py>(
     b: Matrix<'py>,
     dt: f64,
 ) -> PyResult<(PyMatrix<'py>, PyMatrix<'py>)> {
-    let (a, b) = (matrix(&a), matrix(&b));
+    matrices!(a, b);
     let (ad, bd) = interruptible(py, |cancel| core::c2d_cancellable(&a, &b, dt, cancel))?;
     Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
 }
@@ -314,7 +260,7 @@ fn c2d_noise<'py>(
     w: Matrix<'py>,
     dt: f64,
 ) -> PyResult<PyMatrix<'py>> {
-    let (a, w) = (matrix(&a), matrix(&w));
+    matrices!(a, w);
     let wd = interruptible(py, |cancel| core::c2d_noise_cancellable(&a, &w, dt, cancel))?;
     Ok(to_numpy(py, &wd))
 }
@@ -340,16 +286,9 @@ impl PyKalmanFilter {
         x0: Option<PyReadonlyArray1<'_, f64>>,
         p0: Option<Matrix<'_>>,
     ) -> PyResult<Self> {
-        let inner = core::KalmanFilter::new(
-            matrix(&a),
-            matrix(&b),
-            matrix(&c),
-            matrix(&w),
-            matrix(&v),
-            x0.as_ref().map(vector),
-            optional(&p0),
-        )
-        .py_result(py)?;
+        matrices!(a, b, c, w, v; p0);
+        let inner =
+            core::KalmanFilter::new(a, b, c, w, v, x0.as_ref().map(vector), p0).py_result(py)?;
         Ok(PyKalmanFilter { inner })
     }
 

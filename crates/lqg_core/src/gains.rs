@@ -165,6 +165,21 @@ fn estimator_error(e: LqgError) -> LqgError {
     }
 }
 
+/// The solution of the dual (filter) Riccati equation by `solve`, its failures restated in the
+/// estimator's terms.
+fn dual_solution(
+    solve: fn(&Problem, &Roles, &SolveOptions) -> Result<RiccatiSolution>,
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    w: &DMatrix<f64>,
+    v: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+) -> Result<RiccatiSolution> {
+    let dual = dual_problem(a, g, c, w, v, n)?;
+    solve(&dual.problem(), &DUAL_ROLES, &SolveOptions::default()).map_err(estimator_error)
+}
+
 /// Continuous Kalman(-Bucy) gain for dx/dt = Ax + Bu + Gw, y = Cx + v, E[ww'] = W, E[vv'] = V,
 /// E[wv'] = N: L = (P C' + G N) V^-1 with P the steady-state error covariance.
 pub fn lqe(
@@ -175,9 +190,7 @@ pub fn lqe(
     v: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<Gain> {
-    let dual = dual_problem(a, g, c, w, v, n)?;
-    let s = riccati::solve_care(&dual.problem(), &DUAL_ROLES, &SolveOptions::default())
-        .map_err(estimator_error)?;
+    let s = dual_solution(riccati::solve_care, a, g, c, w, v, n)?;
     Ok(Gain {
         gain: s.gain.transpose(),
         solution: s.x,
@@ -211,9 +224,7 @@ pub fn dlqe(
     v: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<DiscreteEstimator> {
-    let dual = dual_problem(a, g, c, w, v, n)?;
-    let s = riccati::solve_dare(&dual.problem(), &DUAL_ROLES, &SolveOptions::default())
-        .map_err(estimator_error)?;
+    let s = dual_solution(riccati::solve_dare, a, g, c, w, v, n)?;
     let p = s.x;
     let mut innovation = c * &p * c.transpose() + v;
     crate::linalg::symmetrize(&mut innovation);

@@ -8,7 +8,7 @@
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, DimMin, OMatrix};
 
-use super::standard::ScaledOf;
+use super::standard::{Alloc, ScaledOf};
 use crate::linalg;
 use crate::lu::Factor;
 use crate::tolerances as tol;
@@ -30,14 +30,8 @@ where
     D: Dim,
     K: Dim,
     H: Factor + DimMin<D, Output = D>,
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D, K>
-        + Allocator<K, K>
-        + Allocator<D>
-        + Allocator<H, H>
-        + Allocator<H, D>
-        + Allocator<D, H>
-        + Allocator<H>,
+    DefaultAllocator:
+        Alloc<D, K> + Allocator<H, H> + Allocator<H, D> + Allocator<D, H> + Allocator<H>,
 {
     let (d, _) = s.a.shape_generic();
     let n = d.value();
@@ -89,7 +83,7 @@ pub(crate) fn doubling<D: Factor, K: Dim>(
     s: &ScaledOf<D, K>,
 ) -> Result<(OMatrix<f64, D, D>, usize), DoublingFailure>
 where
-    DefaultAllocator: Allocator<D, D> + Allocator<D, K> + Allocator<K, K> + Allocator<D>,
+    DefaultAllocator: Alloc<D, K>,
 {
     let (d, _) = s.a.shape_generic();
     let identity = OMatrix::<f64, D, D>::identity_generic(d, d);

@@ -7,7 +7,7 @@
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OMatrix};
 
-use super::standard::ScaledOf;
+use super::standard::{Alloc, ScaledOf};
 use crate::linalg;
 use crate::lu::Factor;
 
@@ -98,7 +98,7 @@ pub(crate) fn care_residual<D: Dim, K: Dim>(
     z: &OMatrix<f64, D, D>,
 ) -> OMatrix<f64, D, D>
 where
-    DefaultAllocator: Allocator<D, D> + Allocator<D, K> + Allocator<K, K> + Allocator<D>,
+    DefaultAllocator: Alloc<D, K>,
 {
     let za = z * &s.a;
     let mut r = za.transpose() + &za - z * &s.g * z + &s.q;
@@ -115,7 +115,7 @@ pub(crate) fn newton_kleinman<D: Dim, K: Dim>(
     lyapunov: impl Fn(&OMatrix<f64, D, D>, &OMatrix<f64, D, D>) -> Option<OMatrix<f64, D, D>>,
 ) -> usize
 where
-    DefaultAllocator: Allocator<D, D> + Allocator<D, K> + Allocator<K, K> + Allocator<D>,
+    DefaultAllocator: Alloc<D, K>,
 {
     let q_norm = s.q.norm();
     newton(
@@ -136,12 +136,7 @@ pub(crate) fn dare_residual<D: Dim, K: Factor>(
     z: &OMatrix<f64, D, D>,
 ) -> Option<ResidualAndGain<D, K>>
 where
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D, K>
-        + Allocator<K, D>
-        + Allocator<K, K>
-        + Allocator<D>
-        + Allocator<K>,
+    DefaultAllocator: Alloc<D, K>,
 {
     let bz = s.b.transpose() * z;
     let mut middle = &s.r + &bz * &s.b;
@@ -163,12 +158,7 @@ pub(crate) fn newton_hewer<D: Dim, K: Factor>(
     stein: impl Fn(&OMatrix<f64, D, D>, &OMatrix<f64, D, D>) -> Option<OMatrix<f64, D, D>>,
 ) -> usize
 where
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D, K>
-        + Allocator<K, D>
-        + Allocator<K, K>
-        + Allocator<D>
-        + Allocator<K>,
+    DefaultAllocator: Alloc<D, K>,
 {
     let q_norm = s.q.norm();
     newton(

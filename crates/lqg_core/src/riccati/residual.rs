@@ -3,9 +3,9 @@
 //! kept as squared norms so that the blocks of a decoupled problem (whose residual is block
 //! diagonal) can add theirs up.
 
-use nalgebra::allocator::Allocator;
 use nalgebra::{DMatrix, DefaultAllocator, Dim, OMatrix};
 
+use super::standard::Alloc;
 use super::{Problem, Time};
 use crate::linalg;
 use crate::lu::Factor;
@@ -44,7 +44,7 @@ impl ResidualTerms {
 /// The original equation's data in any dimension types (E = I when absent).
 pub(crate) struct Equation<'a, D: Dim, K: Dim>
 where
-    DefaultAllocator: Allocator<D, D> + Allocator<D, K> + Allocator<K, K>,
+    DefaultAllocator: Alloc<D, K>,
 {
     pub a: &'a OMatrix<f64, D, D>,
     pub b: &'a OMatrix<f64, D, K>,
@@ -62,12 +62,7 @@ pub(crate) fn residual_terms<D: Dim, K: Factor>(
     x: &OMatrix<f64, D, D>,
 ) -> ResidualTerms
 where
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D, K>
-        + Allocator<K, D>
-        + Allocator<K, K>
-        + Allocator<D>
-        + Allocator<K>,
+    DefaultAllocator: Alloc<D, K>,
 {
     // Without a descriptor E = I, and a product with I is exact: it is skipped.
     let (t1, t2, coupling, middle) = match time {

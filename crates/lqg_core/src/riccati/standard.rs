@@ -17,11 +17,27 @@ use crate::linalg;
 use crate::lu::Factor;
 use crate::tolerances as tol;
 
+/// The allocations of a problem with D states and K inputs, as one bound.
+pub(crate) trait Alloc<D: Dim, K: Dim>:
+    Allocator<D, D> + Allocator<D, K> + Allocator<K, D> + Allocator<K, K> + Allocator<D> + Allocator<K>
+{
+}
+
+impl<D: Dim, K: Dim, T> Alloc<D, K> for T where
+    T: Allocator<D, D>
+        + Allocator<D, K>
+        + Allocator<K, D>
+        + Allocator<K, K>
+        + Allocator<D>
+        + Allocator<K>
+{
+}
+
 /// The problem without descriptor and cross term: A, B are `E^-1 A - E^-1 B R^-1 S'` and
 /// `E^-1 B`, Q is `Q - S R^-1 S'`; the solution Y of this problem gives X = E^-T Y E^-1.
 pub(crate) struct StandardOf<D: Dim, K: Dim>
 where
-    DefaultAllocator: Allocator<D, D> + Allocator<D, K> + Allocator<K, K> + Allocator<K, D>,
+    DefaultAllocator: Alloc<D, K>,
 {
     pub a: OMatrix<f64, D, D>,
     pub b: OMatrix<f64, D, K>,
@@ -40,12 +56,7 @@ pub(crate) type Standard = StandardOf<Dyn, Dyn>;
 
 impl<D: Factor, K: Factor> StandardOf<D, K>
 where
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D, K>
-        + Allocator<K, K>
-        + Allocator<K, D>
-        + Allocator<D>
-        + Allocator<K>,
+    DefaultAllocator: Alloc<D, K>,
 {
     /// From A, B already multiplied by E^-1 (if there is a descriptor); `None` when R is singular.
     pub fn from_parts(
@@ -159,7 +170,7 @@ impl Standard {
 #[derive(Clone)]
 pub(crate) struct ScaledOf<D: Dim, K: Dim>
 where
-    DefaultAllocator: Allocator<D, D> + Allocator<D, K> + Allocator<K, K> + Allocator<D>,
+    DefaultAllocator: Alloc<D, K>,
 {
     pub a: OMatrix<f64, D, D>,
     pub b: OMatrix<f64, D, K>,
@@ -175,12 +186,7 @@ pub(crate) type Scaled = ScaledOf<Dyn, Dyn>;
 
 impl<D: Factor, K: Factor> ScaledOf<D, K>
 where
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D, K>
-        + Allocator<K, K>
-        + Allocator<K, D>
-        + Allocator<D>
-        + Allocator<K>,
+    DefaultAllocator: Alloc<D, K>,
 {
     pub fn new(std: &StandardOf<D, K>) -> Self {
         let g = std.g();
