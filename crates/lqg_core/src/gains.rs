@@ -169,15 +169,9 @@ fn estimator_error(e: LqgError) -> LqgError {
 /// estimator's terms.
 fn dual_solution(
     solve: fn(&Problem, &Roles, &SolveOptions) -> Result<RiccatiSolution>,
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    w: &DMatrix<f64>,
-    v: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
+    dual: Result<Dual>,
 ) -> Result<RiccatiSolution> {
-    let dual = dual_problem(a, g, c, w, v, n)?;
-    solve(&dual.problem(), &DUAL_ROLES, &SolveOptions::default()).map_err(estimator_error)
+    solve(&dual?.problem(), &DUAL_ROLES, &SolveOptions::default()).map_err(estimator_error)
 }
 
 /// Continuous Kalman(-Bucy) gain for dx/dt = Ax + Bu + Gw, y = Cx + v, E[ww'] = W, E[vv'] = V,
@@ -190,7 +184,7 @@ pub fn lqe(
     v: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<Gain> {
-    let s = dual_solution(riccati::solve_care, a, g, c, w, v, n)?;
+    let s = dual_solution(riccati::solve_care, dual_problem(a, g, c, w, v, n))?;
     Ok(Gain {
         gain: s.gain.transpose(),
         solution: s.x,
@@ -224,7 +218,7 @@ pub fn dlqe(
     v: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<DiscreteEstimator> {
-    let s = dual_solution(riccati::solve_dare, a, g, c, w, v, n)?;
+    let s = dual_solution(riccati::solve_dare, dual_problem(a, g, c, w, v, n))?;
     let p = s.x;
     let mut innovation = c * &p * c.transpose() + v;
     crate::linalg::symmetrize(&mut innovation);

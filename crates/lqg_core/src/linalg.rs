@@ -282,6 +282,15 @@ pub fn pbh_ratio(
     }
 }
 
+/// A reproducible uniform sample in [-0.5, 0.5) (a 64-bit LCG) for the tests' random problems.
+#[cfg(test)]
+pub fn lcg(state: &mut u64) -> f64 {
+    *state = state
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (*state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -274,12 +274,7 @@ fn swap(t: &mut DMatrix<f64>, u: &mut DMatrix<f64>, blocks: &mut [Block], k: usi
 mod tests {
     use super::*;
 
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    }
+    use crate::linalg::lcg;
 
     /// The selected eigenvalues come first, U is orthogonal and U T U' reproduces the matrix.
     #[test]

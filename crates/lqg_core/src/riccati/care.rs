@@ -10,10 +10,9 @@
 use nalgebra::{DMatrix, Dyn};
 
 use super::methods::{self, SubspaceFailure};
-use super::solve::{finish, first_then_schur, maximal_start, refine, Finishing};
+use super::solve::{first_then_schur, Prepared};
 use super::{
-    accept_maximal, diagnose, marginal_case, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
-    SolveOptions, Standard, Time,
+    marginal_case, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveOptions, Time,
 };
 use crate::error::{NoSolution, Result};
 
@@ -51,10 +50,9 @@ pub(super) fn dense(
     options: &SolveOptions,
     with_residual: bool,
 ) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let (mut z, iterations) = stable_subspace(&scaled).map_err(|failure| {
-        let fallback = match failure {
+    let prepared = Prepared::new(TIME, problem, roles, options)?;
+    let (mut z, iterations) = stable_subspace(&prepared.scaled).map_err(|failure| {
+        prepared.fail(match failure {
             SubspaceFailure::NotConverged(iterations) => NoSolution::NotConverged {
                 method: "matrix sign iteration",
                 iterations,
@@ -63,50 +61,24 @@ pub(super) fn dense(
                 method: "matrix sign method",
                 reason: "the stable subspace is not the graph of a solution",
             },
-        };
-        diagnose(TIME, &std, roles, fallback)
+        })
     })?;
-    let refinement_steps = refine(TIME, &scaled, &mut z, NewtonPolicy::REFINE);
-    let how = Finishing {
-        with_residual,
-        marginal: false,
-    };
-    finish(
-        TIME,
-        (problem, roles, options),
-        (&std, &scaled),
-        &z,
-        (iterations, refinement_steps),
-        how,
-    )
+    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE);
+    prepared.finish(&z, (iterations, refinement_steps), with_residual)
 }
 
 /// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the
-/// stabilising solution of `maximal_start`.
+/// stabilising solution of `Prepared::maximal_start`.
 fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let (mut z, iterations) = stable_subspace(&maximal_start(&scaled)).map_err(|_| {
-        let fallback = NoSolution::Breakdown {
+    let prepared = Prepared::new(TIME, problem, roles, options)?;
+    let (mut z, iterations) = stable_subspace(&prepared.maximal_start()).map_err(|_| {
+        prepared.fail(NoSolution::Breakdown {
             method: "matrix sign method",
             reason: "no stabilising start for Newton's method",
-        };
-        diagnose(TIME, &std, roles, fallback)
+        })
     })?;
-    let steps = refine(TIME, &scaled, &mut z, NewtonPolicy::CONVERGE);
-    let how = Finishing {
-        with_residual: true,
-        marginal: true,
-    };
-    let solution = finish(
-        TIME,
-        (problem, roles, options),
-        (&std, &scaled),
-        &z,
-        (iterations, steps),
-        how,
-    )?;
-    accept_maximal(TIME, solution, &std, roles)
+    let steps = prepared.refine(&mut z, NewtonPolicy::CONVERGE);
+    prepared.finish_maximal(&z, (iterations, steps))
 }
 
 /// The stable subspace of the scaled problem's Hamiltonian.

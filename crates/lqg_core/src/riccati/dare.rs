@@ -10,10 +10,10 @@
 use nalgebra::DMatrix;
 
 use super::methods::{self, DoublingFailure};
-use super::solve::{finish, first_then_schur, maximal_start, refine, Finishing};
+use super::solve::{first_then_schur, Prepared};
 use super::{
-    accept_maximal, diagnose, marginal_case, relative_residual, verify, NewtonPolicy, Problem,
-    RiccatiSolution, Roles, Scaled, SolveOptions, Standard, Time,
+    marginal_case, relative_residual, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
+    Scaled, SolveOptions, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
@@ -42,26 +42,13 @@ pub fn solve_dare(
 }
 
 /// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the
-/// stabilising solution of `maximal_start`.
+/// stabilising solution of `Prepared::maximal_start`.
 fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
+    let prepared = Prepared::new(TIME, problem, roles, options)?;
     let (z, iterations, steps) =
-        newton_from(&scaled, maximal_start(&scaled), NewtonPolicy::CONVERGE)
-            .map_err(|e| diagnose(TIME, &std, roles, doubling_failure(e)))?;
-    let how = Finishing {
-        with_residual: true,
-        marginal: true,
-    };
-    let solution = finish(
-        TIME,
-        (problem, roles, options),
-        (&std, &scaled),
-        &z,
-        (iterations, steps),
-        how,
-    )?;
-    accept_maximal(TIME, solution, &std, roles)
+        newton_from(&prepared, prepared.maximal_start(), NewtonPolicy::CONVERGE)
+            .map_err(|e| prepared.fail(doubling_failure(e)))?;
+    prepared.finish_maximal(&z, (iterations, steps))
 }
 
 /// What a doubling failure says about the equation (before `diagnose` looks for a cause).
@@ -203,26 +190,12 @@ pub(super) fn dense(
     options: &SolveOptions,
     with_residual: bool,
 ) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
+    let prepared = Prepared::new(TIME, problem, roles, options)?;
+    let scaled = &prepared.scaled;
     let (mut z, iterations) =
-        methods::doubling(&scaled).map_err(|e| diagnose(TIME, &std, roles, doubling_failure(e)))?;
-    let refinement_steps = refine(TIME, &scaled, &mut z, NewtonPolicy::REFINE);
-    let how = Finishing {
-        with_residual,
-        marginal: false,
-    };
-    let finish_at = |z: &DMatrix<f64>, counts| {
-        finish(
-            TIME,
-            (problem, roles, options),
-            (&std, &scaled),
-            z,
-            counts,
-            how,
-        )
-    };
-    let first = finish_at(&z, (iterations, refinement_steps));
+        methods::doubling(scaled).map_err(|e| prepared.fail(doubling_failure(e)))?;
+    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE);
+    let first = prepared.finish(&z, (iterations, refinement_steps), with_residual);
     // Only a solution that came out non-stabilising for no structural reason is retried.
     let Err(LqgError::NoStabilizingSolution(
         NoSolution::NotStabilizing { .. }
@@ -245,9 +218,10 @@ pub(super) fn dense(
         q: &scaled.q + DMatrix::identity(n, n) * delta,
         ..scaled.clone()
     };
-    match newton_from(&scaled, regularised, NewtonPolicy::REFINE) {
+    match newton_from(&prepared, regularised, NewtonPolicy::REFINE) {
         Ok((z, more, steps)) => {
-            let second = finish_at(&z, (iterations + more, refinement_steps + steps));
+            let counts = (iterations + more, refinement_steps + steps);
+            let second = prepared.finish(&z, counts, with_residual);
             if second.is_ok() {
                 second
             } else {
@@ -262,11 +236,11 @@ pub(super) fn dense(
 /// Newton's method on the original equation from there: the regularised retry and the maximal
 /// solution. Returns the solution, the doubling iterations and the Newton steps.
 fn newton_from(
-    scaled: &Scaled,
+    prepared: &Prepared,
     start: Scaled,
     policy: NewtonPolicy,
 ) -> std::result::Result<(DMatrix<f64>, usize, usize), DoublingFailure> {
     let (mut z, iterations) = methods::doubling(&start)?;
-    let steps = refine(TIME, scaled, &mut z, policy);
+    let steps = prepared.refine(&mut z, policy);
     Ok((z, iterations, steps))
 }

@@ -257,12 +257,7 @@ mod tests {
 
     use super::super::{care, dare, Problem, Roles, SolveOptions, Time};
 
-    fn random(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    }
+    use crate::linalg::lcg as random;
 
     /// The small path agrees with the dense solver to rounding wherever both succeed, and
     /// fails only where the dense solver fails or needs its own fallbacks.

@@ -1,16 +1,17 @@
 //! What the CARE and DARE solvers share around their first methods: the route of a problem
 //! (decoupled blocks, the fixed-size path or the dense method, then the Schur method when the
-//! first answer does not pass the verification), the Newton refinement on the dynamic path, and
-//! the way from a scaled solution to a checked solution of the original problem.
+//! first answer does not pass the verification), and what every method does with a prepared
+//! problem (`Prepared`): the diagnosis of a failure, the Newton refinement on the dynamic path,
+//! and the way from a scaled solution to a checked solution of the original problem.
 
 use nalgebra::DMatrix;
 
 use super::{
-    blocks, checked_closed_loop, condition_estimate, diagnose, newton, relative_residual, schur,
-    small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveInfo, SolveOptions,
-    Standard, Time,
+    accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, newton,
+    relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
+    SolveInfo, SolveOptions, Standard, Time,
 };
-use crate::error::{NoSolution, Result};
+use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
 
 /// A dense first method; its last argument says whether to compute the residual (the blocks skip
@@ -49,6 +50,125 @@ pub(super) fn first_then_schur(
     )
 }
 
+/// A validated problem prepared for a method: the standard and scaled problems with the
+/// caller's names and options, and what every method does with them.
+pub(super) struct Prepared<'a> {
+    pub time: Time,
+    pub problem: &'a Problem<'a>,
+    pub roles: &'a Roles,
+    pub options: &'a SolveOptions,
+    pub std: Standard,
+    pub scaled: Scaled,
+}
+
+impl<'a> Prepared<'a> {
+    pub fn new(
+        time: Time,
+        problem: &'a Problem<'a>,
+        roles: &'a Roles,
+        options: &'a SolveOptions,
+    ) -> Result<Self> {
+        let std = Standard::new(problem, roles)?;
+        let scaled = Scaled::new(&std);
+        Ok(Prepared {
+            time,
+            problem,
+            roles,
+            options,
+            std,
+            scaled,
+        })
+    }
+
+    /// The error for a method's failure: a structural cause if `diagnose` finds one.
+    pub fn fail(&self, fallback: NoSolution) -> LqgError {
+        diagnose(self.time, &self.std, self.roles, fallback)
+    }
+
+    /// Newton's method on the scaled problem with the dynamic Lyapunov (CARE) or Stein (DARE)
+    /// solver for the corrections.
+    pub fn refine(&self, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
+        let s = &self.scaled;
+        match self.time {
+            Time::Continuous => {
+                newton::newton_kleinman(s, z, policy, |f, c| linalg::lyapunov(f, c).ok())
+            }
+            Time::Discrete => newton::newton_hewer(s, z, policy, |f, c| linalg::stein(f, c).ok()),
+        }
+    }
+
+    /// The start of Newton's method towards the maximal solution: the same problem with Q
+    /// replaced by a multiple of the identity (whose stabilising solution exists when the pair
+    /// is stabilisable).
+    pub fn maximal_start(&self) -> Scaled {
+        let scaled = &self.scaled;
+        let n = scaled.a.nrows();
+        let weight = scaled.q.norm().max(scaled.g.norm()).max(1.0) / (n as f64).sqrt();
+        Scaled {
+            q: DMatrix::identity(n, n) * weight,
+            ..scaled.clone()
+        }
+    }
+
+    /// From the scaled solution Z to the checked solution of the original problem, with the
+    /// iteration and refinement counts; without the residual (NaN) unless `with_residual` (the
+    /// blocks' assembled solution gets one).
+    pub fn finish(
+        &self,
+        z: &DMatrix<f64>,
+        counts: (usize, usize),
+        with_residual: bool,
+    ) -> Result<RiccatiSolution> {
+        self.finish_with(z, counts, with_residual, false)
+    }
+
+    /// `finish` for a maximal solution (closed loop on the boundary accepted), kept only if it
+    /// solves the equation (`accept_maximal`).
+    pub fn finish_maximal(
+        &self,
+        z: &DMatrix<f64>,
+        counts: (usize, usize),
+    ) -> Result<RiccatiSolution> {
+        let solution = self.finish_with(z, counts, true, true)?;
+        accept_maximal(self.time, solution, &self.std, self.roles)
+    }
+
+    fn finish_with(
+        &self,
+        z: &DMatrix<f64>,
+        (iterations, refinement_steps): (usize, usize),
+        with_residual: bool,
+        marginal: bool,
+    ) -> Result<RiccatiSolution> {
+        let (time, std, roles, problem) = (self.time, &self.std, self.roles, self.problem);
+        let y = self.scaled.unscale(z);
+        let k_standard = std.standard_gain(time, &y, roles)?;
+        let closed_loop_eigenvalues = checked_closed_loop(time, std, &k_standard, roles, marginal)?;
+        let gain = std.original_gain(k_standard.clone());
+        let x = std.original_solution(y);
+        let relative_residual = if with_residual {
+            relative_residual(time, problem, &x)
+        } else {
+            f64::NAN
+        };
+        let condition_estimate = self
+            .options
+            .condition_estimate
+            .then(|| condition_estimate(time, std, &k_standard, &x, problem));
+        Ok(RiccatiSolution {
+            x,
+            gain,
+            closed_loop_eigenvalues,
+            info: SolveInfo {
+                relative_residual,
+                condition_estimate,
+                iterations,
+                refinement_steps,
+            },
+        })
+    }
+}
+
 /// The second method (`schur.rs`) with the same refinement and checks as the first.
 fn schur_method(
     time: Time,
@@ -56,94 +176,13 @@ fn schur_method(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let mut z = schur::stable_solution(time, &scaled).map_err(|failure| {
-        let fallback = NoSolution::Breakdown {
+    let prepared = Prepared::new(time, problem, roles, options)?;
+    let mut z = schur::stable_solution(time, &prepared.scaled).map_err(|failure| {
+        prepared.fail(NoSolution::Breakdown {
             method: "Schur method",
             reason: failure.reason(),
-        };
-        diagnose(time, &std, roles, fallback)
+        })
     })?;
-    let refinement_steps = refine(time, &scaled, &mut z, NewtonPolicy::REFINE);
-    let finishing = Finishing {
-        with_residual: true,
-        marginal: false,
-    };
-    finish(
-        time,
-        (problem, roles, options),
-        (&std, &scaled),
-        &z,
-        (0, refinement_steps),
-        finishing,
-    )
-}
-
-/// Newton's method on the scaled problem with the dynamic Lyapunov (CARE) or Stein (DARE)
-/// solver for the corrections.
-pub(super) fn refine(time: Time, s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
-    match time {
-        Time::Continuous => {
-            newton::newton_kleinman(s, z, policy, |f, c| linalg::lyapunov(f, c).ok())
-        }
-        Time::Discrete => newton::newton_hewer(s, z, policy, |f, c| linalg::stein(f, c).ok()),
-    }
-}
-
-/// The start of Newton's method towards the maximal solution: the same problem with Q replaced
-/// by a multiple of the identity (whose stabilising solution exists when the pair is
-/// stabilisable).
-pub(super) fn maximal_start(scaled: &Scaled) -> Scaled {
-    let n = scaled.a.nrows();
-    let weight = scaled.q.norm().max(scaled.g.norm()).max(1.0) / (n as f64).sqrt();
-    Scaled {
-        q: DMatrix::identity(n, n) * weight,
-        ..scaled.clone()
-    }
-}
-
-/// How `finish` treats a candidate.
-#[derive(Clone, Copy)]
-pub(super) struct Finishing {
-    /// Compute the residual (else NaN: the blocks' assembled solution gets one).
-    pub with_residual: bool,
-    /// Accept a closed loop on the stability boundary (a maximal solution).
-    pub marginal: bool,
-}
-
-/// From the scaled solution Z to the checked solution of the original problem, with the
-/// iteration and refinement counts.
-pub(super) fn finish(
-    time: Time,
-    (problem, roles, options): (&Problem, &Roles, &SolveOptions),
-    (std, scaled): (&Standard, &Scaled),
-    z: &DMatrix<f64>,
-    (iterations, refinement_steps): (usize, usize),
-    how: Finishing,
-) -> Result<RiccatiSolution> {
-    let y = scaled.unscale(z);
-    let k_standard = std.standard_gain(time, &y, roles)?;
-    let closed_loop_eigenvalues = checked_closed_loop(time, std, &k_standard, roles, how.marginal)?;
-    let gain = std.original_gain(k_standard.clone());
-    let x = std.original_solution(y);
-    let relative_residual = if how.with_residual {
-        relative_residual(time, problem, &x)
-    } else {
-        f64::NAN
-    };
-    let condition_estimate = options
-        .condition_estimate
-        .then(|| condition_estimate(time, std, &k_standard, &x, problem));
-    Ok(RiccatiSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues,
-        info: SolveInfo {
-            relative_residual,
-            condition_estimate,
-            iterations,
-            refinement_steps,
-        },
-    })
+    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE);
+    prepared.finish(&z, (0, refinement_steps), true)
 }
