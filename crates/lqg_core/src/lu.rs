@@ -51,6 +51,9 @@ pub struct SmallLu<const S: usize> {
 impl<const S: usize> Factor for Const<S> {
     type Lu = SmallLu<S>;
 
+    // Forced inline: called in the fast path's inner loops, where a call costs as much as a
+    // 2 x 2 factorisation.
+    #[inline(always)]
     fn lu(m: OMatrix<f64, Self, Self>) -> Option<SmallLu<S>> {
         let mut a = [[0.0; S]; S];
         for (r, row) in a.iter_mut().enumerate() {
@@ -88,10 +91,12 @@ impl<const S: usize> Factor for Const<S> {
         Some(SmallLu { lu: a, swaps })
     }
 
+    #[inline(always)]
     fn pivot(lu: &SmallLu<S>, i: usize) -> f64 {
         lu.lu[i][i]
     }
 
+    #[inline(always)]
     fn lu_solve<C: Dim>(lu: &SmallLu<S>, b: &OMatrix<f64, Self, C>) -> Option<OMatrix<f64, Self, C>>
     where
         DefaultAllocator: Allocator<Self, C>,

@@ -198,18 +198,15 @@ fn kronecker_solve<const N: usize, const NN: usize>(
 /// The eigenvalues of a 1 x 1 or 2 x 2 matrix by `linalg`'s Schur routine (at the concrete size);
 /// false if it fails.
 fn eigenvalues<const N: usize>(m: &M<N, N>, out: &mut [Complex<f64>; N]) -> bool {
-    let values = match N {
-        1 => linalg::eigenvalues_generic(&Matrix1::from_column_slice(m.as_slice()))
-            .map(|v| v.as_slice().to_owned()),
-        2 => linalg::eigenvalues_generic(&Matrix2::from_column_slice(m.as_slice()))
-            .map(|v| v.as_slice().to_owned()),
-        _ => None,
+    let mut copy = |values: &[Complex<f64>]| {
+        out.copy_from_slice(values);
+        true
     };
-    match values {
-        Some(v) if v.len() == N => {
-            out.copy_from_slice(&v);
-            true
-        }
+    match N {
+        1 => linalg::eigenvalues_generic(&Matrix1::from_column_slice(m.as_slice()))
+            .is_some_and(|v| copy(v.as_slice())),
+        2 => linalg::eigenvalues_generic(&Matrix2::from_column_slice(m.as_slice()))
+            .is_some_and(|v| copy(v.as_slice())),
         _ => false,
     }
 }
