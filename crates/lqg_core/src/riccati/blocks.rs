@@ -8,6 +8,8 @@
 
 use nalgebra::DMatrix;
 
+use super::residual::ResidualTerms;
+use super::solve::DenseSolver;
 use super::{
     relative_residual, small, Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions, Time,
 };
@@ -95,10 +97,6 @@ fn select(m: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
     DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
 }
 
-/// A dense solver; its last argument says whether to compute the residual (the blocks skip it:
-/// the assembled solution's residual is computed once).
-type DenseSolver = fn(&Problem, &Roles, &SolveOptions, bool) -> Result<RiccatiSolution>;
-
 /// Solve each block with `dense` and assemble the block-diagonal solution.
 pub(crate) fn solve(
     time: Time,
@@ -118,7 +116,7 @@ pub(crate) fn solve(
     let mut condition: Option<f64> = None;
     // The residual's terms while every block is solved on the small path (the residual is
     // block diagonal); with any dense block, the assembled solution's residual is computed.
-    let mut residual_terms = Some(small::ResidualTerms::default());
+    let mut residual_terms = Some(ResidualTerms::default());
     for block in blocks {
         let (s, u) = (&block.states, &block.inputs);
         // Blocks of at most two states and inputs: the stack-matrix path; any failure there
@@ -130,6 +128,9 @@ pub(crate) fn solve(
             refinement_steps = refinement_steps.max(counts.refinement_steps);
             if let Some(terms) = &mut residual_terms {
                 terms.add(&counts.residual);
+            }
+            if let Some(c) = counts.condition {
+                condition = Some(condition.map_or(c, |worst: f64| worst.max(c)));
             }
             continue;
         }
@@ -161,7 +162,7 @@ pub(crate) fn solve(
         iterations = iterations.max(solution.info.iterations);
         refinement_steps = refinement_steps.max(solution.info.refinement_steps);
         if let Some(c) = solution.info.condition_estimate {
-            condition = Some(condition.map_or(c, |best: f64| best.max(c)));
+            condition = Some(condition.map_or(c, |worst: f64| worst.max(c)));
         }
     }
     Ok(RiccatiSolution {

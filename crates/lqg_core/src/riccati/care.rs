@@ -2,20 +2,21 @@
 //! `A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0`, by the matrix sign function of the
 //! balanced Hamiltonian followed by Newton–Kleinman refinement.
 //!
-//! Why the sign function: it needs only LU factorisations (no ordered Schur form, which
-//! nalgebra lacks), it is backward stable enough on a balanced Hamiltonian to land inside the
-//! region of quadratic convergence of Newton's method, and determinant scaling makes it fast
-//! even when the eigenvalues span many decades (the paper's have |lambda| from 50 to 6e4).
+//! Why the sign function: it needs only LU factorisations, it is backward stable enough on a
+//! balanced Hamiltonian to land inside the region of quadratic convergence of Newton's method,
+//! and determinant scaling makes it fast even when the eigenvalues span many decades (the
+//! paper's have |lambda| from 50 to 6e4). The ordered-Schur method is the fallback.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Dyn};
 
+use super::methods::{self, SubspaceFailure};
+use super::solve::{first_then_schur, Prepared};
 use super::{
-    accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
-    newton, relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
-    Scaled, SolveInfo, SolveOptions, Standard, Time,
+    marginal_case, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveOptions, Time,
 };
 use crate::error::{NoSolution, Result};
-use crate::linalg;
+
+const TIME: Time = Time::Continuous;
 
 /// Solve the CARE; see the module documentation for the equation.
 pub fn solve_care(
@@ -39,102 +40,7 @@ pub(crate) fn solve_validated(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
-    let first = match blocks::decoupled(problem) {
-        Some(blocks) => blocks::solve(Time::Continuous, problem, roles, options, &blocks, dense),
-        None => match small::solve_whole(Time::Continuous, problem, options) {
-            Some(solution) => Ok(solution),
-            None => dense(problem, roles, options, true),
-        },
-    };
-    verify::first_verified(
-        Time::Continuous,
-        problem,
-        roles,
-        (
-            verify::Method {
-                name: "matrix sign method",
-                selects: false,
-            },
-            first,
-        ),
-        (verify::SCHUR, &|| schur_method(problem, roles, options)),
-    )
-}
-
-/// The second method (`schur.rs`) with the same refinement and checks as the first.
-fn schur_method(
-    problem: &Problem,
-    roles: &Roles,
-    options: &SolveOptions,
-) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let mut z = schur::stable_solution(Time::Continuous, &scaled).map_err(|failure| {
-        let fallback = NoSolution::Breakdown {
-            method: "Schur method",
-            reason: failure.reason(),
-        };
-        diagnose(Time::Continuous, &std, roles, fallback)
-    })?;
-    let refinement_steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::REFINE);
-    let y = scaled.unscale(&z);
-    let k_standard = std.standard_gain(Time::Continuous, &y, roles)?;
-    let closed_loop_eigenvalues =
-        checked_closed_loop(Time::Continuous, &std, &k_standard, roles, false)?;
-    finish(
-        problem,
-        options,
-        &std,
-        y,
-        k_standard,
-        closed_loop_eigenvalues,
-        true,
-        (0, refinement_steps),
-    )
-}
-
-/// Why the stable invariant subspace of the Hamiltonian did not give a solution.
-enum SubspaceFailure {
-    NotConverged(usize),
-    NoGraph,
-}
-
-/// The solution Z of the scaled equation whose graph span([I; Z]) is the stable invariant
-/// subspace of the Hamiltonian [[A, -G], [-Q, -A']], by its matrix sign function.
-fn stable_subspace(scaled: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), SubspaceFailure> {
-    let n = scaled.a.nrows();
-    let mut h = DMatrix::zeros(2 * n, 2 * n);
-    h.view_mut((0, 0), (n, n)).copy_from(&scaled.a);
-    h.view_mut((0, n), (n, n)).copy_from(&(-&scaled.g));
-    h.view_mut((n, 0), (n, n)).copy_from(&(-&scaled.q));
-    h.view_mut((n, n), (n, n))
-        .copy_from(&(-scaled.a.transpose()));
-
-    let (sign, iterations) =
-        linalg::matrix_sign(&h).map_err(|e| SubspaceFailure::NotConverged(e.iterations))?;
-    // The stable invariant subspace span([I; Z]) is the null space of sign(H) + I:
-    // [W12; W22 + I] Z = -[W11 + I; W21], solved in the least-squares sense.
-    let mut lhs = DMatrix::zeros(2 * n, n);
-    let mut rhs = DMatrix::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n))
-        .copy_from(&sign.view((0, n), (n, n)));
-    lhs.view_mut((n, 0), (n, n))
-        .copy_from(&(sign.view((n, n), (n, n)) + DMatrix::identity(n, n)));
-    rhs.view_mut((0, 0), (n, n))
-        .copy_from(&(-(sign.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
-    rhs.view_mut((n, 0), (n, n))
-        .copy_from(&(-sign.view((n, 0), (n, n))));
-    let qr = lhs.qr();
-    let upper = qr.r();
-    let rank_floor = upper.diagonal().amax() * 1e3 * f64::EPSILON * n as f64;
-    if upper.diagonal().iter().any(|d| d.abs() <= rank_floor) {
-        return Err(SubspaceFailure::NoGraph);
-    }
-    let mut z = upper
-        .solve_upper_triangular(&(qr.q().transpose() * rhs))
-        .ok_or(SubspaceFailure::NoGraph)?;
-    linalg::symmetrize(&mut z);
-    Ok((z, iterations))
+    first_then_schur(TIME, problem, roles, options, "matrix sign method", dense)
 }
 
 /// The CARE without looking for decoupled blocks (the input is already validated).
@@ -144,10 +50,9 @@ pub(super) fn dense(
     options: &SolveOptions,
     with_residual: bool,
 ) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let (mut z, iterations) = stable_subspace(&scaled).map_err(|failure| {
-        let fallback = match failure {
+    let prepared = Prepared::new(TIME, problem, roles, options)?;
+    let (mut z, iterations) = stable_subspace(&prepared.scaled).map_err(|failure| {
+        prepared.fail(match failure {
             SubspaceFailure::NotConverged(iterations) => NoSolution::NotConverged {
                 method: "matrix sign iteration",
                 iterations,
@@ -156,112 +61,27 @@ pub(super) fn dense(
                 method: "matrix sign method",
                 reason: "the stable subspace is not the graph of a solution",
             },
-        };
-        diagnose(Time::Continuous, &std, roles, fallback)
+        })
     })?;
-    let refinement_steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::REFINE);
-    let y = scaled.unscale(&z);
-    let k_standard = std.standard_gain(Time::Continuous, &y, roles)?;
-    let closed_loop_eigenvalues =
-        checked_closed_loop(Time::Continuous, &std, &k_standard, roles, false)?;
-    finish(
-        problem,
-        options,
-        &std,
-        y,
-        k_standard,
-        closed_loop_eigenvalues,
-        with_residual,
-        (iterations, refinement_steps),
-    )
+    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE);
+    prepared.finish(&z, (iterations, refinement_steps), with_residual)
 }
 
 /// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the
-/// stabilising solution of the same problem with Q replaced by a multiple of the identity.
+/// stabilising solution of `Prepared::maximal_start`.
 fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let n = scaled.a.nrows();
-    let weight = scaled.q.norm().max(scaled.g.norm()).max(1.0) / (n as f64).sqrt();
-    let start = Scaled {
-        q: DMatrix::identity(n, n) * weight,
-        ..scaled.clone()
-    };
-    let not_stabilizable = || {
-        let fallback = NoSolution::Breakdown {
+    let prepared = Prepared::new(TIME, problem, roles, options)?;
+    let (mut z, iterations) = stable_subspace(&prepared.maximal_start()).map_err(|_| {
+        prepared.fail(NoSolution::Breakdown {
             method: "matrix sign method",
             reason: "no stabilising start for Newton's method",
-        };
-        diagnose(Time::Continuous, &std, roles, fallback)
-    };
-    let (mut z, iterations) = stable_subspace(&start).map_err(|_| not_stabilizable())?;
-    let steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::CONVERGE);
-    let y = scaled.unscale(&z);
-    let k_standard = std.standard_gain(Time::Continuous, &y, roles)?;
-    let closed_loop_eigenvalues =
-        checked_closed_loop(Time::Continuous, &std, &k_standard, roles, true)?;
-    let solution = finish(
-        problem,
-        options,
-        &std,
-        y,
-        k_standard,
-        closed_loop_eigenvalues,
-        true,
-        (iterations, steps),
-    )?;
-    accept_maximal(Time::Continuous, solution, &std, roles)
+        })
+    })?;
+    let steps = prepared.refine(&mut z, NewtonPolicy::CONVERGE);
+    prepared.finish_maximal(&z, (iterations, steps))
 }
 
-/// From the solution of the standard problem to the solution of the original one.
-#[allow(clippy::too_many_arguments)]
-fn finish(
-    problem: &Problem,
-    options: &SolveOptions,
-    std: &Standard,
-    y: DMatrix<f64>,
-    k_standard: DMatrix<f64>,
-    closed_loop_eigenvalues: Vec<nalgebra::Complex<f64>>,
-    with_residual: bool,
-    (iterations, refinement_steps): (usize, usize),
-) -> Result<RiccatiSolution> {
-    let gain = std.original_gain(&k_standard);
-    let x = std.original_solution(y);
-    let relative_residual = if with_residual {
-        relative_residual(Time::Continuous, problem, &x)
-    } else {
-        f64::NAN
-    };
-    let condition_estimate = options
-        .condition_estimate
-        .then(|| condition_estimate(Time::Continuous, std, &k_standard, &x, problem));
-    Ok(RiccatiSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues,
-        info: SolveInfo {
-            relative_residual,
-            condition_estimate,
-            iterations,
-            refinement_steps,
-        },
-    })
-}
-
-fn residual(s: &Scaled, z: &DMatrix<f64>) -> DMatrix<f64> {
-    let za = z * &s.a;
-    let mut r = za.transpose() + &za - z * &s.g * z + &s.q;
-    linalg::symmetrize(&mut r);
-    r
-}
-
-/// Newton's method on the scaled equation: (A - G Z)' D + D (A - G Z) = -res(Z).
-fn newton_kleinman(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
-    newton(
-        z,
-        policy,
-        |z| Some((residual(s, z), ())),
-        |z| (z * &s.a).norm() * 2.0 + (z * &s.g * z).norm() + s.q.norm(),
-        |z, res, _| linalg::lyapunov(&(&s.a - &s.g * z), res).ok(),
-    )
+/// The stable subspace of the scaled problem's Hamiltonian.
+fn stable_subspace(scaled: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), SubspaceFailure> {
+    methods::sign_subspace(scaled, Dyn(2 * scaled.a.nrows()))
 }

@@ -9,16 +9,18 @@
 
 use nalgebra::DMatrix;
 
+use super::methods::{self, DoublingFailure};
+use super::solve::{first_then_schur, Prepared};
 use super::{
-    accept_maximal, blocks, checked_closed_loop, condition_estimate, diagnose, marginal_case,
-    newton, relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
-    Scaled, SolveInfo, SolveOptions, Standard, Time,
+    marginal_case, relative_residual, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
+    Scaled, SolveOptions, Time,
 };
 use crate::error::{LqgError, NoSolution, Result};
 use crate::linalg;
+use crate::tolerances as tol;
 use crate::validate;
 
-const MAX_DOUBLING_STEPS: usize = 100;
+const TIME: Time = Time::Discrete;
 
 /// Solve the DARE; see the module documentation for the equation.
 pub fn solve_dare(
@@ -40,31 +42,27 @@ pub fn solve_dare(
 }
 
 /// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the
-/// stabilising solution of the same problem with Q replaced by a multiple of the identity.
+/// stabilising solution of `Prepared::maximal_start`.
 fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let n = scaled.a.nrows();
-    let weight = scaled.q.norm().max(scaled.g.norm()).max(1.0) / (n as f64).sqrt();
-    let start_q = DMatrix::identity(n, n) * weight;
+    let prepared = Prepared::new(TIME, problem, roles, options)?;
     let (z, iterations, steps) =
-        newton_from(&scaled, start_q, NewtonPolicy::CONVERGE).map_err(|e| {
-            let fallback = match e {
-                DoublingFailure::Singular => NoSolution::Breakdown {
-                    method: "doubling iteration",
-                    reason: "I + G H is singular",
-                },
-                DoublingFailure::NotConverged(iterations) => NoSolution::NotConverged {
-                    method: "doubling iteration",
-                    iterations,
-                },
-            };
-            diagnose(Time::Discrete, &std, roles, fallback)
-        })?;
-    let solution = finish(
-        problem, roles, options, &std, &scaled, &z, iterations, steps, true, true,
-    )?;
-    accept_maximal(Time::Discrete, solution, &std, roles)
+        newton_from(&prepared, prepared.maximal_start(), NewtonPolicy::CONVERGE)
+            .map_err(|e| prepared.fail(doubling_failure(e)))?;
+    prepared.finish_maximal(&z, (iterations, steps))
+}
+
+/// What a doubling failure says about the equation (before `diagnose` looks for a cause).
+fn doubling_failure(e: DoublingFailure) -> NoSolution {
+    match e {
+        DoublingFailure::Singular => NoSolution::Breakdown {
+            method: "doubling iteration",
+            reason: "I + G H is singular",
+        },
+        DoublingFailure::NotConverged(iterations) => NoSolution::NotConverged {
+            method: "doubling iteration",
+            iterations,
+        },
+    }
 }
 
 /// `solve_dare` for a problem whose data already passed `Problem::validate` (R nonsingular).
@@ -83,7 +81,7 @@ pub(crate) fn solve_validated(
     };
     match shifted(problem, roles, options, two_methods, ShiftSize::DominateR) {
         Ok(solution) => verify::verify(
-            Time::Discrete,
+            TIME,
             problem,
             roles,
             verify::Method {
@@ -103,56 +101,7 @@ fn two_methods(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
-    let first = match blocks::decoupled(problem) {
-        Some(blocks) => blocks::solve(Time::Discrete, problem, roles, options, &blocks, dense),
-        None => match small::solve_whole(Time::Discrete, problem, options) {
-            Some(solution) => Ok(solution),
-            None => dense(problem, roles, options, true),
-        },
-    };
-    verify::first_verified(
-        Time::Discrete,
-        problem,
-        roles,
-        (
-            verify::Method {
-                name: "doubling method",
-                selects: false,
-            },
-            first,
-        ),
-        (verify::SCHUR, &|| schur_method(problem, roles, options)),
-    )
-}
-
-/// The second method (`schur.rs`) with the same refinement and checks as the first.
-fn schur_method(
-    problem: &Problem,
-    roles: &Roles,
-    options: &SolveOptions,
-) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-    let mut z = schur::stable_solution(Time::Discrete, &scaled).map_err(|failure| {
-        let fallback = NoSolution::Breakdown {
-            method: "Schur method",
-            reason: failure.reason(),
-        };
-        diagnose(Time::Discrete, &std, roles, fallback)
-    })?;
-    let refinement_steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
-    finish(
-        problem,
-        roles,
-        options,
-        &std,
-        &scaled,
-        &z,
-        0,
-        refinement_steps,
-        true,
-        false,
-    )
+    first_then_schur(TIME, problem, roles, options, "doubling method", dense)
 }
 
 /// R singular (but R + B'XB not): X = Y + g I turns the equation into one for Y with
@@ -230,7 +179,7 @@ fn shifted(
     for i in 0..n {
         solution.x[(i, i)] += g;
     }
-    solution.info.relative_residual = relative_residual(Time::Discrete, problem, &solution.x);
+    solution.info.relative_residual = relative_residual(TIME, problem, &solution.x);
     Ok(solution)
 }
 
@@ -241,48 +190,12 @@ pub(super) fn dense(
     options: &SolveOptions,
     with_residual: bool,
 ) -> Result<RiccatiSolution> {
-    let std = Standard::new(problem, roles)?;
-    let scaled = Scaled::new(&std);
-
-    let not_converged = |iterations| {
-        diagnose(
-            Time::Discrete,
-            &std,
-            roles,
-            NoSolution::NotConverged {
-                method: "doubling iteration",
-                iterations,
-            },
-        )
-    };
-    let (mut z, iterations) = doubling(&scaled).map_err(|e| match e {
-        DoublingFailure::Singular => diagnose(
-            Time::Discrete,
-            &std,
-            roles,
-            NoSolution::Breakdown {
-                method: "doubling iteration",
-                reason: "I + G H is singular",
-            },
-        ),
-        DoublingFailure::NotConverged(iterations) => not_converged(iterations),
-    })?;
-    let refinement_steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE);
-    let finish_at = |z: &DMatrix<f64>, iterations, steps| {
-        finish(
-            problem,
-            roles,
-            options,
-            &std,
-            &scaled,
-            z,
-            iterations,
-            steps,
-            with_residual,
-            false,
-        )
-    };
-    let first = finish_at(&z, iterations, refinement_steps);
+    let prepared = Prepared::new(TIME, problem, roles, options)?;
+    let scaled = &prepared.scaled;
+    let (mut z, iterations) =
+        methods::doubling(scaled).map_err(|e| prepared.fail(doubling_failure(e)))?;
+    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE);
+    let first = prepared.finish(&z, (iterations, refinement_steps), with_residual);
     // Only a solution that came out non-stabilising for no structural reason is retried.
     let Err(LqgError::NoStabilizingSolution(
         NoSolution::NotStabilizing { .. }
@@ -296,14 +209,19 @@ pub(super) fn dense(
     // modes (Q = 0 on an unstable mode, for instance). Solve with Q + delta I, whose solution is
     // stabilising and close, and let Newton's method (which keeps a stabilising gain
     // stabilising) converge to the solution of the original equation.
-    let delta = 1e-6
+    let delta = tol::DOUBLING_REGULARISATION
         * linalg::norm1(&scaled.q)
             .max(linalg::norm1(&scaled.g))
             .max(1.0);
-    let regularised = &scaled.q + DMatrix::identity(scaled.q.nrows(), scaled.q.ncols()) * delta;
-    match newton_from(&scaled, regularised, NewtonPolicy::REFINE) {
+    let n = scaled.q.nrows();
+    let regularised = Scaled {
+        q: &scaled.q + DMatrix::identity(n, n) * delta,
+        ..scaled.clone()
+    };
+    match newton_from(&prepared, regularised, NewtonPolicy::REFINE) {
         Ok((z, more, steps)) => {
-            let second = finish_at(&z, iterations + more, refinement_steps + steps);
+            let counts = (iterations + more, refinement_steps + steps);
+            let second = prepared.finish(&z, counts, with_residual);
             if second.is_ok() {
                 second
             } else {
@@ -314,125 +232,15 @@ pub(super) fn dense(
     }
 }
 
-/// Doubling on the problem with `start_q` in place of Q (a start whose solution is stabilising),
-/// then Newton's method on the original equation from there: the regularised retry and the
-/// maximal solution. Returns the solution, the doubling iterations and the Newton steps.
+/// Doubling on `start` (the problem with another Q, whose solution is stabilising), then
+/// Newton's method on the original equation from there: the regularised retry and the maximal
+/// solution. Returns the solution, the doubling iterations and the Newton steps.
 fn newton_from(
-    scaled: &Scaled,
-    start_q: DMatrix<f64>,
+    prepared: &Prepared,
+    start: Scaled,
     policy: NewtonPolicy,
 ) -> std::result::Result<(DMatrix<f64>, usize, usize), DoublingFailure> {
-    let start = Scaled {
-        q: start_q,
-        ..scaled.clone()
-    };
-    let (mut z, iterations) = doubling(&start)?;
-    let steps = newton_hewer(scaled, &mut z, policy);
+    let (mut z, iterations) = methods::doubling(&start)?;
+    let steps = prepared.refine(&mut z, policy);
     Ok((z, iterations, steps))
-}
-
-/// From the scaled solution to the checked solution of the original problem.
-#[allow(clippy::too_many_arguments)]
-fn finish(
-    problem: &Problem,
-    roles: &Roles,
-    options: &SolveOptions,
-    std: &Standard,
-    scaled: &Scaled,
-    z: &DMatrix<f64>,
-    iterations: usize,
-    refinement_steps: usize,
-    with_residual: bool,
-    marginal: bool,
-) -> Result<RiccatiSolution> {
-    let y = scaled.unscale(z);
-    let k_standard = std.standard_gain(Time::Discrete, &y, roles)?;
-    let closed_loop_eigenvalues =
-        checked_closed_loop(Time::Discrete, std, &k_standard, roles, marginal)?;
-    let gain = std.original_gain(&k_standard);
-    let x = std.original_solution(y);
-    let relative_residual = if with_residual {
-        relative_residual(Time::Discrete, problem, &x)
-    } else {
-        f64::NAN
-    };
-    let condition_estimate = options
-        .condition_estimate
-        .then(|| condition_estimate(Time::Discrete, std, &k_standard, &x, problem));
-    Ok(RiccatiSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues,
-        info: SolveInfo {
-            relative_residual,
-            condition_estimate,
-            iterations,
-            refinement_steps,
-        },
-    })
-}
-
-/// Why the doubling stopped without a solution.
-enum DoublingFailure {
-    /// I + G H is singular (it can be for an indefinite Q).
-    Singular,
-    NotConverged(usize),
-}
-
-/// SDA-1: A <- A (I + G H)^-1 A, G <- G + A (I + G H)^-1 G A', H <- H + A' H (I + G H)^-1 A,
-/// with H -> the stabilising solution of Z = A' Z (I + G Z)^-1 A + Q.
-fn doubling(s: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), DoublingFailure> {
-    let n = s.a.nrows();
-    let identity = DMatrix::<f64>::identity(n, n);
-    let (mut a, mut g, mut h) = (s.a.clone(), s.g.clone(), s.q.clone());
-    for iteration in 1..=MAX_DOUBLING_STEPS {
-        let w = &identity + &g * &h;
-        let lu = w.lu();
-        let (Some(wa), Some(wg)) = (lu.solve(&a), lu.solve(&g)) else {
-            return Err(DoublingFailure::Singular);
-        };
-        let mut h_next = &h + a.transpose() * &h * &wa;
-        let mut g_next = &g + &a * wg * a.transpose();
-        linalg::symmetrize(&mut h_next);
-        linalg::symmetrize(&mut g_next);
-        let change = linalg::norm1(&(&h_next - &h));
-        let size = linalg::norm1(&h_next);
-        a = &a * wa;
-        g = g_next;
-        h = h_next;
-        if !size.is_finite() {
-            break;
-        }
-        if change <= 1e-14 * size || size == 0.0 {
-            return Ok((h, iteration));
-        }
-    }
-    Err(DoublingFailure::NotConverged(MAX_DOUBLING_STEPS))
-}
-
-/// The residual of the scaled equation and the gain at Z.
-fn residual(
-    s: &Scaled,
-    r: &DMatrix<f64>,
-    z: &DMatrix<f64>,
-) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
-    let bz = s.b.transpose() * z;
-    let mut middle = r + &bz * &s.b;
-    linalg::symmetrize(&mut middle);
-    let k = linalg::solve_symmetric(&middle, &(&bz * &s.a))?;
-    let aza = s.a.transpose() * z * &s.a;
-    let mut res = aza - z - (bz * &s.a).transpose() * &k + &s.q;
-    linalg::symmetrize(&mut res);
-    Some((res, k))
-}
-
-/// Newton's method on the scaled equation: the Stein equation (A - B K)' D (A - B K) - D = -res.
-fn newton_hewer(s: &Scaled, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
-    newton(
-        z,
-        policy,
-        |z| residual(s, &s.r, z),
-        |z| 2.0 * (s.a.transpose() * z * &s.a).norm() + z.norm() + s.q.norm(),
-        |_, res, k| linalg::stein(&(&s.a - &s.b * k), res).ok(),
-    )
 }
