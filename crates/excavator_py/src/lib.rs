@@ -4,6 +4,7 @@ use pyo3::prelude::*;
 
 mod config;
 mod convert;
+mod design;
 mod errors;
 mod lqg;
 mod sim;
@@ -11,6 +12,7 @@ mod sim;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     config::register(m)?;
+    design::register(m)?;
     lqg::register(m)?;
     sim::register(m)?;
     Ok(())

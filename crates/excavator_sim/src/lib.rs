@@ -8,6 +8,8 @@
 pub mod arm;
 pub mod config;
 pub mod controller;
+pub mod delay;
+pub mod design;
 pub mod dynamics;
 pub mod error;
 pub mod hydraulics;

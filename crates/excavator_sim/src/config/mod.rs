@@ -14,6 +14,7 @@ mod render;
 pub mod schema;
 mod simulation;
 mod soil;
+mod timing;
 
 use serde::{Deserialize, Serialize};
 
@@ -31,6 +32,7 @@ pub use soil::{
     FeeSoil, Soil, SoilFee, SoilModel, SoilPaper, SoilSwept, Terrain, FEE_SOIL_NAMES,
     FEE_SOIL_PRESETS,
 };
+pub use timing::Timing;
 
 /// The `paper` preset: the reference machine with the idealised servo of the paper's Table 1.
 pub const PRESET_PAPER: &str = include_str!("../../presets/paper.toml");
@@ -51,6 +53,7 @@ pub const SCHEMA: &[schema::Key] = &[
     paper::PAPER,
     noise::NOISE,
     simulation::SIMULATION,
+    timing::TIMING,
 ];
 
 /// The shipped preset's TOML text as written (with its comments), by name.
@@ -84,6 +87,9 @@ pub struct Config {
     pub paper: Option<Paper>,
     pub noise: Noise,
     pub simulation: Simulation,
+    /// The control loop's timing (default: the paper's 1 kHz loop without delays).
+    #[serde(default)]
+    pub timing: Timing,
 }
 
 impl Config {
