@@ -32,6 +32,7 @@ __all__ = [
     "continuous_lqg",
     "discrete_lqg",
     "feedforward",
+    "lqi",
     "pid",
     "replay",
     "run",
@@ -182,6 +183,22 @@ def pid(
         "kd": _three("kd", d["kd"] if kd is None else kd),
         "tau_d": float(d["tau_d"] if tau_d is None else tau_d),
         "models": None if models is None else [tuple(map(float, m)) for m in models],
+    }
+
+
+def lqi(models, tau, period: float, sensor_delay: float | None = None) -> dict:
+    """The delay-aware discrete LQI (``lqi-discrete``, Rust ``excavator_sim::lqi``): one per
+    joint, designed from ``models`` (three (m, b, c)), their dead times ``tau`` (s) and the
+    configuration's ``[timing]`` and ``[lqi]`` at ``period`` s; integral action with clamping
+    anti-windup, bumpless start, model feedforward one input delay ahead. ``sensor_delay`` (s)
+    is the one the design assumes (default: the configuration's), so one design can be run on a
+    plant whose delays differ from it."""
+    return {
+        "kind": "lqi",
+        "sensor_delay": None if sensor_delay is None else float(sensor_delay),
+        "period": float(period),
+        "models": [tuple(map(float, m)) for m in models],
+        "tau": _three("tau", tau),
     }
 
 

@@ -4,6 +4,7 @@
 use excavator_sim::config::JointModel;
 use excavator_sim::controller::{PID_DEFAULTS, PID_DEFAULTS_RATIONALE};
 use excavator_sim::design::paper_design;
+use excavator_sim::lqi;
 use nalgebra::Complex;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
@@ -81,6 +82,55 @@ fn paper_lqg_design<'py>(
     Ok(out)
 }
 
+fn joint_models(models: Vec<(f64, f64, f64)>) -> PyResult<[JointModel; 3]> {
+    if models.len() != 3 {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "models needs three (m, b, c) tuples (boom, stick, bucket), got {}",
+            models.len()
+        )));
+    }
+    Ok([0, 1, 2].map(|i| JointModel {
+        m: models[i].0,
+        b: models[i].1,
+        c: models[i].2,
+    }))
+}
+
+/// The delay-aware LQI of `lqi-discrete` (`excavator_sim::lqi`) from joint models, dead times tau (s) and the
+/// configuration's [timing] and [lqi], at `period` (s): one dict per joint with the augmented model, the gains, the
+/// loop broken at the plant input (A_L, B_L, C_L) and its margins.
+#[pyfunction]
+fn lqi_design<'py>(
+    py: Python<'py>,
+    config: &Bound<'py, PyConfig>,
+    models: Vec<(f64, f64, f64)>,
+    tau: Vec<f64>,
+    period: f64,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let models = joint_models(models)?;
+    let tau = crate::convert::three(&tau, "tau")?;
+    let cfg = &config.get().inner;
+    let joints = lqi::design(cfg, &models, &tau, None, period).py_result(py)?;
+    let margins = lqi::margins(&joints).py_result(py)?;
+    let mut out = Vec::new();
+    for (j, m) in joints.iter().zip(margins.iter()) {
+        let d = crate::delay::model_dict(py, &j.design.model)?;
+        d.set_item("K_x", to_numpy(py, &j.design.k_x))?;
+        d.set_item("K_i", to_numpy(py, &j.design.k_i))?;
+        d.set_item("M", to_numpy(py, &j.design.filter_gain))?;
+        let (al, bl, cl) = j.design.loop_at_input();
+        d.set_item("A_L", to_numpy(py, &al))?;
+        d.set_item("B_L", to_numpy(py, &bl))?;
+        d.set_item("C_L", to_numpy(py, &cl))?;
+        d.set_item("input_delay", j.input_delay)?;
+        d.set_item("regulator_radius", j.design.regulator_radius)?;
+        d.set_item("estimator_radius", j.design.estimator_radius)?;
+        d.set_item("margins", crate::delay::margins_dict(py, m)?)?;
+        out.push(d);
+    }
+    Ok(out)
+}
+
 /// The PID's default gains (period, kp, ki, kd, tau_d) and why they are what they are (`rationale`).
 #[pyfunction]
 fn pid_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
@@ -98,5 +148,6 @@ fn pid_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(paper_lqg_design, m)?)?;
     m.add_function(wrap_pyfunction!(pid_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(lqi_design, m)?)?;
     Ok(())
 }

@@ -4,6 +4,7 @@ use pyo3::prelude::*;
 
 mod config;
 mod convert;
+mod delay;
 mod design;
 mod errors;
 mod lqg;
@@ -13,6 +14,7 @@ mod sim;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     config::register(m)?;
     design::register(m)?;
+    delay::register(m)?;
     lqg::register(m)?;
     sim::register(m)?;
     Ok(())

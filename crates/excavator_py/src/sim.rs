@@ -261,9 +261,24 @@ fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Controller
             )
             .map_err(lqg)?,
         )),
+        "lqi" => {
+            let models = joint_models(d)?
+                .ok_or_else(|| PyValueError::new_err("controller 'lqi' needs 'models'"))?;
+            let tau: Vec<f64> = item(d, "tau")?.extract()?;
+            let sensor_delay: Option<f64> = match d.get_item("sensor_delay")? {
+                Some(v) if !v.is_none() => Some(v.extract()?),
+                _ => None,
+            };
+            ControllerSpec::Lqi {
+                period,
+                models,
+                tau: three(&tau, "tau")?,
+                sensor_delay,
+            }
+        }
         other => {
             return Err(PyValueError::new_err(format!(
-                "unknown controller kind '{other}'; allowed: feedforward, pid, paper_lqg, continuous_lqg, discrete_lqg"
+                "unknown controller kind '{other}'; allowed: feedforward, pid, paper_lqg, continuous_lqg, discrete_lqg, lqi"
             )))
         }
     })

@@ -300,6 +300,14 @@ pub enum ControllerSpec {
     PaperLqg { discrete: bool, period: f64 },
     /// A ready LQG (designed elsewhere, e.g. from identified models in Python).
     Lqg(LqgKind),
+    /// The delay-aware LQI (`lqi.rs`) designed from joint models with dead times and the configuration.
+    Lqi {
+        period: f64,
+        models: [JointModel; 3],
+        tau: [f64; 3],
+        /// The sensor delay the design assumes (`None`: the configuration's).
+        sensor_delay: Option<f64>,
+    },
 }
 
 impl ControllerSpec {
@@ -321,6 +329,18 @@ impl ControllerSpec {
                 Box::new(Lqg::paper(cfg, *discrete, *period)?)
             }
             ControllerSpec::Lqg(kind) => Box::new(Lqg { kind: kind.clone() }),
+            ControllerSpec::Lqi {
+                period,
+                models,
+                tau,
+                sensor_delay,
+            } => Box::new(crate::lqi::Lqi::new(
+                cfg,
+                models,
+                tau,
+                *sensor_delay,
+                *period,
+            )?),
         })
     }
 }

@@ -15,6 +15,7 @@ pub mod error;
 pub mod hydraulics;
 pub mod kinematics;
 pub mod linkage;
+pub mod lqi;
 pub mod noise;
 pub mod plant;
 pub mod runner;

@@ -7,6 +7,7 @@
 mod hydraulics;
 mod layers;
 mod levelling;
+mod lqi;
 mod machine;
 mod noise;
 mod paper;
@@ -23,6 +24,7 @@ use crate::error::{Result, SimError};
 pub use hydraulics::{Hydraulics, HydraulicsModel, ServoParams, ValveParams};
 pub use layers::Set;
 pub use levelling::Levelling;
+pub use lqi::Lqi;
 pub use machine::{BucketCylinder, Cylinder, Cylinders, JointLimitsDeg, Link, Links, Machine};
 pub use noise::Noise;
 pub use paper::{Design, JointModel, Paper, Table1};
@@ -54,6 +56,7 @@ pub const SCHEMA: &[schema::Key] = &[
     noise::NOISE,
     simulation::SIMULATION,
     timing::TIMING,
+    lqi::LQI,
 ];
 
 /// The shipped preset's TOML text as written (with its comments), by name.
@@ -90,6 +93,9 @@ pub struct Config {
     /// The control loop's timing (default: the paper's 1 kHz loop without delays).
     #[serde(default)]
     pub timing: Timing,
+    /// The weights of the delay-aware LQI (default: Bryson's starting point).
+    #[serde(default)]
+    pub lqi: Lqi,
 }
 
 impl Config {
