@@ -195,6 +195,9 @@ def _levelling(args: argparse.Namespace) -> int:
                 )
             )
     for joint, g in m.get("margins", {}).items():
+        if g["delay_margin_s"] is None:
+            rows.append((f"margins {joint}", "no gain crossover", ""))
+            continue
         rows.append(
             (
                 f"margins {joint} (gain, phase, delay)",

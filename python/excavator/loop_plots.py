@@ -25,11 +25,14 @@ def loops_figure(loops: dict[str, dict], subtitle: str = ""):
         (line,) = ax_m.semilogx(w, 20 * np.log10(np.abs(L)), label=joint)
         ax_p.semilogx(w, np.degrees(np.unwrap(np.angle(L))), color=line.get_color())
         wc = d["gain_crossover_rad_s"]
-        ax_m.plot([wc], [0.0], "o", color=line.get_color())
-        label = (
-            f"{joint}: GM {d['gain_margin_db']:.1f} dB, PM {d['phase_margin_deg']:.0f} deg, "
-            f"DM {1000 * d['delay_margin_s']:.0f} ms"
-        )
+        if np.isfinite(wc):
+            ax_m.plot([wc], [0.0], "o", color=line.get_color())
+            label = (
+                f"{joint}: GM {d['gain_margin_db']:.1f} dB, PM {d['phase_margin_deg']:.0f} deg, "
+                f"DM {1000 * d['delay_margin_s']:.0f} ms"
+            )
+        else:
+            label = f"{joint}: GM {d['gain_margin_db']:.1f} dB, no gain crossover"
         ax_p.plot([], [], color=line.get_color(), label=label)
     ax_m.axhline(0.0, color="0.5", lw=0.8)
     ax_p.axhline(-180.0, color="0.5", lw=0.8)

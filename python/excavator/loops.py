@@ -106,6 +106,7 @@ def lqg_loops(cfg: Config, design, models: dict, tau: dict, period: float) -> di
 
 
 def public(loops: dict[str, dict]) -> dict[str, dict]:
-    """The margins of ``loops`` as ``metrics.json`` records them."""
+    """The margins of ``loops`` as ``metrics.json`` records them (``None`` where undefined: no
+    gain crossover below Nyquist)."""
     keys = ("gain_margin_db", "phase_margin_deg", "delay_margin_s", "gain_crossover_rad_s")
-    return {j: {k: v[k] for k in keys} for j, v in loops.items()}
+    return {j: {k: (None if np.isnan(v[k]) else v[k]) for k in keys} for j, v in loops.items()}

@@ -76,7 +76,8 @@ def evaluate(cfg: Config, fits: dict, weights: dict, seed: int = 0) -> tuple[flo
     e = stats.as_dict()
     cost = e["z_max_abs"] + 0.5 * e["x_max_abs"] + e["z_rmse"]
     needed = 2.0 * (c["timing"]["sensor_delay"] + c["timing"]["actuator_delay"])
-    worst = min(m["delay_margin_s"] for m in margins.values())
+    dms = [m["delay_margin_s"] for m in margins.values()]
+    worst = 0.0 if None in dms else min(dms)
     cost += MARGIN_PENALTY * max(0.0, needed - worst)
     return float(cost), e, margins
 
@@ -92,7 +93,8 @@ def tune(
         raise ValueError(f"evaluations must be at least 1, got {evaluations}")
     cfg = load(config)
     fits = identify(cfg)
-    base = dict(cfg["lqi"])
+    # A configuration without [lqi] designs from Bryson's starting point (the core's defaults).
+    base = dict((cfg if "lqi" in cfg else cfg.replace({"lqi": {}}))["lqi"])
     count = 0
     best: dict = {"cost": math.inf}
 

@@ -43,7 +43,7 @@ pub fn design(
     period: f64,
 ) -> Result<[JointLqi; 3]> {
     let assumed_sensor = sensor_delay.unwrap_or(cfg.timing.sensor_delay);
-    let w = &cfg.lqi;
+    let w = &cfg.lqi.clone().unwrap_or_default();
     let mut out = Vec::with_capacity(3);
     for i in 0..3 {
         let m = models[i];

@@ -14,7 +14,9 @@ const PER_DECADE: usize = 400;
 const LOWEST: f64 = 1e-5;
 const BISECTIONS: usize = 60;
 
-/// Margins of a loop; `inf` when the loop never crosses (no phase crossover: infinite gain margin).
+/// Margins of a loop; `inf` when the loop never crosses (no phase crossover: infinite gain margin; |L| < 1 at every
+/// frequency: infinite phase and delay margins); NaN phase and delay margins when |L| > 1 up to the Nyquist
+/// frequency (no gain crossover to measure them at).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Margins {
     /// Gain margin as a factor (> 1 is stable margin), its phase-crossover frequency (rad/s).
@@ -152,6 +154,11 @@ pub fn loop_margins(
                 out.phase_crossover = w;
             }
         }
+    }
+    if out.gain_crossover.is_nan() && magnitude[points - 1] > 0.0 {
+        // |L| > 1 up to Nyquist: no gain crossover, and no finite delay the loop is sure to tolerate.
+        out.phase_margin_deg = f64::NAN;
+        out.delay_margin = f64::NAN;
     }
     Ok(out)
 }

@@ -8,8 +8,9 @@ use serde::{Deserialize, Serialize};
 use super::fixed;
 use super::schema::{flag, number, table, Bound, Key};
 
+/// A key left out takes its value from `Lqi::default`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct Lqi {
     #[serde(deserialize_with = "fixed")]
     pub max_angle_error: [f64; 3],

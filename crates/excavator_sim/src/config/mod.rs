@@ -93,9 +93,9 @@ pub struct Config {
     /// The control loop's timing (default: the paper's 1 kHz loop without delays).
     #[serde(default)]
     pub timing: Timing,
-    /// The weights of the delay-aware LQI (default: Bryson's starting point).
-    #[serde(default)]
-    pub lqi: Lqi,
+    /// The weights of the delay-aware LQI; absent: Bryson's starting point (`Lqi::default`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lqi: Option<Lqi>,
 }
 
 impl Config {
