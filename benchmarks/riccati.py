@@ -592,7 +592,7 @@ def main(argv=None):
         print(md[-1])
     sections["scale"] = {str(k): v for k, v in scale.items()}
 
-    # Targets of issue 2.
+    # The solvers' speed and accuracy targets.
     care_t, dare_t = sections["care"]["timing"], sections["dare"]["timing"]
     targets = {}
     if HAVE_DRAKE:
@@ -613,7 +613,7 @@ def main(argv=None):
     targets["L_rel_err"] = {"value": el, "target": 1e-12, "met": el <= 1e-12}
     targets["dlqr_K_rel_err"] = {"value": ed, "target": 1e-12, "met": ed <= 1e-12}
     sections["targets"] = targets
-    lines = ["\n### Issue 2 targets (this run)\n", "| target | measured | met |", "|---|---|---|"]
+    lines = ["\n### Targets (this run)\n", "| target | measured | met |", "|---|---|---|"]
     for k, t in targets.items():
         val = t.get("ratio", t.get("value"))
         shown = f"{val:.2f}x Drake" if "ratio" in t else f"{val:.1e}"

@@ -1,5 +1,5 @@
 """Fixtures shared by the test files: the presets and the paper's levelling reference, loaded once
-per session (they are immutable)."""
+per test run (they are immutable)."""
 
 from __future__ import annotations
 

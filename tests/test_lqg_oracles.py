@@ -1,7 +1,7 @@
 """``excavator.lqg`` against independent oracles: SciPy, python-control, closed forms, quadrature,
 and a hand-written reference Kalman filter.
 
-Conventions assumed (issue 2 and the API brief):
+Conventions assumed (the project's API conventions):
 * ``lqr``/``dlqr``: python-control's (K, S, E) with cost x'Qx + u'Ru + 2 x'N u.
 * ``lqe``: noise ``G w`` with E[ww'] = W, E[vv'] = V, E[wv'] = N; P solves
   A P + P A' - (P C' + G N) V^-1 (C P + N'G') + G W G' = 0 and L = (P C' + G N) V^-1

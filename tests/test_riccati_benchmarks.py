@@ -6,7 +6,7 @@ Checked per example (data and tolerances in ``riccati_cases.py``, ported from Sc
   has no stabilising solution, raises ``RiccatiError`` by default and passes it with
   ``allow_marginal=True``, which returns the almost-stabilising solution SciPy returns);
 * the five examples SciPy marks as known failures (CAREX 7, 12, 17, 19, 20) reach a relative
-  residual ``||res||_F / (sum of the Frobenius norms of the equation's terms) <= 1e-10`` (issue 2
+  residual ``||res||_F / (sum of the Frobenius norms of the equation's terms) <= 1e-10`` (the target
   asks for 3 of 5; ``test_carex_known_failures_at_least_three`` states that target on its own);
 * the solution agrees with SciPy's where SciPy succeeds, within ten times SciPy's own measured
   error (``SCIPY_CARE_ERROR`` / ``SCIPY_DARE_ERROR`` below) and in any case to 1e-10;
@@ -130,7 +130,7 @@ def rel_diff(X, Y) -> float:
 
 @functools.cache
 def _cached_solve(kind: str, name: str):
-    """One solve per example and session (CAREX 20 is 421 x 421); a raised error is cached too."""
+    """One solve per example and test run (CAREX 20 is 421 x 421); a raised error is cached too."""
     cases, solver = (rc.CAREX, lqg.solve_care) if kind == "care" else (rc.DARE_REAL, lqg.solve_dare)
     c = next(c for c in cases if c.name == name)
     try:
@@ -211,7 +211,7 @@ def test_carex_known_failure_relative_residual(case):
 
 
 def test_carex_known_failures_at_least_three():
-    """Issue 2's target: at least 3 of SciPy's 5 known-failure CAREX examples at 1e-10."""
+    """The target: at least 3 of SciPy's 5 known-failure CAREX examples at 1e-10."""
     passed = []
     for case in rc.CAREX_KNOWN_FAILURES:
         try:

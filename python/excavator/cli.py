@@ -314,9 +314,9 @@ def _tune_rod_loop(args: argparse.Namespace) -> int:
             f"omega_n {r.omega_n:.1f}, zeta {r.zeta:.2f}"
         )
     print(
-        "\nTo use these gains, save the lines below as a file, e.g. tuned.toml (the arrays keep the "
-        "other cylinders'\nentries of the configuration), and pass it with --config tuned.toml; "
-        "or pass each array with --set hydraulics.valve.KEY=[...]:\n"
+        "\nTo use these gains, save the lines below as a file, e.g. tuned.toml (the arrays keep "
+        "the other cylinders'\nentries of the configuration), and pass it with "
+        "--config tuned.toml; or pass each array with --set hydraulics.valve.KEY=[...]:\n"
     )
     base = (
         str(Path(args.config).resolve())

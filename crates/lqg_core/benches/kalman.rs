@@ -3,7 +3,7 @@
 //! One predict + update of the Kalman filter on the paper's model sampled at 1 kHz (ZOH; W and
 //! V as in the paper, 0.1 I and 0.02 I, taken as the discrete covariances), for the fixed-size
 //! `FixedKalmanFilter::<6, 3, 3>`, the dynamic `KalmanFilter` and two bench-only prototypes of
-//! a faster step, interleaved in one run. Issue 2's target: <= 200 ns per predict + update.
+//! a faster step, interleaved in one run. Target: <= 200 ns per predict + update.
 //!
 //! No counting allocator here: it would slow the allocating (dynamic) filter. Allocations are
 //! counted by `cargo bench -p lqg_core --bench allocs` and `cargo test --test no_alloc`.
