@@ -121,6 +121,44 @@ def montecarlo_table(mc: studies.MonteCarloResult) -> str:
     return "\n".join(rows)
 
 
+def _delays(scale: float) -> dict:
+    return {"timing": {"sensor_delay": 0.010 * scale, "actuator_delay": 0.020 * scale}}
+
+
+def realistic_loop_table() -> str:
+    """The paper's discrete LQG beside lqi-discrete on the realistic preset and its timing, with
+    and without delay compensation, and as the delays grow (identification and design redone at
+    each delay), seed 0."""
+    base = config.load("realistic")
+    cases = [
+        ("paper's lqg-discrete", base, "lqg-discrete"),
+        ("lqi-discrete", base, "lqi-discrete"),
+        (
+            "lqi-discrete, delays not compensated",
+            base.replace({"lqi": {"compensate_delay": False}}),
+            "lqi-discrete",
+        ),
+        ("lqi-discrete, no delay", base.replace(_delays(0.0)), "lqi-discrete"),
+        ("lqi-discrete, twice the delays", base.replace(_delays(2.0)), "lqi-discrete"),
+    ]
+    rows = [
+        "| controller (preset `realistic`, 100 Hz, seed 0) | sensor / actuator delay | "
+        "max abs e_x | max abs e_z | RMSE e_z | smallest delay margin |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, cfg, controller in cases:
+        m = study.levelling_study(cfg, controller=controller).metrics
+        e, t = m["levelling_error_m"], m["timing"]
+        margins = [v["delay_margin_s"] for v in m["margins"].values()]
+        dm = "none: abs L > 1 to Nyquist" if None in margins else f"{1000 * min(margins):.0f} ms"
+        rows.append(
+            f"| {label} | {1000 * t['sensor_delay']:.0f} / {1000 * t['actuator_delay']:.0f} ms | "
+            f"{_cm(e['x_max_abs'])} | {_cm(e['z_max_abs'])} | {_cm(e['z_rmse'])} | "
+            f"{dm} |"
+        )
+    return "\n".join(rows)
+
+
 def _span(values, fmt: str) -> str:
     lo, hi = min(values), max(values)
     return f"{lo:{fmt}}-{hi:{fmt}}"
@@ -162,9 +200,8 @@ def measure() -> dict[str, str]:
         "levelling": lambda: levelling_table(lqg, discrete),
         "realistic-levelling": lambda: realistic_table(realistic),
         "rod-loops": rod_loops_table,
-        "realistic-montecarlo": lambda: montecarlo_table(
-            studies.monte_carlo("realistic", MC_RUNS, controller="lqg-discrete")
-        ),
+        "realistic-montecarlo": lambda: montecarlo_table(studies.monte_carlo("realistic", MC_RUNS)),
+        "realistic-loop": realistic_loop_table,
     }
     return {name: make() for name, make in makers.items()}
 

@@ -138,7 +138,12 @@ def test_a_plan_stays_inside_the_joint_and_rate_limits(realistic):
 
 def test_a_log_replayed_on_the_realistic_simulator_validates_as_well_as_the_step_test():
     cfg = config.load("realistic").replace({"soil": {"model": "none"}})
-    steps = identify("realistic")
+    # The step test of the valve plant in the paper's loop (no delays): the model without tau.
+    steps = identify(
+        config.load("realistic").replace(
+            {"timing": {"sensor_delay": 0.0, "actuator_delay": 0.0, "encoder_resolution": 0.0}}
+        )
+    )
     for joint, amplitude in (("boom", 2.0), ("stick", 3.0), ("bucket", 3.0)):
         p = excitation.plan(cfg, joint, "prbs", 40.0, amplitude_deg=amplitude, seed=3)
         log = excitation.replay(cfg, p, jitter=0.1, seed=1)

@@ -44,9 +44,9 @@ EXPECTED = {
         "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
     },
     ("realistic", "lqg-discrete"): {
-        "main": "b8caa0e59c2bd39b759218b1f52d6838a482e39f7ff39fe242f3c779a1ec2456",
-        "pid_ideal": "730d73c294ac0b712ab38093b225fade307cdca055cfefec9d4c9ae28d42ea94",
-        "pid": "7c98fde3ddc8ce2ab9de1e75b91440050d33e550d4fbcedb9414bcc39425586a",
+        "main": "0e5123c149e347aa2400a74cdea2cc0734ae0d62bff5194907db55554e6e03b0",
+        "pid_ideal": "64e3f1dd9082c07d83bf3f63f2d87ac19eee7abae44c5cb1d0eba25c21fbf3ef",
+        "pid": "1a17e8bd3699b7a2904e12ba0441bec9f5551d4cc3cd5c9ffb756e5afd433083",
     },
 }
 

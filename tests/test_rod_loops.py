@@ -113,13 +113,29 @@ def test_rod_loops_reject_bad_arguments():
         rod_loops.step_response("realistic", 0, 1e-3, duration=0.1)
 
 
+def _untimed():
+    """The valve plant in the paper's loop (1 kHz, no delay, ideal encoder): the step test that
+    waits for each joint to settle (the preset's own timing takes the timed path, tested in
+    test_realistic_loop.py)."""
+    return config.load("realistic").replace(
+        {
+            "timing": {
+                "controller_rate_hz": 1000.0,
+                "sensor_delay": 0.0,
+                "actuator_delay": 0.0,
+                "encoder_resolution": 0.0,
+            }
+        }
+    )
+
+
 def test_realistic_identification_waits_for_the_boom_to_settle():
     """The study's identification on the valve plant: a position loop holds its position, so each
     joint's static gain 1/c is 1 to within the loops' few per cent; the boom's identified natural
     frequency and damping agree with its rod loop's second-order fit (12-17 rad/s, 0.6-0.9). Each
     window ends once its response has stayed within 0.1 % of the step for as long as it took to
     get there (measured: boom 3.5 s, stick 0.9 s, bucket 1.6 s); the servo's stay at 0.3 s."""
-    fits = identification.identify("realistic")
+    fits = identification.identify(_untimed())
     for joint, f in fits.items():
         assert 1.0 / f.c == pytest.approx(1.0, abs=0.05), joint
         settling = settling_time(
@@ -147,7 +163,7 @@ def test_identification_warns_when_a_joint_has_not_settled(monkeypatch):
     monkeypatch.setattr(identification, "IDENTIFY_MAX_WINDOW", 0.6)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        fits = identification.identify("realistic")
+        fits = identification.identify(_untimed())
     messages = [str(w.message) for w in caught if w.category is RuntimeWarning]
     # all three need more than 0.6 s (boom 3.5 s, stick 0.9 s, bucket 1.6 s)
     assert any("boom has not settled within 0.6 s (band 0.1% of the step)" in m for m in messages)
@@ -159,7 +175,7 @@ def test_realistic_levelling_with_the_discrete_lqg():
     every joint tracks its reference (fit above 97 %) and the levelling error stays within 3 cm
     along x and 2 cm along z (measured at seed 0: 1.98 / 1.47 cm against the paper's 4 / 1.5 cm;
     seeds 1-3: 1.83-2.22 / 1.25-1.55 cm)."""
-    result = study.levelling_study("realistic", controller="lqg-discrete")
+    result = study.levelling_study(_untimed(), controller="lqg-discrete")
     metrics = result.metrics
     assert min(metrics["fit_percent"].values()) > 97.0, metrics["fit_percent"]
     assert metrics["levelling_error_m"]["x_max_abs"] < 0.03, metrics["levelling_error_m"]

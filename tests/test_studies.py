@@ -34,11 +34,12 @@ def cluster_client():
     cluster.close()
 
 
-def test_a_run_is_the_levelling_study_run_of_its_noise_seed():
-    mc = studies.monte_carlo(PAPER, 2, controller="lqg-discrete", keep_series=True)
+@pytest.mark.parametrize("controller", ["lqg-discrete", "lqi-discrete"])
+def test_a_run_is_the_levelling_study_run_of_its_noise_seed(controller):
+    mc = studies.monte_carlo(PAPER, 2, controller=controller, keep_series=True)
     assert list(mc.table["status"]) == ["ok", "ok"]
     for _, row in mc.table.iterrows():
-        study = levelling_study(PAPER, seed=int(row["seed"]), controller="lqg-discrete")
+        study = levelling_study(PAPER, seed=int(row["seed"]), controller=controller)
         for key, value in study.metrics["levelling_error_m"].items():
             assert row[key] == value, key
         for joint, fit in study.metrics["fit_percent"].items():

@@ -22,7 +22,7 @@ def test_montecarlo_writes_runs_summary_and_figures(tmp_path, capsys):
     assert code == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["runs"] == 3 and summary["failures"] == 0
-    assert summary["controller"] == "lqg-discrete" and summary["preset"] is None
+    assert summary["controller"] == "lqi-discrete" and summary["preset"] is None
     assert set(summary["levelling_error_m"]) == {"x_max_abs", "z_max_abs", "x_rmse", "z_rmse"}
     assert set(summary["levelling_error_m"]["z_max_abs"]) == {"p50", "p95", "p99", "max"}
     names = {p.name for p in tmp_path.iterdir()}

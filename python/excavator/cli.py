@@ -40,6 +40,7 @@ from .cli_config import add_config_command, add_set_argument, with_sets
 from .cli_design import run_design
 from .cli_logs import add_excite_parser, add_identify_arguments, run_identify_log
 from .cli_studies import add_study_commands
+from .cli_tune import add_tune_lqg_parser
 from .config import Config, load
 from .errors import ConfigError, ExcavatorError, SimulationError
 
@@ -196,9 +197,29 @@ def _levelling(args: argparse.Namespace) -> int:
                     _cm(ref[f"{axis}_max_abs"]) if ref else "",
                 )
             )
-    print(f"  {'':34}{'this run':>12}{'paper':>12}")
+    for joint, g in m.get("margins", {}).items():
+        if g["delay_margin_s"] is None:
+            rows.append((f"margins {joint}", "no gain crossover", ""))
+            continue
+        rows.append(
+            (
+                f"margins {joint} (gain, phase, delay)",
+                f"{g['gain_margin_db']:.1f} dB {g['phase_margin_deg']:.0f} deg "
+                f"{1000 * g['delay_margin_s']:.0f} ms",
+                "",
+            )
+        )
+    t = m.get("timing", {})
+    if t:
+        print(
+            f"  timing: {t['controller_rate_hz']:g} Hz, "
+            f"sensor delay {1000 * t['sensor_delay']:g} ms, "
+            f"actuator delay {1000 * t['actuator_delay']:g} ms"
+            + (f" ({t['note']})" if "note" in t else "")
+        )
+    print(f"  {'':36}{'this run':>20}{'paper':>12}")
     for label, ours, theirs in rows:
-        print(f"  {label:<34}{ours.strip():>12}{theirs.strip():>12}")
+        print(f"  {label:<36}{ours.strip():>20}{theirs.strip():>12}")
     print(
         "  tracking fit: MATLAB compare's fit of the actual to the desired joint angle over the\n"
         "  pass (the identification fit of each joint model is excavator identify's)"
@@ -366,16 +387,18 @@ def build_parser() -> argparse.ArgumentParser:
     lev.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     lev.add_argument(
         "--controller",
-        choices=("lqg", "lqg-discrete", "pid"),
+        choices=("lqg", "lqg-discrete", "lqi-discrete", "pid"),
         default="lqg",
-        help="lqg: the paper's continuous design (runs at its physics step, ignores --rate); "
-        "lqg-discrete: DARE design at --rate; pid",
+        help="lqg: the paper's continuous design (runs at its physics step, ignores --rate and "
+        "timing.controller_rate_hz); lqg-discrete: the paper's DARE design at --rate; "
+        "lqi-discrete: delay-aware LQI with integral action ([lqi] weights); pid",
     )
     lev.add_argument(
         "--rate",
         type=float,
         default=None,
-        help="controller rate in Hz of lqg-discrete, pid and the PID baselines (default 1000)",
+        help="controller rate in Hz of the discrete controllers and the PID baselines "
+        "(default: the configuration's timing.controller_rate_hz)",
     )
     lev.add_argument(
         "--model",
@@ -425,6 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_config_command(sub, _Parser, _add_config_arguments, _config_of)
     add_study_commands(sub, _add_config_arguments, _config_of, _progress, _writable_directory)
+    add_tune_lqg_parser(sub, _add_config_arguments, _config_of)
     return parser
 
 

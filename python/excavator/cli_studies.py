@@ -20,7 +20,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 from . import studies
-from .study import DEFAULT_RATE_HZ
 
 
 def _common(parser: argparse.ArgumentParser, out: str) -> None:
@@ -35,7 +34,7 @@ def _common(parser: argparse.ArgumentParser, out: str) -> None:
         "--rate",
         type=float,
         default=None,
-        help=f"controller rate in Hz (default {DEFAULT_RATE_HZ:g})",
+        help="controller rate in Hz (default: the configuration's timing.controller_rate_hz)",
     )
     parser.add_argument("--seed", type=int, default=0, help="the study's seed (default 0)")
     parser.add_argument(

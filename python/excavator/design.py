@@ -5,18 +5,19 @@ and the weights of the configuration's ``[paper.design]`` section.
 
 Each joint i is ``G_i(s) = 1/(m_i s^2 + b_i s + c_i)`` from desired to actual joint angle; the arm
 model stacks them with states ``[th1, w1, th2, w2, th3, w3]`` (rad, rad/s), inputs the desired
-joint angles (rad) and outputs the measured angles.
+joint angles (rad) and outputs the measured angles. The design itself is the simulator's
+(``excavator_sim::design`` in Rust, reached through :mod:`excavator._core`): one procedure serves
+the Python studies and the Rust controllers.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from . import lqg, paper
+from . import _core, paper
 from .config import Config, load
 
 Array = NDArray[np.float64]
@@ -31,21 +32,6 @@ def joint_model(m: float, b: float, c: float) -> tuple[Array, Array, Array]:
     A = np.array([[0.0, 1.0], [-c / m, -b / m]])
     B = np.array([[0.0], [1.0 / m]])
     C = np.array([[1.0, 0.0]])
-    return A, B, C
-
-
-def arm_model(table: Mapping[str, tuple[float, float, float]]) -> tuple[Array, Array, Array]:
-    """The block-diagonal arm model of section 4.2 from ``{joint: (m, b, c)}`` in the order
-    boom, stick, bucket."""
-    n = len(paper.JOINTS)
-    A = np.zeros((2 * n, 2 * n))
-    B = np.zeros((2 * n, n))
-    C = np.zeros((n, 2 * n))
-    for i, joint in enumerate(paper.JOINTS):
-        a, b, c = joint_model(*table[joint])
-        A[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = a
-        B[2 * i : 2 * i + 2, i : i + 1] = b
-        C[i : i + 1, 2 * i : 2 * i + 2] = c
     return A, B, C
 
 
@@ -79,42 +65,42 @@ def design(
     """The paper's LQG from ``models`` (``{joint: (m, b, c)}``; Table 1 of the configuration if
     omitted) and the configuration's ``[paper.design]`` weights. With ``rate`` (Hz), also the
     discrete design: ZOH model, K from the DARE (Q, R per sample), the filter gain M from the
-    discrete Kalman filter with W discretised by Van Loan's method and V per sample."""
+    discrete Kalman filter with W discretised by Van Loan's method and V per sample.
+
+    The design is the simulator's own (``excavator_sim::design``, the one the Rust controllers are
+    built from); this function only arranges it.
+    """
     cfg = load(config)
     if "paper" not in cfg:
         raise ValueError("the configuration has no [paper] section with the design weights")
-    p = cfg["paper"]
     source = "identified" if models is not None else "table1"
+    if rate is not None and not (np.isfinite(rate) and rate > 0):
+        raise ValueError(f"rate must be a positive number of Hz, got {rate}")
+    tuples = None if models is None else [tuple(map(float, models[j])) for j in paper.JOINTS]
+    d = _core.paper_lqg_design(cfg._rust, tuples, None if rate is None else 1.0 / rate)
     if models is None:
-        models = {
-            j: (p["table1"][j]["m"], p["table1"][j]["b"], p["table1"][j]["c"]) for j in paper.JOINTS
-        }
-    A, B, C = arm_model(models)
-    d = p["design"]
-    Q, R = np.diag(d["Q_diag"]), np.diag(d["R_diag"])
-    W, V = np.diag(d["W_diag"]), np.diag(d["V_diag"])
-    K, _, reg_poles = lqg.lqr(A, B, Q, R)
-    L, _, est_poles = lqg.lqe(A, np.eye(6), C, W, V)
+        p = cfg["paper"]["table1"]
+        models = {j: (p[j]["m"], p[j]["b"], p[j]["c"]) for j in paper.JOINTS}
     discrete = {}
     if rate is not None:
-        if not (np.isfinite(rate) and rate > 0):
-            raise ValueError(f"rate must be a positive number of Hz, got {rate}")
-        dt = 1.0 / rate
-        Ad, Bd = lqg.c2d(A, B, dt)
-        Kd, _, d_reg = lqg.dlqr(Ad, Bd, Q, R)
-        Wd = lqg.c2d_noise(A, W, dt)
-        M, _, d_est = lqg.dlqe(Ad, np.eye(6), C, Wd, V)
-        sampled = np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K)))
+        sampled = np.max(np.abs(np.linalg.eigvals(d["Ad"] - d["Bd"] @ d["K"])))
         discrete = {
             "rate_hz": rate,
-            "Ad": Ad,
-            "Bd": Bd,
-            "K": Kd,
-            "M": M,
-            "regulator_poles": d_reg,
-            "estimator_poles": d_est,
-            "regulator_spectral_radius": float(np.max(np.abs(d_reg))),
-            "estimator_spectral_radius": float(np.max(np.abs(d_est))),
+            "Ad": d["Ad"],
+            "Bd": d["Bd"],
+            "K": d["Kd"],
+            "M": d["M"],
+            "regulator_poles": d["discrete_regulator_poles"],
+            "estimator_poles": d["discrete_estimator_poles"],
+            "regulator_spectral_radius": float(np.max(np.abs(d["discrete_regulator_poles"]))),
+            "estimator_spectral_radius": float(np.max(np.abs(d["discrete_estimator_poles"]))),
             "continuous_K_sampled_spectral_radius": float(sampled),
         }
-    return Design(source, dict(models), A, B, C, Q, R, W, V, K, L, reg_poles, est_poles, discrete)
+    return Design(
+        source,
+        dict(models),
+        *(d[k] for k in ("A", "B", "C", "Q", "R", "W", "V", "K", "L")),
+        d["regulator_poles"],
+        d["estimator_poles"],
+        discrete,
+    )

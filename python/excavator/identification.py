@@ -59,6 +59,8 @@ class JointFit:
     u_offset: float = 0.0
     y_offset: float = 0.0
     initial_state: tuple[float, float] = (0.0, 0.0)
+    #: Dead time (s): zero for a step test without the loop's delays (the model has none).
+    tau: float = 0.0
 
     @property
     def natural_frequency(self) -> float:
@@ -75,6 +77,7 @@ class JointFit:
             "m": self.m,
             "b": self.b,
             "c": self.c,
+            "tau": self.tau,
             "m_se": self.m_se,
             "b_se": self.b_se,
             "c_se": self.c_se,
@@ -306,6 +309,60 @@ IDENTIFY_MAX_WINDOW = 5.0
 IDENTIFY_SETTLE_BAND = 0.001
 
 
+def timing_is_ideal(cfg: Config) -> bool:
+    """No delay and no encoder in ``[timing]``: the loop of the paper."""
+    t = cfg["timing"]
+    return t["sensor_delay"] == 0 and t["actuator_delay"] == 0 and t["encoder_resolution"] == 0
+
+
+#: Step tests through the loop's timing: the desired angle alternates between the start pose and
+#: the step every ``TIMED_HOLD`` s for ``TIMED_WINDOW`` s. A single step does not do: the fit at
+#: the stamps (:func:`excavator.logfit.fit_joint`) takes the initial state and the output offset
+#: as unknowns, and from one step from rest they trade off with the static gain (on the valve
+#: boom it returned a gain of -10); four steps up and four down pin it (gains 0.99-1.04).
+TIMED_HOLD = 1.0
+TIMED_WINDOW = 8.0
+
+
+def _identify_timed(cfg: Config, q0, step, duration, settle, on_joint):
+    """Step tests (alternating, :data:`TIMED_HOLD`) as the machine's controller runs them: the
+    command changes at the controller's samples (``timing.controller_rate_hz``) and reaches the
+    valves ``actuator_delay`` later, the angle is read through the encoder and arrives
+    ``sensor_delay`` late; the model fitted at those stamps is ``e^{-s tau} / (m s^2 + b s +
+    c)`` (:func:`excavator.logfit.fit_joint`), so tau holds the loop's delays and the valve's own
+    lag."""
+    from .logfit import fit_joint
+
+    period = 1.0 / cfg["timing"]["controller_rate_hz"]
+    cfg = sim_at_period(cfg, period)
+    window = TIMED_WINDOW if duration is None else duration
+    t = np.arange(int(round(window / period)) + 1) * period
+    on = (t >= settle) & (np.floor((t - settle) / TIMED_HOLD + 1e-9) % 2 == 0)
+    fits = {}
+    for i, joint in enumerate(paper.JOINTS):
+        q = np.tile(q0, (len(t), 1))
+        q[on, i] += step
+        zeros = np.zeros_like(q)
+        ref = trajectory.Trajectory(t, q, zeros, zeros, np.zeros((len(t), 2)))
+        run = sim.run(cfg, ref, sim.feedforward(period=period), seeds=[0], q0=q0)[0]
+        fits[joint] = fit_joint(run.t, run.u[:, i], run.q_measured[:, i], name=joint)
+        if on_joint is not None:
+            on_joint(joint)
+    return fits
+
+
+def sim_at_period(cfg: Config, period: float) -> Config:
+    """``cfg`` with ``simulation.dt`` refined, if needed, to ``period / k`` (the smallest integer
+    ``k`` that does not lengthen the step), so a controller of that period holds its output for a
+    whole number of physics steps."""
+    dt = cfg["simulation"]["dt"]
+    k = max(1, math.ceil(period / dt - 1e-9))
+    refined = period / k
+    if abs(refined - dt) <= 1e-12 * dt:
+        return cfg
+    return cfg.replace({"simulation": {"dt": refined}})
+
+
 def _settled(t: np.ndarray, y: np.ndarray, t_step: float, band: float) -> bool:
     """Within the band for at least as long as it took to get into it."""
     return t[-1] - t_step >= 2.0 * settling_time(t, y, t_step, band)
@@ -343,6 +400,8 @@ def identify(
     cfg = ideal_conditions(load(config))
     q0 = trajectory.levelling(cfg, dt=cfg["levelling"]["duration"] / 10).q[0]
     step = np.radians(step_deg)
+    if not timing_is_ideal(cfg):
+        return _identify_timed(cfg, q0, step, duration, settle, on_joint)
     fits: dict[str, JointFit] = {}
     for i, joint in enumerate(paper.JOINTS):
         plant = sim.Simulator(cfg, seed=0)

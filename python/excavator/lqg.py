@@ -25,12 +25,15 @@ __all__ = [
     "RiccatiInfo",
     "bryson",
     "c2d",
+    "c2d_delayed",  # noqa: F822 - lqg_delay, through __getattr__
     "c2d_noise",
     "dlqe",
     "dlqe_predictor",
+    "dlqi_delayed",  # noqa: F822
     "dlqr",
     "lqe",
     "lqi",
+    "loop_margins",  # noqa: F822
     "lqr",
     "solve_care",
     "solve_dare",
@@ -408,3 +411,16 @@ class KalmanFilter:
     def P(self) -> Array:  # noqa: N802 - the conventional name
         """Current error covariance."""
         return self._inner.P
+
+
+# --- delay-aware discrete design and loop margins ----------------------------------------------
+# (in their own module, lqg_delay, which builds on this one; part of this module's interface)
+_DELAY_AWARE = ("c2d_delayed", "dlqi_delayed", "loop_margins")
+
+
+def __getattr__(name: str):
+    if name in _DELAY_AWARE:
+        from . import lqg_delay
+
+        return getattr(lqg_delay, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

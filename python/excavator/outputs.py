@@ -97,6 +97,12 @@ def write_outputs(
             out / "fig6_levelling_error.png",
         )
     )
+    if result.loops:
+        from .loop_plots import loops_figure
+
+        written.append(
+            plotting.save(loops_figure(result.loops, subtitle=subtitle), out / "fig7_loops.png")
+        )
     tick("figures")
     series = {}
     for name, run in result.runs.items():

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numbers
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import make_dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -32,6 +32,7 @@ __all__ = [
     "continuous_lqg",
     "discrete_lqg",
     "feedforward",
+    "lqi",
     "pid",
     "replay",
     "run",
@@ -158,26 +159,46 @@ class Simulator:
 # --- controllers -------------------------------------------------------------------------------
 
 
+#: The PID's default gains, from the core (``excavator_sim::controller::PID_DEFAULTS``).
+PID_DEFAULTS: dict = _core.pid_defaults()
+
+
 def pid(
-    period: float = 1e-3,
-    kp: ArrayLike = (1.0, 1.0, 1.0),
-    ki: ArrayLike = (20.0, 20.0, 20.0),
-    kd: ArrayLike = (0.0, 0.0, 0.0),
-    tau_d: float = 5e-3,
+    period: float | None = None,
+    kp: ArrayLike | None = None,
+    ki: ArrayLike | None = None,
+    kd: ArrayLike | None = None,
+    tau_d: float | None = None,
     models=None,
 ) -> dict:
     """Per-joint PID on the joint-angle error, output added to the reference angle (or to the
-    model-inverse feedforward if ``models`` = three (m, b, c) tuples is given). Defaults: kp = 1,
-    ki = 20 /s, kd = 0, derivative filter 5 ms, at 1 kHz (crossover near 60 rad/s on the paper's
-    joints, about 75 deg phase margin)."""
+    model-inverse feedforward if ``models`` = three (m, b, c) tuples is given). A gain left out
+    takes its default from :data:`PID_DEFAULTS` (``PID_DEFAULTS["rationale"]`` says why)."""
+    d = PID_DEFAULTS
     return {
         "kind": "pid",
-        "period": float(period),
-        "kp": _three("kp", kp),
-        "ki": _three("ki", ki),
-        "kd": _three("kd", kd),
-        "tau_d": float(tau_d),
+        "period": float(d["period"] if period is None else period),
+        "kp": _three("kp", d["kp"] if kp is None else kp),
+        "ki": _three("ki", d["ki"] if ki is None else ki),
+        "kd": _three("kd", d["kd"] if kd is None else kd),
+        "tau_d": float(d["tau_d"] if tau_d is None else tau_d),
         "models": None if models is None else [tuple(map(float, m)) for m in models],
+    }
+
+
+def lqi(models, tau, period: float, sensor_delay: float | None = None) -> dict:
+    """The delay-aware discrete LQI (``lqi-discrete``, Rust ``excavator_sim::lqi``): one per
+    joint, designed from ``models`` (three (m, b, c)), their dead times ``tau`` (s) and the
+    configuration's ``[timing]`` and ``[lqi]`` at ``period`` s; integral action with clamping
+    anti-windup, bumpless start, model feedforward one input delay ahead. ``sensor_delay`` (s)
+    is the one the design assumes (default: the configuration's), so one design can be run on a
+    plant whose delays differ from it."""
+    return {
+        "kind": "lqi",
+        "sensor_delay": None if sensor_delay is None else float(sensor_delay),
+        "period": float(period),
+        "models": [tuple(map(float, m)) for m in models],
+        "tau": _three("tau", tau),
     }
 
 
@@ -213,34 +234,38 @@ def discrete_lqg(Ad, Bd, C, K, M, period: float) -> dict:
 # --- closed-loop runs --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class RunResult:
-    """The time series of one closed-loop run, one row per controller sample.
+def _to_npz(self, path) -> None:
+    """Write every field to a compressed ``.npz`` file."""
+    np.savez_compressed(path, **{k: getattr(self, k) for k in self.__dataclass_fields__})
 
-    ``q``, ``q_measured``, ``q_desired``, ``qd`` (N, 3) rad, rad/s; ``u`` (N, 3) controller
-    output (desired joint angles, rad); ``tip``, ``tip_desired`` (N, 2) m; ``cylinder_command``,
-    ``cylinder_length`` (N, 3) m; ``pressures`` (N, 6) Pa; ``rod_force`` (N, 3) N;
-    ``soil_force`` (N, 2) N; ``cut_depth`` (N,) m.
-    """
 
-    seed: int
-    t: Array
-    q: Array
-    q_measured: Array
-    q_desired: Array
-    qd: Array
-    u: Array
-    tip: Array
-    tip_desired: Array
-    cylinder_command: Array
-    cylinder_length: Array
-    pressures: Array
-    rod_force: Array
-    soil_force: Array
-    cut_depth: Array
+#: The recorded signals of a run as the core lists them: (name, columns (0: an (N,) series),
+#: documentation).
+SIGNALS: tuple[tuple[str, int, str], ...] = tuple(_core.signals())
 
-    def to_npz(self, path) -> None:
-        np.savez_compressed(path, **{k: getattr(self, k) for k in self.__dataclass_fields__})
+
+def _run_result_doc() -> str:
+    lines = [
+        "The time series of one closed-loop run, one row per controller sample.",
+        "",
+        "Attributes",
+        "----------",
+        "seed : int",
+        "    The run's seed.",
+    ]
+    for name, columns, doc in SIGNALS:
+        shape = "(N,)" if columns == 0 else f"(N, {columns})"
+        lines += [f"{name} : ndarray {shape}", f"    {doc.strip()}"]
+    return "\n".join(lines)
+
+
+# The fields follow the core's signal table, so a signal added in Rust appears here.
+RunResult = make_dataclass(
+    "RunResult",
+    [("seed", int)] + [(name, Array) for name, _, _ in SIGNALS],
+    frozen=True,
+    namespace={"to_npz": _to_npz, "__doc__": _run_result_doc(), "__module__": __name__},
+)
 
 
 def run(

@@ -26,22 +26,22 @@ import math
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import paper, sim, trajectory
+from . import loops, paper, sim, trajectory
 from .config import Config, load, presets
 from .design import Design, design
-from .identification import JointFit, ideal_conditions, identify
+from .identification import JointFit, ideal_conditions, identify, sim_at_period
 from .metrics import fit_percent, levelling_error
 
-CONTROLLERS = ("lqg", "lqg-discrete", "pid")
+CONTROLLERS = ("lqg", "lqg-discrete", "lqi-discrete", "pid")
+#: Discrete designs whose loops (and margins) are reported.
+DISCRETE_DESIGNS = ("lqg-discrete", "lqi-discrete")
 #: Controllers whose law is continuous: they run at the physics step ``continuous_dt`` and ignore
 #: the controller rate.
 CONTINUOUS_CONTROLLERS = ("lqg",)
-#: Controller rate (Hz) of the discrete controllers and of the PID baselines when none is given.
-DEFAULT_RATE_HZ = 1000.0
 #: Sample rate (Hz) at which a continuous controller's run is stored (its metrics come from the
 #: full-rate recording; only what is written out is thinned).
 STORED_RATE_HZ = 1000.0
@@ -76,30 +76,36 @@ class StudyResult:
     reference: trajectory.Trajectory
     runs: dict[str, sim.RunResult]
     config: Config
+    loops: dict = field(default_factory=dict)
 
 
 def at_controller_period(cfg: Config, period: float) -> Config:
     """``cfg`` with ``simulation.dt`` refined, if needed, to ``period / k`` (the smallest integer
     ``k`` that does not lengthen the step), so a controller of that period holds its output for a
     whole number of physics steps (``sim.run`` refuses any other period)."""
-    dt = cfg["simulation"]["dt"]
-    k = max(1, math.ceil(period / dt - 1e-9))
-    refined = period / k
-    if abs(refined - dt) <= 1e-12 * dt:
-        return cfg
-    return cfg.replace({"simulation": {"dt": refined}})
+    return sim_at_period(cfg, period)
 
 
-def controller_spec(des: Design | None, controller: str, period: float) -> dict:
+def controller_spec(
+    des: Design | None, controller: str, period: float, tau: dict[str, float] | None = None
+) -> dict:
     """The ``sim.run`` specification of ``controller`` (one of :data:`CONTROLLERS`) from the
     design ``des``, sampled every ``period`` s: ``lqg`` the continuous LQG (``period`` its
     physics step), ``lqg-discrete`` the DARE design (``des`` made with ``rate = 1 / period``),
-    ``pid`` the per-joint PID baseline (``des`` unused)."""
+    ``lqi-discrete`` the delay-aware LQI on ``des.models`` with the identified dead times ``tau``
+    (s per joint; none: no dead time), ``pid`` the per-joint PID baseline (``des`` unused)."""
     if controller == "lqg":
         return sim.continuous_lqg(des.A, des.B, des.C, des.K, des.L, period=period)
     if controller == "lqg-discrete":
         d = des.discrete
         return sim.discrete_lqg(d["Ad"], d["Bd"], des.C, d["K"], d["M"], period=period)
+    if controller == "lqi-discrete":
+        tau = tau or {}
+        return sim.lqi(
+            [des.models[j] for j in paper.JOINTS],
+            [float(tau.get(j, 0.0)) for j in paper.JOINTS],
+            period,
+        )
     if controller == "pid":
         return sim.pid(period=period)
     raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
@@ -131,10 +137,11 @@ def levelling_study(
     """Run the whole study; see the module documentation. Returns metrics (the content of
     ``metrics.json``), the identification, the design, the reference and the runs.
 
-    ``rate`` (Hz, default :data:`DEFAULT_RATE_HZ`) is the rate of the discrete controllers
-    (``lqg-discrete``, ``pid``) and of the PID baselines. The continuous ``lqg`` runs at the
-    physics step ``continuous_dt`` and ignores it (a ``rate`` given with it warns); its baselines
-    then run at the default rate. ``progress`` is called with each label of
+    ``rate`` (Hz, default the configuration's ``timing.controller_rate_hz``) is the rate of the
+    discrete controllers (``lqg-discrete``, ``lqi-discrete``, ``pid``) and of the PID
+    baselines. The continuous ``lqg`` runs at the physics step ``continuous_dt`` and ignores it
+    (a ``rate`` given with it warns; ``metrics["timing"]["note"]`` says so); its baselines then
+    run at the configuration's rate. ``progress`` is called with each label of
     :data:`STUDY_STEPS` as that step ends.
     """
     if controller not in CONTROLLERS:
@@ -147,12 +154,12 @@ def levelling_study(
             UserWarning,
             stacklevel=2,
         )
-    if rate is None or continuous:
-        rate = DEFAULT_RATE_HZ
-    if not (math.isfinite(rate) and rate > 0):
-        raise ValueError(f"rate must be a positive number of Hz, got {rate!r}")
     started = time.perf_counter()
     cfg = load(config)
+    if rate is None or continuous:
+        rate = float(cfg["timing"]["controller_rate_hz"])
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"rate must be a positive number of Hz, got {rate!r}")
     steps = iter(STUDY_STEPS)
 
     def tick() -> None:
@@ -162,6 +169,7 @@ def levelling_study(
 
     fits = identify(cfg, on_joint=lambda j: tick())
     models = None if use_table1 else {j: (f.m, f.b, f.c) for j, f in fits.items()}
+    tau = {j: float(getattr(f, "tau", 0.0)) for j, f in fits.items()}
     des = design(cfg, models, rate=rate)
     tick()
 
@@ -180,7 +188,7 @@ def levelling_study(
         runs["main"] = _thinned(fine_run, max(1, round(1.0 / (STORED_RATE_HZ * continuous_dt))))
         main_rate, main_dt = round(1.0 / continuous_dt, 6), continuous_dt
     else:
-        spec = controller_spec(des, controller, period)
+        spec = controller_spec(des, controller, period, tau)
         runs["main"] = sim.run(sampled, reference, spec, seeds=[seed])[0]
         main = _summary(runs["main"])
         main_rate, main_dt = rate, sampled["simulation"]["dt"]
@@ -189,6 +197,21 @@ def levelling_study(
     tick()
     runs["pid"] = sim.run(sampled, reference, sim.pid(period=period), seeds=[seed])[0]
     tick()
+
+    loop_models = dict(des.models)
+    if controller == "lqi-discrete":
+        loop_set = loops.lqi_loops(sampled, loop_models, tau, period)
+    elif controller == "lqg-discrete":
+        loop_set = loops.lqg_loops(sampled, des, loop_models, tau, period)
+    else:
+        loop_set = {}
+    timing = {k: cfg["timing"][k] for k in ("sensor_delay", "actuator_delay", "encoder_resolution")}
+    timing["controller_rate_hz"] = main_rate
+    if continuous:
+        timing["note"] = (
+            f"the continuous {controller} runs at its physics step ({continuous_dt:g} s) and "
+            "ignores timing.controller_rate_hz"
+        )
 
     table1 = cfg["paper"]["table1"]
     identification = {}
@@ -226,10 +249,12 @@ def levelling_study(
             },
         },
         "controller_rate_hz": main_rate,
+        "timing": timing,
+        "margins": loops.public(loop_set),
         # the main run's physics step (s): the continuous LQG's own, or the preset's refined to a
         # whole number of steps per controller period (at_controller_period)
         "physics_dt_s": main_dt,
         "wall_time_s": 0.0,
     }
     metrics["wall_time_s"] = time.perf_counter() - started
-    return StudyResult(metrics, fits, des, reference, runs, cfg)
+    return StudyResult(metrics, fits, des, reference, runs, cfg, loop_set)

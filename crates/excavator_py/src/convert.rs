@@ -33,17 +33,6 @@ pub fn rows<'py, const N: usize>(py: Python<'py>, v: &[[f64; N]]) -> PyMatrix<'p
     Array2::from_shape_fn((v.len(), N), |(i, j)| v[i][j]).into_pyarray(py)
 }
 
-/// Owned rows as an (n, N) array without copying: the buffer moves into numpy. A batch's results
-/// are converted under the GIL, serially, so a copy per array would add a serial share to the batch.
-pub fn owned_rows<const N: usize>(py: Python<'_>, v: Vec<[f64; N]>) -> PyMatrix<'_> {
-    let n = v.len();
-    match Array2::from_shape_vec((n, N), v.into_flattened()) {
-        Ok(array) => array.into_pyarray(py),
-        // Unreachable: n rows of N make n * N values.
-        Err(_) => Array2::zeros((n, N)).into_pyarray(py),
-    }
-}
-
 /// An (n, 3) array as rows; `name` is the argument's name for the error.
 pub fn rows3(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<[f64; 3]>> {
     let view = a.as_array();

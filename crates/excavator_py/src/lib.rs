@@ -4,6 +4,8 @@ use pyo3::prelude::*;
 
 mod config;
 mod convert;
+mod delay;
+mod design;
 mod errors;
 mod lqg;
 mod sim;
@@ -12,6 +14,8 @@ mod study;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     config::register(m)?;
+    design::register(m)?;
+    delay::register(m)?;
     lqg::register(m)?;
     sim::register(m)?;
     study::register(m)?;

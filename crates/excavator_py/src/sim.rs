@@ -6,19 +6,19 @@
 
 use excavator_sim as core;
 use excavator_sim::config::JointModel;
-use excavator_sim::controller::{ControllerSpec, LqgKind};
-use excavator_sim::runner::{RunOptions, RunResult};
+use excavator_sim::controller::{ControllerSpec, LqgKind, PID_DEFAULTS};
+use excavator_sim::runner::{RunOptions, RunResult, SIGNALS};
 use excavator_sim::trajectory::Reference;
 use excavator_sim::{Plant, SimError};
 use lqg_core::lqg::{ContinuousLqg, DiscreteLqg};
 use nalgebra::DMatrix;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::config::PyConfig;
-use crate::convert::{matrix, owned_rows, rows, rows3, three};
+use crate::convert::{matrix, rows, rows3, three};
 use crate::errors::{IntoPyResult, ToPyErr};
 
 /// The nonlinear backhoe, stepped from Python.
@@ -225,10 +225,14 @@ pub(crate) fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult
         },
         "pid" => ControllerSpec::Pid {
             period,
-            kp: get3(d, "kp", [1.0; 3])?,
-            ki: get3(d, "ki", [20.0; 3])?,
-            kd: get3(d, "kd", [0.0; 3])?,
-            tau_d: d.get_item("tau_d")?.map(|v| v.extract()).transpose()?.unwrap_or(5e-3),
+            kp: get3(d, "kp", PID_DEFAULTS.kp)?,
+            ki: get3(d, "ki", PID_DEFAULTS.ki)?,
+            kd: get3(d, "kd", PID_DEFAULTS.kd)?,
+            tau_d: d
+                .get_item("tau_d")?
+                .map(|v| v.extract())
+                .transpose()?
+                .unwrap_or(PID_DEFAULTS.tau_d),
             models: joint_models(d)?,
         },
         "paper_lqg" => ControllerSpec::PaperLqg {
@@ -257,34 +261,52 @@ pub(crate) fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult
             )
             .map_err(lqg)?,
         )),
+        "lqi" => {
+            let models = joint_models(d)?
+                .ok_or_else(|| PyValueError::new_err("controller 'lqi' needs 'models'"))?;
+            let tau: Vec<f64> = item(d, "tau")?.extract()?;
+            let sensor_delay: Option<f64> = match d.get_item("sensor_delay")? {
+                Some(v) if !v.is_none() => Some(v.extract()?),
+                _ => None,
+            };
+            ControllerSpec::Lqi {
+                period,
+                models,
+                tau: three(&tau, "tau")?,
+                sensor_delay,
+            }
+        }
         other => {
             return Err(PyValueError::new_err(format!(
-                "unknown controller kind '{other}'; allowed: feedforward, pid, paper_lqg, continuous_lqg, discrete_lqg"
+                "unknown controller kind '{other}'; allowed: feedforward, pid, paper_lqg, continuous_lqg, discrete_lqg, lqi"
             )))
         }
     })
 }
 
+/// One run's series as a dict of numpy arrays, one per entry of the runner's signal table (the buffers move into
+/// numpy).
 pub(crate) fn result_dict(py: Python<'_>, seed: u64, r: RunResult) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("seed", seed)?;
     d.set_item("dt", r.dt)?;
     d.set_item("substeps", r.substeps)?;
-    d.set_item("t", r.t.into_pyarray(py))?;
-    d.set_item("q", owned_rows(py, r.q))?;
-    d.set_item("q_measured", owned_rows(py, r.q_measured))?;
-    d.set_item("q_desired", owned_rows(py, r.q_desired))?;
-    d.set_item("qd", owned_rows(py, r.qd))?;
-    d.set_item("u", owned_rows(py, r.u))?;
-    d.set_item("tip", owned_rows(py, r.tip))?;
-    d.set_item("tip_desired", owned_rows(py, r.tip_desired))?;
-    d.set_item("cylinder_command", owned_rows(py, r.cylinder_command))?;
-    d.set_item("cylinder_length", owned_rows(py, r.cylinder_length))?;
-    d.set_item("pressures", owned_rows(py, r.pressures))?;
-    d.set_item("rod_force", owned_rows(py, r.rod_force))?;
-    d.set_item("soil_force", owned_rows(py, r.soil_force))?;
-    d.set_item("cut_depth", r.cut_depth.into_pyarray(py))?;
+    let n = r.len();
+    for (signal, values) in r.into_columns() {
+        let array = values.into_pyarray(py);
+        if signal.columns == 0 {
+            d.set_item(signal.name, array)?;
+        } else {
+            d.set_item(signal.name, array.reshape([n, signal.columns])?)?;
+        }
+    }
     Ok(d)
+}
+
+/// The recorded signals of a closed-loop run, in order: (name, columns (0 = an (n,) series), documentation).
+#[pyfunction]
+fn signals() -> Vec<(&'static str, usize, &'static str)> {
+    SIGNALS.iter().map(|s| (s.name, s.columns, s.doc)).collect()
 }
 
 /// Closed-loop runs over a reference (t, q, qd, qdd: (n,) and (n, 3) arrays), one per seed, in parallel with the
@@ -420,6 +442,7 @@ fn levelling_reference<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Simulator>()?;
     m.add_function(wrap_pyfunction!(run_closed_loop, m)?)?;
+    m.add_function(wrap_pyfunction!(signals, m)?)?;
     m.add_function(wrap_pyfunction!(levelling_reference, m)?)?;
     m.add_function(wrap_pyfunction!(arm_pose, m)?)?;
     m.add_function(wrap_pyfunction!(path_points, m)?)?;

@@ -5,7 +5,9 @@
 //! per-joint PID, and adapters over `lqg_core`'s continuous and discrete LQG.
 
 use lqg_core::lqg::{ContinuousLqg, DiscreteLqg};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
+
+use crate::design::paper_design;
 
 use crate::config::{Config, JointModel};
 use crate::error::{Result, SimError};
@@ -19,6 +21,9 @@ pub trait Controller: Send {
     fn reset(&mut self, t0: f64, q0: &[f64; 3], reference: &Reference) -> Result<()>;
     /// One sample: measured joint angles at time t -> desired joint angles (rad) held until the next sample.
     fn control(&mut self, t: f64, measured_q: &[f64; 3], reference: &Reference) -> [f64; 3];
+    /// Before each sample: which joints' actuators are at a limit (a valve spool at full stroke, a relief valve
+    /// open), as the machine's valve electronics know it. Controllers with integral action stop integrating.
+    fn actuator_limited(&mut self, _limited: [bool; 3]) {}
 }
 
 /// Model inversion of the paper's joint model theta = u / (m s^2 + b s + c): u = m qdd + b qd + c q is the input
@@ -51,9 +56,8 @@ impl Controller for Feedforward {
 
 /// Per-joint PID on the joint-angle error, added to the feed-forward:
 /// u = ff + kp e + ki integral(e) + kd de_f/dt, e = q_ref - y, the derivative filtered with time constant tau_d
-/// (first order, exact discretisation) because y is noisy. Defaults (`Pid::paper_defaults`): kp = 1, ki = 20 /s,
-/// kd = 0, tau_d = 5 ms, at 1 kHz: on the paper's unity-gain 94-100 rad/s joints this gives a crossover near
-/// 60 rad/s with about 75 deg phase margin, and the integrator removes the static error left by soil forces.
+/// (first order, exact discretisation) because y is noisy. Defaults: [`PID_DEFAULTS`], for the reason
+/// [`PID_DEFAULTS_RATIONALE`].
 #[derive(Debug, Clone)]
 pub struct Pid {
     pub period: f64,
@@ -91,11 +95,40 @@ impl Pid {
         }
     }
 
-    /// The documented default gains at 1 kHz (see the type's doc).
+    /// The documented default gains ([`PID_DEFAULTS`]).
     pub fn paper_defaults() -> Self {
-        Pid::new(1e-3, [1.0; 3], [20.0; 3], [0.0; 3], 5e-3, None)
+        let d = PID_DEFAULTS;
+        Pid::new(d.period, d.kp, d.ki, d.kd, d.tau_d, None)
     }
 }
+
+/// The gains of a PID, per joint (boom, stick, bucket).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PidGains {
+    /// Sample period, s.
+    pub period: f64,
+    pub kp: [f64; 3],
+    /// 1/s.
+    pub ki: [f64; 3],
+    /// s.
+    pub kd: [f64; 3],
+    /// Derivative filter time constant, s.
+    pub tau_d: f64,
+}
+
+/// The PID's default gains (see [`PID_DEFAULTS_RATIONALE`]).
+pub const PID_DEFAULTS: PidGains = PidGains {
+    period: 1e-3,
+    kp: [1.0; 3],
+    ki: [20.0; 3],
+    kd: [0.0; 3],
+    tau_d: 5e-3,
+};
+
+/// Why the PID's defaults are what they are.
+pub const PID_DEFAULTS_RATIONALE: &str = "kp = 1, ki = 20 /s, kd = 0, derivative filter 5 ms, at 1 kHz: on the \
+     paper's unity-gain 94-100 rad/s joints this gives a crossover near 60 rad/s with about 75 deg phase margin, \
+     and the integrator removes the static error left by soil forces.";
 
 impl Controller for Pid {
     fn period(&self) -> f64 {
@@ -179,25 +212,29 @@ impl Lqg {
         }
     }
 
-    /// The paper's design from the configuration's [paper] section (A, B, C from Table 1; Q, R, W, V of section
-    /// 4.2-4.3), continuous (`discrete = false`: CARE gains, estimator stepped at `period`) or discrete (DARE on the
-    /// ZOH model at `period`; W as a continuous intensity, V as one sample's covariance).
+    /// The paper's design from the configuration's [paper] section (`design::paper_design`), continuous
+    /// (`discrete = false`: CARE gains, estimator stepped at `period`) or discrete (DARE on the ZOH model at
+    /// `period`).
     pub fn paper(cfg: &Config, discrete: bool, period: f64) -> Result<Self> {
-        let p = cfg.paper.as_ref().ok_or_else(|| {
-            SimError::config("paper", "section required for the paper's LQG design")
-        })?;
-        let (a, b, c) = paper_model(&[p.table1.boom, p.table1.stick, p.table1.bucket]);
-        let d = &p.design;
-        let q = DMatrix::from_diagonal(&DVector::from_column_slice(&d.Q_diag));
-        let r = DMatrix::from_diagonal(&DVector::from_column_slice(&d.R_diag));
-        let w = DMatrix::from_diagonal(&DVector::from_column_slice(&d.W_diag));
-        let v = DMatrix::from_diagonal(&DVector::from_column_slice(&d.V_diag));
         if discrete {
-            let (ctl, _) = DiscreteLqg::design(&a, &b, &c, &q, &r, &w, &v, period)?;
-            Ok(Lqg::discrete(ctl))
+            let d = paper_design(cfg, None, Some(period))?;
+            let (dt, z) = d
+                .discrete
+                .as_ref()
+                .ok_or_else(|| SimError::Shape("the discrete design was not made".to_string()))?;
+            Ok(Lqg::discrete(DiscreteLqg::new(
+                &z.ad,
+                &z.bd,
+                &d.c,
+                &z.k,
+                &z.filter_gain,
+                *dt,
+            )?))
         } else {
-            let ctl = ContinuousLqg::design(&a, &b, &c, &q, &r, &w, &v, period)?;
-            Ok(Lqg::continuous(ctl))
+            let d = paper_design(cfg, None, None)?;
+            Ok(Lqg::continuous(ContinuousLqg::new(
+                &d.a, &d.b, &d.c, &d.k, &d.l, period,
+            )?))
         }
     }
 
@@ -207,21 +244,6 @@ impl Lqg {
             DVector::from_column_slice(&[r.qd[0], r.qdd[0], r.qd[1], r.qdd[1], r.qd[2], r.qdd[2]]);
         (x, xd)
     }
-}
-
-/// A, B, C of the paper's decoupled joint models (state q1, qd1, q2, qd2, q3, qd3).
-pub fn paper_model(m: &[JointModel; 3]) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let mut a = DMatrix::zeros(6, 6);
-    let mut b = DMatrix::zeros(6, 3);
-    let mut c = DMatrix::zeros(3, 6);
-    for i in 0..3 {
-        a[(2 * i, 2 * i + 1)] = 1.0;
-        a[(2 * i + 1, 2 * i)] = -m[i].c / m[i].m;
-        a[(2 * i + 1, 2 * i + 1)] = -m[i].b / m[i].m;
-        b[(2 * i + 1, i)] = 1.0 / m[i].m;
-        c[(i, 2 * i)] = 1.0;
-    }
-    (a, b, c)
 }
 
 impl Controller for Lqg {
@@ -278,6 +300,14 @@ pub enum ControllerSpec {
     PaperLqg { discrete: bool, period: f64 },
     /// A ready LQG (designed elsewhere, e.g. from identified models in Python).
     Lqg(LqgKind),
+    /// The delay-aware LQI (`lqi.rs`) designed from joint models with dead times and the configuration.
+    Lqi {
+        period: f64,
+        models: [JointModel; 3],
+        tau: [f64; 3],
+        /// The sensor delay the design assumes (`None`: the configuration's).
+        sensor_delay: Option<f64>,
+    },
 }
 
 impl ControllerSpec {
@@ -299,6 +329,18 @@ impl ControllerSpec {
                 Box::new(Lqg::paper(cfg, *discrete, *period)?)
             }
             ControllerSpec::Lqg(kind) => Box::new(Lqg { kind: kind.clone() }),
+            ControllerSpec::Lqi {
+                period,
+                models,
+                tau,
+                sensor_delay,
+            } => Box::new(crate::lqi::Lqi::new(
+                cfg,
+                models,
+                tau,
+                *sensor_delay,
+                *period,
+            )?),
         })
     }
 }

@@ -8,11 +8,14 @@
 pub mod arm;
 pub mod config;
 pub mod controller;
+pub mod delay;
+pub mod design;
 pub mod dynamics;
 pub mod error;
 pub mod hydraulics;
 pub mod kinematics;
 pub mod linkage;
+pub mod lqi;
 pub mod noise;
 pub mod plant;
 pub mod runner;

@@ -30,6 +30,9 @@ pub struct PlantState {
     pub cut_depth: f64,
 }
 
+/// Fraction of the spool stroke or of the relief pressure at which an actuator counts as limited.
+const ACTUATOR_LIMIT: f64 = 0.999;
+
 /// The nonlinear backhoe.
 pub struct Plant {
     cfg: Config,
@@ -171,6 +174,19 @@ impl Plant {
     pub fn measure(&mut self) -> [f64; 3] {
         let q = self.arm.q();
         self.noise.measure(&q)
+    }
+
+    /// Per joint: is its actuator at a limit? A valve spool within 0.1 % of full stroke, or a chamber within
+    /// 0.1 % of the relief pressure (its relief valve opens). What a machine's valve electronics know of their own
+    /// spool commands and pressure switches.
+    pub fn actuator_limited(&self) -> [bool; 3] {
+        let spool = self.hyd.spool();
+        let p = self.hyd.pressures();
+        let relief = self.hyd.cylinders().relief;
+        [0, 1, 2].map(|i| {
+            spool[i].abs() >= ACTUATOR_LIMIT * 1.0
+                || p[2 * i].max(p[2 * i + 1]) >= ACTUATOR_LIMIT * relief
+        })
     }
 
     /// Restart the noise streams.

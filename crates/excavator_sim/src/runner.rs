@@ -1,12 +1,14 @@
 //! Owns the closed loop: a controller sampled at its period drives the plant over a reference trajectory, and the
 //! run's time series are recorded at every controller sample into plain vectors. `run_batch` executes many seeded
-//! runs in parallel with rayon; each run is a pure function of (configuration, reference, controller spec, seed),
+//! runs in parallel with rayon; the loop's timing (`[timing]`: sensor and actuator delays, encoder) acts between
+//! the plant and the controller; each run is a pure function of (configuration, reference, controller spec, seed),
 //! so the results do not depend on the thread count. A diverging run returns `SimError::Diverged` (time, state).
 
 use rayon::prelude::*;
 
 use crate::config::Config;
 use crate::controller::{Controller, ControllerSpec};
+use crate::delay::{DelayLine, LoopSteps};
 use crate::error::{Result, SimError};
 use crate::plant::Plant;
 use crate::trajectory::Reference;
@@ -23,32 +25,114 @@ pub struct RunOptions {
     pub soil_strength: Option<std::sync::Arc<Vec<f64>>>,
 }
 
-/// The recorded time series, one entry per controller sample (before the sample's command is applied).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct RunResult {
-    pub t: Vec<f64>,
-    /// True, measured and reference joint angles, rad.
-    pub q: Vec<[f64; 3]>,
-    pub q_measured: Vec<[f64; 3]>,
-    pub q_desired: Vec<[f64; 3]>,
-    pub qd: Vec<[f64; 3]>,
+/// One recorded value per controller sample: a scalar (`f64`, stored as an (n,) series) or a row of `N` numbers
+/// (`[f64; N]`, stored as (n, N)).
+pub trait SignalRow: Copy {
+    /// Columns of the stored series; 0 for a scalar series.
+    const COLUMNS: usize;
+    /// The series flattened row by row.
+    fn flatten(series: Vec<Self>) -> Vec<f64>;
+}
+
+impl SignalRow for f64 {
+    const COLUMNS: usize = 0;
+    fn flatten(series: Vec<Self>) -> Vec<f64> {
+        series
+    }
+}
+
+impl<const N: usize> SignalRow for [f64; N] {
+    const COLUMNS: usize = N;
+    fn flatten(series: Vec<Self>) -> Vec<f64> {
+        series.into_flattened()
+    }
+}
+
+/// A recorded signal as the binding hands it on: name, columns (0 = scalar series), documentation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Signal {
+    pub name: &'static str,
+    pub columns: usize,
+    pub doc: &'static str,
+}
+
+/// The one list of recorded signals. It generates the `RunResult` fields, the `Sample` pushed at every controller
+/// sample (a struct literal, so that a signal cannot be left out), the reservation, and the `SIGNALS` table the
+/// Python binding and `RunResult` are built from.
+macro_rules! signals {
+    ($($(#[doc = $doc:literal])+ $name:ident: $ty:ty,)*) => {
+        /// The recorded time series, one entry per controller sample (before the sample's command is applied).
+        #[derive(Debug, Clone, Default, PartialEq)]
+        pub struct RunResult {
+            $($(#[doc = $doc])+ pub $name: Vec<$ty>,)*
+            /// Physics steps per controller sample and the physics step.
+            pub substeps: usize,
+            pub dt: f64,
+        }
+
+        /// One controller sample of every signal.
+        #[derive(Debug, Clone, Copy)]
+        pub struct Sample {
+            $(pub $name: $ty,)*
+        }
+
+        /// Every recorded signal, in the order of `RunResult`'s fields.
+        pub const SIGNALS: &[Signal] = &[$(Signal {
+            name: stringify!($name),
+            columns: <$ty as SignalRow>::COLUMNS,
+            doc: concat!($($doc),+),
+        },)*];
+
+        impl RunResult {
+            fn reserve(&mut self, n: usize) {
+                $(self.$name.reserve(n);)*
+            }
+            fn push(&mut self, s: Sample) {
+                $(self.$name.push(s.$name);)*
+            }
+            /// The series in the order of [`SIGNALS`], each flattened row by row (the buffers move, no copy of a
+            /// scalar series).
+            pub fn into_columns(self) -> Vec<(Signal, Vec<f64>)> {
+                let mut out = Vec::with_capacity(SIGNALS.len());
+                let mut names = SIGNALS.iter();
+                $(if let Some(s) = names.next() {
+                    out.push((*s, <$ty as SignalRow>::flatten(self.$name)));
+                })*
+                out
+            }
+        }
+    };
+}
+
+signals! {
+    /// Time of the controller sample, s.
+    t: f64,
+    /// True joint angles, rad.
+    q: [f64; 3],
+    /// Joint angles as the controller sees them (noise, encoder, sensor delay), rad.
+    q_measured: [f64; 3],
+    /// Reference joint angles, rad.
+    q_desired: [f64; 3],
+    /// True joint rates, rad/s.
+    qd: [f64; 3],
     /// Controller output: desired joint angles fed to the actuators, rad.
-    pub u: Vec<[f64; 3]>,
-    /// Tooth tip and the tip of the reference pose, m.
-    pub tip: Vec<[f64; 2]>,
-    pub tip_desired: Vec<[f64; 2]>,
-    /// Desired rod lengths (cylinder commands) and actual lengths, m.
-    pub cylinder_command: Vec<[f64; 3]>,
-    pub cylinder_length: Vec<[f64; 3]>,
+    u: [f64; 3],
+    /// Tooth tip, m.
+    tip: [f64; 2],
+    /// Tooth tip of the reference pose, m.
+    tip_desired: [f64; 2],
+    /// Desired rod lengths (cylinder commands), m.
+    cylinder_command: [f64; 3],
+    /// Actual rod lengths, m.
+    cylinder_length: [f64; 3],
     /// (p_A, p_B) of boom, stick, bucket, Pa.
-    pub pressures: Vec<[f64; 6]>,
-    pub rod_force: Vec<[f64; 3]>,
-    /// Soil force on the tooth tip (x, z), N, and the cut depth, m.
-    pub soil_force: Vec<[f64; 2]>,
-    pub cut_depth: Vec<f64>,
-    /// Physics steps per controller sample and the physics step.
-    pub substeps: usize,
-    pub dt: f64,
+    pressures: [f64; 6],
+    /// Cylinder forces along the rods, N.
+    rod_force: [f64; 3],
+    /// Soil force on the tooth tip (x, z), N.
+    soil_force: [f64; 2],
+    /// Cut depth, m.
+    cut_depth: f64,
 }
 
 impl RunResult {
@@ -100,29 +184,52 @@ pub fn run(
         dt,
         ..Default::default()
     };
-    macro_rules! reserve {
-        ($($f:ident),*) => { $( out.$f.reserve(n); )* };
+    out.reserve(n);
+    // The loop's timing: sample k's measurement is taken `sensor` physics steps before the sample (the arm rested
+    // at q0 before the run), its command reaches the plant `actuator` steps after it, and the plant holds its last
+    // command in between. The plant is stepped from one such event to the next; without delays the events are the
+    // samples themselves and the loop makes exactly the calls of an undelayed loop.
+    let steps = LoopSteps::new(&cfg.timing, dt)?;
+    let mut sensor: DelayLine<[f64; 3]> = DelayLine::default();
+    let mut actuator: DelayLine<[f64; 3]> = DelayLine::default();
+    let mut next_measured = 0;
+    while next_measured < n && next_measured * substeps < steps.sensor {
+        sensor.send(next_measured * substeps, steps.encode(plant.measure()));
+        next_measured += 1;
     }
-    reserve!(
-        t,
-        q,
-        q_measured,
-        q_desired,
-        qd,
-        u,
-        tip,
-        tip_desired,
-        cylinder_command,
-        cylinder_length,
-        pressures,
-        rod_force,
-        soil_force,
-        cut_depth
-    );
+    let mut step = 0;
     for k in 0..n {
-        let t = t0 + (k * substeps) as f64 * dt;
-        let y = plant.measure();
+        let sample = k * substeps;
+        loop {
+            if let Some(u) = actuator.receive(step) {
+                plant.set_joint_command(&u)?;
+            }
+            while next_measured < n && next_measured * substeps - steps.sensor == step {
+                sensor.send(next_measured * substeps, steps.encode(plant.measure()));
+                next_measured += 1;
+            }
+            if step >= sample {
+                break;
+            }
+            let mut next = sample;
+            if next_measured < n {
+                next = next.min(next_measured * substeps - steps.sensor);
+            }
+            if let Some(due) = actuator.next_due() {
+                next = next.min(due);
+            }
+            plant.step(None, next - step).map_err(|e| match e {
+                SimError::Diverged { t: tp, state } => SimError::Diverged { t: t0 + tp, state },
+                other => other,
+            })?;
+            step = next;
+        }
+        let t = t0 + sample as f64 * dt;
+        let y = sensor.receive(sample).ok_or_else(|| {
+            SimError::Shape(format!("no measurement reached the controller at t = {t}"))
+        })?;
         let r = reference.sample(t);
+        controller.actuator_limited(plant.actuator_limited());
         let u = controller.control(t, &y, reference);
         if !u.iter().all(|x| x.is_finite()) {
             return Err(SimError::Diverged {
@@ -130,28 +237,27 @@ pub fn run(
                 state: format!("controller output not finite: u = {u:?}, measured q = {y:?}"),
             });
         }
-        plant.set_joint_command(&u)?;
-        let s = plant.state();
-        out.t.push(t);
-        out.q.push(s.q);
-        out.q_measured.push(y);
-        out.q_desired.push(r.q);
-        out.qd.push(s.qd);
-        out.u.push(u);
-        out.tip.push(s.tip);
-        out.tip_desired.push(kin.tip(&r.q).0);
-        out.cylinder_command.push(s.command);
-        out.cylinder_length.push(s.cylinder_lengths);
-        out.pressures.push(s.pressures);
-        out.rod_force.push(s.rod_forces);
-        out.soil_force.push(s.soil_force);
-        out.cut_depth.push(s.cut_depth);
-        if k + 1 < n {
-            plant.step(None, substeps).map_err(|e| match e {
-                SimError::Diverged { t: tp, state } => SimError::Diverged { t: t0 + tp, state },
-                other => other,
-            })?;
+        actuator.send(sample + steps.actuator, u);
+        if let Some(u) = actuator.receive(step) {
+            plant.set_joint_command(&u)?;
         }
+        let s = plant.state();
+        out.push(Sample {
+            t,
+            q: s.q,
+            q_measured: y,
+            q_desired: r.q,
+            qd: s.qd,
+            u,
+            tip: s.tip,
+            tip_desired: kin.tip(&r.q).0,
+            cylinder_command: s.command,
+            cylinder_length: s.cylinder_lengths,
+            pressures: s.pressures,
+            rod_force: s.rod_forces,
+            soil_force: s.soil_force,
+            cut_depth: s.cut_depth,
+        });
     }
     Ok(out)
 }

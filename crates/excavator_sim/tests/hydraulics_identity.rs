@@ -148,9 +148,9 @@ const EXPECTED: &[(&str, u64)] = &[
     ("paper levelling, rapier", 0x705110a8d7905c2b),
     ("paper hold", 0x411d47e2b527ca5d),
     ("paper passive fall", 0xfa72ab2fcef5ef07),
-    ("realistic levelling", 0x08c9148402b503dd),
-    ("realistic levelling, variant", 0x575583d7820c2e56),
-    ("realistic levelling, small pump", 0x16a08d0ea22700a8),
+    ("realistic levelling", 0x2fe4e6d385bc8db4),
+    ("realistic levelling, variant", 0xd7fafbc1372114b3),
+    ("realistic levelling, small pump", 0xf612a96e66af6152),
     ("realistic hold", 0xa86770cb563172a0),
     ("realistic passive fall", 0x69e7f0aeaa7fed0e),
 ];

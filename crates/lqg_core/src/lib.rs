@@ -6,6 +6,7 @@
 //! equations and python-control / MATLAB for the gains (`K, S, E`).
 
 pub mod controller_file;
+pub mod delay;
 pub mod discretize;
 pub mod error;
 pub mod expm;
@@ -14,16 +15,19 @@ pub mod kalman;
 mod linalg;
 pub mod lqg;
 mod lu;
+pub mod margins;
 pub mod riccati;
 mod schur;
 mod tolerances;
 mod validate;
 
+pub use delay::{c2d_delayed, dlqi_delayed, DelayedLqi, DelayedModel};
 pub use discretize::{c2d, c2d_cancellable, c2d_noise, c2d_noise_cancellable};
 pub use error::{LqgError, NoSolution, Result};
 pub use gains::{dlqe, dlqr, lqe, lqi, lqr, DiscreteEstimator, Gain};
 pub use kalman::{FixedKalmanFilter, KalmanFilter, SteadyStateKalmanFilter};
 pub use lqg::{ContinuousLqg, DiscreteDesign, DiscreteLqg};
+pub use margins::{loop_margins, Margins};
 pub use riccati::{Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions};
 
 use nalgebra::DMatrix;

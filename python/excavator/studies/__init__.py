@@ -26,9 +26,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import sim
+from .. import sim, study
 from ..config import Config, load, presets
-from ..study import DEFAULT_RATE_HZ
 from . import _executors
 from ._executors import DASK_MISSING, connect
 from ._tasks import ERRORS, FITS, make_task, nominal_spec, sampled
@@ -47,10 +46,11 @@ __all__ = [
     "sweep",
 ]
 
-#: The controllers a study runs (sampled ones: a study is many runs).
-CONTROLLERS = ("lqg-discrete", "pid")
+#: The controllers a study runs: the sampled ones (a study is many runs; the continuous LQG runs at
+#: a 1e-5 s physics step).
+CONTROLLERS = tuple(c for c in study.CONTROLLERS if c not in study.CONTINUOUS_CONTROLLERS)
 #: The controller of a study when none is given.
-DEFAULT_CONTROLLER = "lqg-discrete"
+DEFAULT_CONTROLLER = "lqi-discrete"
 #: The percentiles of :meth:`MonteCarloResult.summary`.
 PERCENTILES = {"p50": 50.0, "p95": 95.0, "p99": 99.0}
 
@@ -65,10 +65,10 @@ def _spec(cfg: Config, controller: str, rate: float) -> dict:
     return _designs[key]
 
 
-def _check(controller: str, rate: float | None) -> float:
+def _check(controller: str, rate: float | None, cfg: Config) -> float:
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
-    rate = DEFAULT_RATE_HZ if rate is None else rate
+    rate = cfg["timing"]["controller_rate_hz"] if rate is None else rate
     if not (isinstance(rate, int | float) and math.isfinite(rate) and rate > 0):
         raise ValueError(f"rate must be a positive number of Hz, got {rate!r}")
     return float(rate)
@@ -231,7 +231,8 @@ def monte_carlo(
     runs : int
         Number of runs.
     controller : str
-        One of :data:`CONTROLLERS`, at ``rate`` Hz (default 1000).
+        One of :data:`CONTROLLERS`, at ``rate`` Hz (default: the configuration's
+        ``timing.controller_rate_hz``).
     seed : int
         The study's seed.
     uncertainty : mapping or False, optional
@@ -267,10 +268,10 @@ def monte_carlo(
     ['ok', 'ok']
     """
     started = time.perf_counter()
-    rate = _check(controller, rate)
     runs = _count("runs", runs)
     sim._seed(seed)
     base = _with_uncertainty(load(config), uncertainty)
+    rate = _check(controller, rate, base)
     spec = None if redesign else _spec(base, controller, rate)
     cfg = sampled(base, rate)
     size = chunk_size or _executors.default_chunk(executor)
@@ -382,9 +383,9 @@ def sweep(
     for point, combo in enumerate(itertools.product(*values.values())):
         columns = dict(zip(values, combo, strict=True))
         ctl = columns.get("controller", controller)
-        hz = _check(ctl, columns.get("rate", rate))
         sets = [f"{k}={_toml_value(v)}" for k, v in columns.items() if k not in STUDY_KEYS]
         cfg = base.set(*sets)
+        hz = _check(ctl, columns.get("rate", rate), cfg)
         spec = _spec(cfg if redesign else base, ctl, hz)
         for chunk in _executors.chunks(indices, _count("chunk_size", size)):
             task = make_task(

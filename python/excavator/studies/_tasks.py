@@ -16,7 +16,7 @@ from ..config import Config
 from ..design import design
 from ..identification import identify
 from ..metrics import fit_percent, levelling_error
-from ..study import DEFAULT_RATE_HZ, at_controller_period, controller_spec
+from ..study import at_controller_period, controller_spec
 
 #: Samples of the levelling error kept per run for the percentile envelope (the metrics use every
 #: sample; the envelope is a picture).
@@ -33,7 +33,12 @@ def nominal_spec(cfg: Config, controller: str, rate: float) -> dict:
         return controller_spec(None, "pid", 1.0 / rate)
     fits = identify(cfg)
     des = design(cfg, {j: (f.m, f.b, f.c) for j, f in fits.items()}, rate=rate)
-    return controller_spec(des, controller, 1.0 / rate)
+    spec = controller_spec(des, controller, 1.0 / rate, {j: f.tau for j, f in fits.items()})
+    if spec["kind"] == "lqi":
+        # The LQI is assembled on each run's own configuration; pinning the sensor delay keeps it
+        # the nominal design when a study draws or sweeps the timing.
+        spec["sensor_delay"] = float(cfg["timing"]["sensor_delay"])
+    return spec
 
 
 def sampled(cfg: Config, rate: float) -> Config:
@@ -133,4 +138,4 @@ def run_task(task: dict) -> dict:
     return {"rows": rows, "envelopes": envelopes, "series": series}
 
 
-__all__ = ["DEFAULT_RATE_HZ", "ERRORS", "FITS", "make_task", "nominal_spec", "run_task", "sampled"]
+__all__ = ["ERRORS", "FITS", "make_task", "nominal_spec", "run_task", "sampled"]

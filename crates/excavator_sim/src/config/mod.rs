@@ -7,6 +7,7 @@
 mod hydraulics;
 mod layers;
 mod levelling;
+mod lqi;
 mod machine;
 mod noise;
 mod paper;
@@ -14,6 +15,7 @@ mod render;
 pub mod schema;
 mod simulation;
 mod soil;
+mod timing;
 mod uncertainty;
 
 use serde::{Deserialize, Serialize};
@@ -23,6 +25,7 @@ use crate::error::{Result, SimError};
 pub use hydraulics::{Hydraulics, HydraulicsModel, ServoParams, ValveParams};
 pub use layers::Set;
 pub use levelling::Levelling;
+pub use lqi::Lqi;
 pub use machine::{BucketCylinder, Cylinder, Cylinders, JointLimitsDeg, Link, Links, Machine};
 pub use noise::Noise;
 pub use paper::{Design, JointModel, Paper, Table1};
@@ -32,6 +35,7 @@ pub use soil::{
     FeeSoil, Soil, SoilFee, SoilModel, SoilPaper, SoilSwept, Terrain, FEE_SOIL_NAMES,
     FEE_SOIL_PRESETS,
 };
+pub use timing::Timing;
 pub use uncertainty::{MachineSpread, SoilSpread, Uncertainty};
 
 /// The `paper` preset: the reference machine with the idealised servo of the paper's Table 1.
@@ -54,6 +58,8 @@ pub const SCHEMA: &[schema::Key] = &[
     noise::NOISE,
     simulation::SIMULATION,
     uncertainty::UNCERTAINTY,
+    timing::TIMING,
+    lqi::LQI,
 ];
 
 /// The shipped preset's TOML text as written (with its comments), by name.
@@ -90,6 +96,12 @@ pub struct Config {
     /// The spreads of a Monte Carlo study (data for `crate::uncertainty`; not used by the plant).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uncertainty: Option<Uncertainty>,
+    /// The control loop's timing (default: the paper's 1 kHz loop without delays).
+    #[serde(default)]
+    pub timing: Timing,
+    /// The weights of the delay-aware LQI; absent: Bryson's starting point (`Lqi::default`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lqi: Option<Lqi>,
 }
 
 impl Config {

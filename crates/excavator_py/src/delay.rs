@@ -1,0 +1,130 @@
+//! Bindings of `lqg_core::delay` and `lqg_core::margins`: the delay-augmented ZOH model, the delay-aware discrete
+//! LQI with its Kalman filter, and the margins of a discrete loop. Conversion and error mapping only.
+
+use lqg_core::delay::{c2d_delayed as core_c2d_delayed, dlqi_delayed as core_dlqi, DelayedModel};
+use lqg_core::margins::{loop_margins as core_margins, Margins};
+use numpy::PyReadonlyArray2;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{matrix, to_numpy, PyMatrix};
+use crate::errors::ToPyErr;
+
+type Matrix<'py> = PyReadonlyArray2<'py, f64>;
+
+pub fn model_dict<'py>(py: Python<'py>, m: &DelayedModel) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("A", to_numpy(py, &m.a))?;
+    d.set_item("B", to_numpy(py, &m.b))?;
+    d.set_item("C", to_numpy(py, &m.c))?;
+    d.set_item("dt", m.dt)?;
+    d.set_item("input_samples", m.input_samples)?;
+    d.set_item("output_samples", m.output_samples)?;
+    Ok(d)
+}
+
+pub fn margins_dict<'py>(py: Python<'py>, m: &Margins) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("gain_margin", m.gain_margin)?;
+    d.set_item("phase_crossover", m.phase_crossover)?;
+    d.set_item("phase_margin_deg", m.phase_margin_deg)?;
+    d.set_item("gain_crossover", m.gain_crossover)?;
+    d.set_item("delay_margin", m.delay_margin)?;
+    Ok(d)
+}
+
+/// The ZOH model with input and output delays as states: dict A, B, C, dt, input_samples, output_samples.
+#[pyfunction]
+fn c2d_delayed<'py>(
+    py: Python<'py>,
+    a: Matrix<'py>,
+    b: Matrix<'py>,
+    c: Matrix<'py>,
+    dt: f64,
+    input_delay: f64,
+    output_delay: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let m = core_c2d_delayed(
+        &matrix(&a),
+        &matrix(&b),
+        &matrix(&c),
+        dt,
+        input_delay,
+        output_delay,
+    )
+    .map_err(|e| e.to_py_err(py))?;
+    model_dict(py, &m)
+}
+
+/// The delay-aware discrete LQI on (A, B, C, dt, delays) given as the model dict's matrices: returns
+/// (K_x, K_i, M, A_L, B_L, C_L) with the loop broken at the plant input.
+#[pyfunction]
+#[pyo3(signature = (a, b, c, dt, input_delay, output_delay, q, q_i, r, w, v))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn dlqi_delayed<'py>(
+    py: Python<'py>,
+    a: Matrix<'py>,
+    b: Matrix<'py>,
+    c: Matrix<'py>,
+    dt: f64,
+    input_delay: f64,
+    output_delay: f64,
+    q: Matrix<'py>,
+    q_i: Matrix<'py>,
+    r: Matrix<'py>,
+    w: Matrix<'py>,
+    v: Matrix<'py>,
+) -> PyResult<(
+    PyMatrix<'py>,
+    PyMatrix<'py>,
+    PyMatrix<'py>,
+    PyMatrix<'py>,
+    PyMatrix<'py>,
+    PyMatrix<'py>,
+)> {
+    let ac = matrix(&a);
+    let model = core_c2d_delayed(&ac, &matrix(&b), &matrix(&c), dt, input_delay, output_delay)
+        .map_err(|e| e.to_py_err(py))?;
+    let qa = model
+        .plant_weight(&matrix(&q))
+        .map_err(|e| e.to_py_err(py))?;
+    let d = core_dlqi(
+        &model,
+        &qa,
+        &matrix(&q_i),
+        &matrix(&r),
+        &ac,
+        &matrix(&w),
+        &matrix(&v),
+    )
+    .map_err(|e| e.to_py_err(py))?;
+    let (al, bl, cl) = d.loop_at_input();
+    Ok((
+        to_numpy(py, &d.k_x),
+        to_numpy(py, &d.k_i),
+        to_numpy(py, &d.filter_gain),
+        to_numpy(py, &al),
+        to_numpy(py, &bl),
+        to_numpy(py, &cl),
+    ))
+}
+
+/// Margins of the SISO discrete loop C (zI - A)^-1 B at dt.
+#[pyfunction]
+fn loop_margins<'py>(
+    py: Python<'py>,
+    a: Matrix<'py>,
+    b: Matrix<'py>,
+    c: Matrix<'py>,
+    dt: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let m = core_margins(&matrix(&a), &matrix(&b), &matrix(&c), dt).map_err(|e| e.to_py_err(py))?;
+    margins_dict(py, &m)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(c2d_delayed, m)?)?;
+    m.add_function(wrap_pyfunction!(dlqi_delayed, m)?)?;
+    m.add_function(wrap_pyfunction!(loop_margins, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,252 @@
+//! Owns `lqi-discrete`: a delay-aware discrete LQI per joint, designed for the plant it runs on. Each joint's model
+//! is the identified `e^{-s tau} / (m s^2 + b s + c)`; the design puts the configured sensor delay at the
+//! measurement and the rest of the identified dead time (`tau - sensor_delay`, the actuator delay plus the valve's
+//! own lag) at the input, augments the ZOH model with both (`lqg_core::delay`), weights it by Bryson's rule from
+//! `[lqi]` and adds a Kalman filter on the same model, so the estimate is of the present state.
+//!
+//! Per sample: the filter updates with the delayed measurement; the integrator adds the error of that measurement
+//! against the reference it measured (as old as the measurement); `u = u_ff - K_x (x_hat - x_ref) - K_i z` with
+//! the model feedforward `u_ff` of today's discrete LQG taken one input delay ahead along the reference. Anti-windup
+//! by clamping (conditional integration): a joint whose valve is at full stroke or whose relief valve is open does
+//! not integrate, because more integral cannot move it faster and would only be paid back as overshoot. Bumpless
+//! start: the integrator starts at the value that makes the first command equal the one the actuator holds.
+
+use std::collections::VecDeque;
+
+use lqg_core::delay::{c2d_delayed, dlqi_delayed, DelayedLqi};
+use lqg_core::margins::{loop_margins, Margins};
+use lqg_core::{c2d, LqgError};
+use nalgebra::{DMatrix, DVector};
+
+use crate::config::{Config, JointModel};
+use crate::controller::Controller;
+use crate::error::{Result, SimError};
+use crate::trajectory::Reference;
+
+/// One joint's design and the model pieces its feedforward needs.
+#[derive(Debug, Clone)]
+pub struct JointLqi {
+    pub design: DelayedLqi,
+    /// The input delay the design compensates (s): the feedforward looks this far ahead.
+    pub input_delay: f64,
+    phi: DMatrix<f64>,
+    gamma_pinv: DMatrix<f64>,
+}
+
+/// The per-joint designs from the joint models, their dead times `tau` (s), the sensor delay the design assumes
+/// (`None`: the configuration's `timing.sensor_delay`) and `[lqi]` weights, at sample period `period`.
+pub fn design(
+    cfg: &Config,
+    models: &[JointModel; 3],
+    tau: &[f64; 3],
+    sensor_delay: Option<f64>,
+    period: f64,
+) -> Result<[JointLqi; 3]> {
+    let assumed_sensor = sensor_delay.unwrap_or(cfg.timing.sensor_delay);
+    let w = &cfg.lqi.clone().unwrap_or_default();
+    let mut out = Vec::with_capacity(3);
+    for i in 0..3 {
+        let m = models[i];
+        if !(m.m > 0.0 && m.b > 0.0 && m.c > 0.0 && tau[i] >= 0.0 && tau[i].is_finite()) {
+            return Err(SimError::Shape(format!(
+                "joint {i}: the model needs m, b, c > 0 and tau >= 0, got {m:?}, tau = {}",
+                tau[i]
+            )));
+        }
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -m.c / m.m, -m.b / m.m]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0 / m.m]);
+        let c = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+        let (sensor, input) = if w.compensate_delay {
+            let sensor = assumed_sensor.min(tau[i]);
+            (sensor, tau[i] - sensor)
+        } else {
+            (0.0, 0.0)
+        };
+        let model = c2d_delayed(&a, &b, &c, period, input, sensor)?;
+        let q_plant = DMatrix::from_diagonal(&DVector::from_column_slice(&[
+            w.max_angle_error[i].powi(-2),
+            w.max_rate_error[i].powi(-2),
+        ]));
+        let q = model.plant_weight(&q_plant)?;
+        let q_i = DMatrix::from_element(1, 1, w.max_integral[i].powi(-2));
+        let r = DMatrix::from_element(1, 1, w.max_effort[i].powi(-2));
+        let wc = DMatrix::from_diagonal(&DVector::from_column_slice(&[0.0, w.disturbance_psd[i]]));
+        let v = DMatrix::from_element(1, 1, w.measurement_variance[i]);
+        let design = dlqi_delayed(&model, &q, &q_i, &r, &a, &wc, &v)?;
+        let (phi, gamma) = c2d(&a, &b, period)?;
+        let gamma_pinv = gamma
+            .clone()
+            .pseudo_inverse(1e-12 * gamma.norm())
+            .map_err(|_| LqgError::Singular { name: "Bd" })?;
+        out.push(JointLqi {
+            design,
+            input_delay: input,
+            phi,
+            gamma_pinv,
+        });
+    }
+    let [a, b, c]: [JointLqi; 3] = out
+        .try_into()
+        .map_err(|_| SimError::Shape("three joints".to_string()))?;
+    Ok([a, b, c])
+}
+
+/// Each joint's loop margins, broken at the plant input, on the design model. The loop's model is the one the
+/// design compensates; with `compensate_delay = false` pass the true delays through `actual` to see what the
+/// uncompensated design leaves.
+pub fn margins(joints: &[JointLqi; 3]) -> Result<[Margins; 3]> {
+    let mut out = [None; 3];
+    for (i, j) in joints.iter().enumerate() {
+        let (a, b, c) = j.design.loop_at_input();
+        out[i] = Some(loop_margins(&a, &b, &c, j.design.model.dt)?);
+    }
+    Ok(out.map(|m| m.expect("three joints")))
+}
+
+/// The running controller of one joint.
+#[derive(Debug, Clone)]
+struct JointState {
+    x_prior: DVector<f64>,
+    integral: f64,
+    /// Past feedforward commands, newest first (the references of the delay line's states).
+    u_ff: VecDeque<f64>,
+    limited: bool,
+}
+
+/// The `lqi-discrete` controller: three joints, each its own delay-aware LQI.
+#[derive(Debug, Clone)]
+pub struct Lqi {
+    period: f64,
+    joints: [JointLqi; 3],
+    models: [JointModel; 3],
+    state: Vec<JointState>,
+    /// The command the actuators hold at the start (the bumpless start's target).
+    held: [f64; 3],
+}
+
+impl Lqi {
+    pub fn new(
+        cfg: &Config,
+        models: &[JointModel; 3],
+        tau: &[f64; 3],
+        sensor_delay: Option<f64>,
+        period: f64,
+    ) -> Result<Self> {
+        Ok(Lqi {
+            period,
+            joints: design(cfg, models, tau, sensor_delay, period)?,
+            models: *models,
+            state: Vec::new(),
+            held: [0.0; 3],
+        })
+    }
+
+    fn reference_state(reference: &Reference, t: f64, i: usize) -> [f64; 2] {
+        let r = reference.sample(t);
+        [r.q[i], r.qd[i]]
+    }
+
+    /// u_ff = Bd^+ (x_ref(t + tau_a + T) - Phi x_ref(t + tau_a)).
+    fn feedforward(&self, reference: &Reference, t: f64, i: usize) -> f64 {
+        let j = &self.joints[i];
+        let now =
+            DVector::from_column_slice(&Self::reference_state(reference, t + j.input_delay, i));
+        let next = DVector::from_column_slice(&Self::reference_state(
+            reference,
+            t + j.input_delay + self.period,
+            i,
+        ));
+        (&j.gamma_pinv * (next - &j.phi * now))[0]
+    }
+
+    /// The reference of the augmented state at t: plant [q, qd], the delay line's past feedforwards, the
+    /// references of the delayed outputs.
+    fn augmented_reference(&self, reference: &Reference, t: f64, i: usize) -> DVector<f64> {
+        let model = &self.joints[i].design.model;
+        let mut x = DVector::zeros(model.order());
+        let [q, qd] = Self::reference_state(reference, t, i);
+        x[0] = q;
+        x[1] = qd;
+        for k in 0..model.input_samples {
+            x[2 + k] = self.state[i].u_ff[k];
+        }
+        let w0 = 2 + model.input_samples;
+        for k in 0..model.output_samples {
+            x[w0 + k] = reference.sample(t - (k + 1) as f64 * self.period).q[i];
+        }
+        x
+    }
+}
+
+impl Controller for Lqi {
+    fn period(&self) -> f64 {
+        self.period
+    }
+
+    fn reset(&mut self, t0: f64, q0: &[f64; 3], reference: &Reference) -> Result<()> {
+        if !(self.period > 0.0 && self.period.is_finite()) {
+            return Err(SimError::Shape(format!(
+                "controller period must be positive, got {}",
+                self.period
+            )));
+        }
+        self.held = *q0;
+        self.state.clear();
+        for i in 0..3 {
+            let model = &self.joints[i].design.model;
+            // At rest at q0 the model's input is c q0; the filter starts there.
+            let u_rest = self.models[i].c * q0[i];
+            let x0 = model.rest_state(
+                &DVector::from_column_slice(&[q0[i], 0.0]),
+                &DVector::from_element(1, u_rest),
+                &DVector::from_element(1, q0[i]),
+            );
+            self.state.push(JointState {
+                x_prior: x0,
+                integral: 0.0,
+                u_ff: VecDeque::from(vec![u_rest; model.input_samples.max(1)]),
+                limited: false,
+            });
+        }
+        // Bumpless: the first command equals the held one (the integrator takes up the difference).
+        for i in 0..3 {
+            let ff = self.feedforward(reference, t0, i);
+            let k_i = self.joints[i].design.k_i[(0, 0)];
+            if k_i != 0.0 {
+                self.state[i].integral = (ff - self.held[i]) / k_i;
+            }
+        }
+        Ok(())
+    }
+
+    fn actuator_limited(&mut self, limited: [bool; 3]) {
+        for (s, l) in self.state.iter_mut().zip(limited) {
+            s.limited = l;
+        }
+    }
+
+    fn control(&mut self, t: f64, y: &[f64; 3], reference: &Reference) -> [f64; 3] {
+        let mut u = [0.0; 3];
+        for i in 0..3 {
+            let x_ref = self.augmented_reference(reference, t, i);
+            let ff = self.feedforward(reference, t, i);
+            let j = &self.joints[i].design;
+            let m = &j.model;
+            let s = &mut self.state[i];
+            let innovation = y[i] - (&m.c * &s.x_prior)[0];
+            let x_post = &s.x_prior + &j.filter_gain * innovation;
+            let measured_ref = reference
+                .sample(t - m.output_samples as f64 * self.period)
+                .q[i];
+            if !s.limited {
+                s.integral += self.period * (measured_ref - y[i]);
+            }
+            let ui = ff - (&j.k_x * (&x_post - &x_ref))[0] - j.k_i[(0, 0)] * s.integral;
+            s.x_prior = &m.a * &x_post + &m.b * ui;
+            s.u_ff.push_front(ff);
+            s.u_ff.truncate(m.input_samples.max(1));
+            u[i] = ui;
+        }
+        u
+    }
+}
