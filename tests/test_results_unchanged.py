@@ -44,7 +44,12 @@ EXPECTED = {
         "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
     },
     ("realistic", "lqg-discrete"): {
-        "main": "0e5123c149e347aa2400a74cdea2cc0734ae0d62bff5194907db55554e6e03b0",
+        "main": "38377b72f70a99b760500a4e581112498ab6570ec5cd3c83c6deb0d3103f60bd",
+        "pid_ideal": "64e3f1dd9082c07d83bf3f63f2d87ac19eee7abae44c5cb1d0eba25c21fbf3ef",
+        "pid": "1a17e8bd3699b7a2904e12ba0441bec9f5551d4cc3cd5c9ffb756e5afd433083",
+    },
+    ("realistic", "lqi-discrete"): {
+        "main": "ca7e0399a008b9ded4f87d7d84226535c6ac7efecec9236fbb9a25391ebb9788",
         "pid_ideal": "64e3f1dd9082c07d83bf3f63f2d87ac19eee7abae44c5cb1d0eba25c21fbf3ef",
         "pid": "1a17e8bd3699b7a2904e12ba0441bec9f5551d4cc3cd5c9ffb756e5afd433083",
     },
