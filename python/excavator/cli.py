@@ -215,6 +215,8 @@ def _identify(args: argparse.Namespace) -> int:
 
     if args.data is not None:
         return run_identify_log(args)
+    if args.coupled:
+        raise ValueError("--coupled fits a log: give --data LOG")
     directory = _writable_directory(args.out) if args.out is not None else None
     cfg = load(_config_of(args))
     with _progress(3, enabled=not args.json) as advance:

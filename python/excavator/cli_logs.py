@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import paper
+from .subspace import DEFAULT_HORIZON
 
 HELP_DATA = (
     "identify from a log instead of the simulator: CSV (or Parquet with pyarrow) with a header "
@@ -60,6 +61,26 @@ def add_identify_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="longest allowed step between time stamps, s (default 10 median periods)",
     )
+    group.add_argument(
+        "--coupled",
+        action="store_true",
+        help="also fit one discrete state-space model of all the log's joints together "
+        "(subspace identification, PO-MOESP) and compare it with the per-joint models on the "
+        "held-out part",
+    )
+    group.add_argument(
+        "--order",
+        type=int,
+        default=None,
+        help="the coupled model's state dimension (default 2 per joint: 6)",
+    )
+    group.add_argument(
+        "--horizon",
+        type=int,
+        default=None,
+        help=f"the subspace method's block rows (default {DEFAULT_HORIZON}); a short log needs "
+        "fewer",
+    )
 
 
 def _delay(text: str) -> str | float:
@@ -74,7 +95,7 @@ def _delay(text: str) -> str | float:
     return value
 
 
-def _figure(fits: dict, source: str):
+def _figure(fits: dict, source: str, coupled=None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -85,6 +106,14 @@ def _figure(fits: dict, source: str):
         ax.plot(f.t, np.degrees(f.u), color="0.6", lw=0.8, label="command")
         ax.plot(f.t, np.degrees(f.y), lw=0.8, label="measured")
         ax.plot(f.t, np.degrees(f.y_model), lw=1.0, label="model")
+        if coupled is not None:
+            ax.plot(
+                f.t,
+                np.degrees(coupled.y_model[:, coupled.joints.index(joint)]),
+                lw=1.0,
+                ls="--",
+                label=f"coupled (order {coupled.order})",
+            )
         if f.split < f.t.size:
             ax.axvspan(f.t[f.split], f.t[-1], color="0.9", zorder=0, label="held out")
         val = (
@@ -109,8 +138,9 @@ def run_identify_log(args: argparse.Namespace) -> int:
     """``excavator identify --data LOG``."""
     from . import plotting
     from .cli import _writable_directory
+    from .logcoupled import check_options, fit_log_coupled
     from .logfit import fit_log
-    from .logs import parse_columns
+    from .logs import parse_columns, read_log
 
     directory = _writable_directory(args.out) if args.out is not None else None
     joints = None if args.joints is None else tuple(j.strip() for j in args.joints.split(","))
@@ -120,24 +150,47 @@ def run_identify_log(args: argparse.Namespace) -> int:
         raise ValueError(f"--max-gap must be a positive number of seconds, got {args.max_gap}")
     if not (math.isfinite(args.max_delay) and args.max_delay >= 0):
         raise ValueError(f"--max-delay must be a delay >= 0 in seconds, got {args.max_delay}")
+    if not args.coupled:
+        for flag, value in (("--order", args.order), ("--horizon", args.horizon)):
+            if value is not None:
+                raise ValueError(f"{flag} is an option of the coupled model: give --coupled")
+    horizon = DEFAULT_HORIZON if args.horizon is None else args.horizon
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
-        fits = fit_log(
+        log = read_log(
             args.data,
             columns=parse_columns(args.columns),
             degrees=args.degrees,
             joints=joints,
+            max_gap=args.max_gap,
+        )
+        if args.coupled:
+            # Before the per-joint fits, so a bad --order fails at once.
+            check_options(log, args.order, horizon, args.validation)
+        fits = fit_log(
+            log,
             delay=_delay(args.delay),
             validation=args.validation,
-            max_gap=args.max_gap,
             max_delay=args.max_delay,
         )
+        coupled = None
+        if args.coupled:
+            coupled = fit_log_coupled(
+                log,
+                order=args.order,
+                horizon=horizon,
+                validation=args.validation,
+                per_joint=fits,
+            )
     for w in caught:
         sys.stderr.write(f"excavator: warning: {w.message}\n")
     out = {j: f.summary() for j, f in fits.items()}
+    if coupled is not None:
+        out["coupled"] = coupled.summary()
     if directory is not None:
         (directory / "identification.json").write_text(json.dumps(out, indent=2) + "\n")
-        plotting.save(_figure(fits, Path(args.data).name), directory / "fig_identification_log.png")
+        figure = _figure(fits, Path(args.data).name, coupled)
+        plotting.save(figure, directory / "fig_identification_log.png")
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -152,7 +205,32 @@ def run_identify_log(args: argparse.Namespace) -> int:
             f"{j:<8}{f.m:>11.4e}{f.b:>10.5f}{f.c:>8.4f}{f.tau * 1e3:>8.2f}{f.fit_percent:>8.2f}"
             f"{val:>12}   ({se['m']:.2e}, {se['b']:.2e}, {se['c']:.2e}, {se['tau'] * 1e3:.2f})"
         )
+    if coupled is not None:
+        _print_coupled(coupled)
     return 0
+
+
+def _print_coupled(coupled) -> None:
+    from .logcoupled import INITIAL_STATE_SAMPLES
+
+    grid = "resampled onto a uniform grid" if coupled.resampled else "the log's uniform stamps"
+    print(
+        f"\ncoupled model (PO-MOESP): order {coupled.order}, step {coupled.model.dt * 1e3:.3f} ms "
+        f"({grid}), spectral radius {np.max(np.abs(coupled.model.poles)):.4f}"
+    )
+    print(f"{'joint':<8}{'fit %':>8}{'held-out %':>12}{'per-joint held-out %':>22}")
+    val = coupled.validation_fit_percent or {}
+    per_joint = coupled.per_joint_validation_fit_percent or {}
+    for j in coupled.joints:
+        v = f"{val[j]:.2f}" if j in val else ""
+        p = f"{per_joint[j]:.2f}" if j in per_joint else ""
+        print(f"{j:<8}{coupled.fit_percent[j]:>8.2f}{v:>12}{p:>22}")
+    if val:
+        count = min(INITIAL_STATE_SAMPLES, coupled.t.size - coupled.split)
+        print(
+            "held-out fits of both models from the held-out part's initial state (least squares "
+            f"on its first {count} samples)"
+        )
 
 
 def add_excite_parser(sub, add_config_arguments) -> None:

@@ -284,6 +284,33 @@ def fit_log(source, **options):
     return fit(source, **options)
 
 
+def fit_log_coupled(source, **options):
+    """A coupled discrete state-space model of a log's joints by subspace identification
+    (PO-MOESP), compared with the per-joint models of :func:`fit_log` on the held-out part: see
+    :func:`excavator.logcoupled.fit_log_coupled` (same arguments).
+
+    See Also
+    --------
+    fit_log : The per-joint models.
+    excavator.subspace.moesp : The subspace method on uniform data.
+
+    Examples
+    --------
+    >>> t = np.arange(2000) * 0.01
+    >>> from excavator.logsim import simulate_at_stamps
+    >>> log = {"t": t}
+    >>> for j, m, phase in (("boom", 2e-3, 0.0), ("stick", 1e-3, 1.0)):
+    ...     u = 0.3 + 0.05 * np.sign(np.sin(1.7 * t + phase) + np.sin(5.3 * t))
+    ...     log[j + "_cmd"], log[j] = u, 0.3 + simulate_at_stamps(m, 0.08, 1.0, t, u - 0.3)
+    >>> fit = fit_log_coupled(log)
+    >>> fit.order, round(fit.validation_fit_percent["boom"], 6)
+    (4, 100.0)
+    """
+    from .logcoupled import fit_log_coupled as fit
+
+    return fit(source, **options)
+
+
 # --- the step-test experiment on the plant -----------------------------------------------------
 
 

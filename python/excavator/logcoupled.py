@@ -44,7 +44,7 @@ from .subspace import DEFAULT_HORIZON, SubspaceModel, moesp, sample_limit, simul
 
 Array = NDArray[np.float64]
 
-__all__ = ["CoupledFit", "fit_log_coupled", "resample"]
+__all__ = ["CoupledFit", "check_options", "fit_log_coupled", "resample"]
 
 #: The held-out part's initial state is estimated from this many of its first samples: about
 #: eight per unknown of a 6-state model, to average the sensor noise, and at 100 Hz half a second
@@ -167,6 +167,61 @@ def _restart(free: Array, residual: Array, weights: Array, count: int) -> Array:
     return free @ dx
 
 
+def _split(n: int, validation: float) -> int:
+    """The first held-out sample: :func:`excavator.logfit.fit_joint`'s split."""
+    return n - int(round(validation * n)) if validation > 0 else n
+
+
+def _fitting_part(log: Log, grid: Array, split: int) -> int:
+    """The grid's fitting part: every instant up to the last stamp of the log's fitting part,
+    so no held-out sample enters the fit (the angles interpolated there use fitting samples)."""
+    return int(np.searchsorted(grid, log.t[split - 1] + 1e-9 * log.period, side="right"))
+
+
+def check_options(
+    log: Log, order: int | None = None, horizon: int = DEFAULT_HORIZON, validation: float = 0.3
+) -> tuple[int, int]:
+    """The order and horizon :func:`fit_log_coupled` would use on ``log``, or a
+    :class:`~excavator.logs.LogError` naming the option out of range (without fitting).
+
+    Examples
+    --------
+    >>> log = Log(t=np.arange(1000) * 0.01, commands={"boom": np.sin(np.arange(1000.0))},
+    ...           measured={"boom": np.zeros(1000)})
+    >>> check_options(log)
+    (2, 20)
+    >>> check_options(log, order=20)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    excavator.logs.LogError: --order must be an integer in 1..19 (...), got 20
+    """
+    if not 0.0 <= validation < 1.0:
+        raise LogError(f"--validation must be in [0, 1), got {validation}")
+    outputs = len(log.joints)
+    if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 2:
+        raise LogError(f"--horizon must be an integer >= 2, got {horizon!r}")
+    limit = (int(horizon) - 1) * outputs
+    order = 2 * outputs if order is None else order
+    if isinstance(order, bool) or int(order) != order or not 1 <= order <= limit:
+        raise LogError(
+            f"--order must be an integer in 1..{limit} ((horizon - 1) x {outputs} joints at "
+            f"horizon {horizon}), got {order!r}"
+        )
+    order, horizon = int(order), int(horizon)
+    n = log.t.size
+    split = _split(n, validation)
+    fitted = _fitting_part(log, resample(log)[0], split)
+    need = sample_limit(order, outputs, outputs, horizon)
+    if fitted < need:
+        raise LogError(
+            f"{log.source}: {fitted} samples in the fitting part; the coupled order-{order} "
+            f"model with horizon {horizon} needs at least {need} (a longer log or --horizon)"
+        )
+    if validation > 0 and n - split < 2:
+        raise LogError(f"{log.source}: the held-out part has {n - split} samples; it needs 2")
+    return order, horizon
+
+
 def fit_log_coupled(
     source: Any,
     *,
@@ -235,33 +290,12 @@ def fit_log_coupled(
     log = source if isinstance(source, Log) else read_log(
         source, columns=columns, degrees=degrees, joints=joints, max_gap=max_gap
     )  # fmt: skip
-    if not 0.0 <= validation < 1.0:
-        raise LogError(f"--validation must be in [0, 1), got {validation}")
+    order, horizon = check_options(log, order, horizon, validation)
     outputs = len(log.joints)
-    if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 2:
-        raise LogError(f"--horizon must be an integer >= 2, got {horizon!r}")
-    limit = (int(horizon) - 1) * outputs
-    order = 2 * outputs if order is None else order
-    if isinstance(order, bool) or int(order) != order or not 1 <= order <= limit:
-        raise LogError(
-            f"--order must be an integer in 1..{limit} ((horizon - 1) x {outputs} joints at "
-            f"horizon {horizon}), got {order!r}"
-        )
-    order, horizon = int(order), int(horizon)
     n = log.t.size
-    split = n - int(round(validation * n)) if validation > 0 else n
+    split = _split(n, validation)
     grid, U, Y, resampled = resample(log)
-    # The grid's fitting part: every instant up to the last stamp of the log's fitting part, so
-    # no held-out sample enters the fit (interpolated angles there use fitting samples only).
-    fitted = int(np.searchsorted(grid, log.t[split - 1] + 1e-9 * log.period, side="right"))
-    need = sample_limit(order, outputs, outputs, horizon)
-    if fitted < need:
-        raise LogError(
-            f"{log.source}: {fitted} samples in the fitting part; the coupled order-{order} "
-            f"model with horizon {horizon} needs at least {need} (a longer log or --horizon)"
-        )
-    if validation > 0 and n - split < 2:
-        raise LogError(f"{log.source}: the held-out part has {n - split} samples; it needs 2")
+    fitted = _fitting_part(log, grid, split)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
         model = moesp(U[:fitted], Y[:fitted], order, dt=log.period, horizon=horizon)
