@@ -201,7 +201,7 @@ def moesp(
         )
     u_offset, y_mean = u.mean(axis=0), y.mean(axis=0)
     u_scale = u.std(axis=0)
-    still = np.nonzero(u_scale == 0)[0]
+    still = np.nonzero(np.ptp(u, axis=0) == 0)[0]
     if still.size:
         raise ValueError(f"u: input {int(still[0])} never moves: its B column has no data")
     y_scale = y.std(axis=0)
