@@ -112,6 +112,10 @@ def resample(log: Log) -> tuple[Array, Array, Array, bool]:
     angles interpolated linearly; a uniform log (steps equal to 1e-6 of a period) is returned on
     its own stamps.
 
+    See Also
+    --------
+    fit_log_coupled : Fits the coupled model on this grid.
+
     Examples
     --------
     >>> log = Log(t=np.array([0.0, 0.011, 0.019, 0.030]),
@@ -183,6 +187,10 @@ def check_options(
 ) -> tuple[int, int]:
     """The order and horizon :func:`fit_log_coupled` would use on ``log``, or a
     :class:`~excavator.logs.LogError` naming the option out of range (without fitting).
+
+    See Also
+    --------
+    fit_log_coupled : Checks the same and fits.
 
     Examples
     --------

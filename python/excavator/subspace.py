@@ -9,14 +9,14 @@ with ``A`` and ``C`` fixed, the simulated output is linear in ``B``, ``D``, the 
 an output offset, so those are the exact minimiser of the output (simulation) error, by one
 linear least-squares problem. That is the criterion the model is judged by here (MATLAB
 ``compare``'s fit of the simulation, not of one-step predictions) and the criterion the per-joint
-models are fitted by; N4SID's joint regression of the estimated states minimises a one-step
-equation error instead and has no place for an initial state or an offset. The past inputs and
-outputs as instruments make the ``A, C`` estimate consistent under coloured output noise (a
-plain MOESP would be biased by it).
+models are fitted by; N4SID regresses ``A, B, C, D`` together on estimated state sequences, a
+one-step equation error, and its ``B`` and ``D`` then depend on how those states were weighted.
+The past inputs and outputs as instruments make the ``A, C`` estimate consistent under coloured
+output noise (a plain MOESP would be biased by it).
 
-The numerics are numpy/SciPy (a QR, an SVD, one least squares and a state recursion over the
-samples) rather than Rust: a one-shot fit of a few thousand samples, taking well under a second,
-in the dense linear algebra numpy already delegates to LAPACK.
+The numerics are numpy/SciPy rather than Rust: a one-shot fit of a few thousand samples, whose
+cost is one QR and one SVD of a few hundred columns and one least squares, all of which numpy
+already hands to LAPACK, and a state recursion of a few thousand small matrix products.
 """
 
 from __future__ import annotations
@@ -69,7 +69,19 @@ class SubspaceModel:
 def sample_limit(order: int, inputs: int, outputs: int, horizon: int = DEFAULT_HORIZON) -> int:
     """The fewest samples :func:`moesp` accepts: the block-Hankel data matrix of ``2 horizon``
     block rows needs at least as many columns as rows, and the least squares for ``B``, ``D``,
-    ``x0`` and the offset more equations than unknowns."""
+    ``x0`` and the offset more equations than unknowns.
+
+    See Also
+    --------
+    moesp : Refuses fewer samples, saying how many it needs.
+
+    Examples
+    --------
+    >>> sample_limit(6, 3, 3)   # three joints at the default horizon of 20
+    280
+    >>> sample_limit(6, 3, 3, horizon=5)
+    70
+    """
     hankel = 2 * horizon * (inputs + outputs + 1)
     unknowns = order * inputs + outputs * inputs + order + outputs
     return max(hankel, math.ceil(unknowns / outputs) + 1)
@@ -100,15 +112,15 @@ def _state_regressors(A: Array, C: Array, u: Array) -> tuple[Array, Array]:
     Returns arrays of shape (N, outputs, order * inputs) and (N, outputs, order)."""
     n, (N, m) = A.shape[0], u.shape
     # Z[k] = d x[k] / d vec(B): Z[k+1] = A Z[k] + (u[k]' kron I).
+    forcing = np.einsum("kp,ij->kipj", u, np.eye(n)).reshape(N, n, m * n)
     Z = np.zeros((n, n * m))
-    eye = np.eye(n)
     phi_b = np.empty((N, C.shape[0], n * m))
     phi_x = np.empty((N, C.shape[0], n))
-    power = eye.copy()
+    power = np.eye(n)
     for k in range(N):
         phi_b[k] = C @ Z
         phi_x[k] = C @ power
-        Z = A @ Z + np.kron(u[k], eye)
+        Z = A @ Z + forcing[k]
         power = A @ power
     return phi_b, phi_x
 
