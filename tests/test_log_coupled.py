@@ -230,13 +230,14 @@ def replayed():
 
 
 def test_a_log_replayed_on_the_realistic_simulator_validates_as_the_per_joint_models(replayed):
-    # Measured: held out 94.90 / 95.42 / 95.44 % coupled (order 6) against 94.69 / 95.23 /
-    # 95.86 % per joint (from the same re-estimated initial state), the sensor noise bounding
-    # both.
+    # The preset's loop delays (10 ms sensor, 20 ms actuator, three samples at 100 Hz) need states
+    # of their own: measured, held out, order 6: 94.4 / 89.8 / 95.6 % coupled; order 8: 94.91 /
+    # 95.56 / 96.00 % against 94.65 / 95.19 / 95.82 % per joint (from the same re-estimated
+    # initial state), the sensor noise bounding both.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        fit = fit_log_coupled(replayed)
-    assert fit.order == 6 and fit.resampled
+        fit = fit_log_coupled(replayed, order=8)
+    assert fit.order == 8 and fit.resampled
     assert np.max(np.abs(fit.model.poles)) < 1.0
     for j in ("boom", "stick", "bucket"):
         assert fit.validation_fit_percent[j] > 94.0, j
