@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use super::schema::{check_shape, join, type_name};
+use super::schema::{check_shape, join, type_name, wrong_type};
 use super::{preset_text, Config, PRESET_NAMES, SCHEMA};
 use crate::error::{Result, SimError};
 
@@ -128,10 +128,7 @@ pub(super) fn merge(base: &mut toml::Table, overlay: toml::Table, prefix: &str) 
         let key = join(prefix, &name);
         if let Some(toml::Value::Table(existing)) = base.get_mut(&name) {
             let toml::Value::Table(sub) = value else {
-                return Err(SimError::config(
-                    key,
-                    format!("must be a table, got {}", type_name(&value)),
-                ));
+                return Err(wrong_type(key, "a table", &value));
             };
             merge(existing, sub, &key)?;
         } else {

@@ -2,39 +2,35 @@
 //! `x_start` to `x_end`, the bucket angle held), its schema, and the wording of the error when the configuration
 //! puts that path out of the arm's reach.
 
-use serde::{Deserialize, Serialize};
-
-use super::schema::{number, table, Bound, Key};
+use super::schema::{section, table, Bound, Key};
 use crate::error::{Result, SimError};
 
 /// m: positions of the path, the same extent as the machine's pins.
 const POSITION: Bound = Bound::Range(-20.0, 20.0);
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Levelling {
-    pub ground_z: f64,
-    pub grade_z: f64,
-    pub x_start: f64,
-    pub x_end: f64,
-    pub phi_deg: f64,
-    pub duration: f64,
+section! {
+    pub struct Levelling {
+        /// ground height before the cut
+        pub ground_z: f64 = number("m", POSITION),
+        /// height of the tooth path (the finished grade)
+        pub grade_z: f64 = number("m", POSITION),
+        /// tip position at the start of the pass
+        pub x_start: f64 = number("m", POSITION),
+        /// tip position at the end of the pass
+        pub x_end: f64 = number("m", POSITION),
+        /// bucket angle held along the pass
+        pub phi_deg: f64 = number("deg", Bound::Range(-360.0, 360.0)),
+        /// duration of the pass
+        pub duration: f64 = number("s", Bound::Positive(1e-3, 1e4)),
+    }
 }
 
-#[rustfmt::skip]
 pub const LEVELLING: Key = table(
     "levelling",
     "The paper's levelling operation: the tooth tip moves along the horizontal line z = grade_z from x_start \
      to x_end with the bucket angle phi = theta1 + theta2 + theta3 held, on a quintic (minimum-jerk) time law \
      from rest to rest.",
-    &[
-        number("ground_z", "m", POSITION, "ground height before the cut"),
-        number("grade_z", "m", POSITION, "height of the tooth path (the finished grade)"),
-        number("x_start", "m", POSITION, "tip position at the start of the pass"),
-        number("x_end", "m", POSITION, "tip position at the end of the pass"),
-        number("phi_deg", "deg", Bound::Range(-360.0, 360.0), "bucket angle held along the pass"),
-        number("duration", "s", Bound::Positive(1e-3, 1e4), "duration of the pass"),
-    ],
+    Levelling::KEYS,
 );
 
 /// The keys that place the levelling path, and those that bound what the arm reaches.

@@ -1,10 +1,8 @@
 //! Owns the machine's geometry and masses: `[machine]`, `[links.*]`, `[joint_limits_deg]` and `[cylinders.*]`
 //! (the sections of the reference machine, `boreks2201.toml`), their schema and the checks between their fields.
 
-use serde::{Deserialize, Serialize};
-
 use super::fixed;
-use super::schema::{number, table, text, Bound, Key};
+use super::schema::{section, table, Bound, Key};
 use crate::error::{Result, SimError};
 
 // Bounds. They catch slips of units and signs, not unusual machines: each is far outside the reference machine
@@ -30,182 +28,137 @@ const FOUR_BAR: Bound = Bound::Positive(1e-3, 10.0);
 const JOINT_RANGE: Bound = Bound::Interval(-360.0, 360.0);
 const COORDINATE: Bound = Bound::Range(-REACH, REACH);
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Machine {
-    pub name: String,
-    pub bucket_width: f64,
-    pub bucket_capacity: f64,
-    pub boom_pin_height: f64,
+section! {
+    pub struct Machine {
+        /// what the machine is called (reports only)
+        pub name: String = text(&[]),
+        /// width of the bucket's cutting edge
+        pub bucket_width: f64 = number("m", Bound::Positive(SHORT, 5.0)),
+        /// heaped bucket capacity
+        pub bucket_capacity: f64 = number("m^3", Bound::Positive(1e-3, 10.0)),
+        /// height of the boom foot pin above the ground
+        pub boom_pin_height: f64 = number("m", Bound::Range(0.0, 10.0)),
+    }
 }
 
-#[rustfmt::skip]
-pub const MACHINE: Key = table(
-    "machine",
-    "The machine as a whole.",
-    &[
-        text("name", &[], "what the machine is called (reports only)"),
-        number(
-            "bucket_width",
-            "m",
-            Bound::Positive(SHORT, 5.0),
-            "width of the bucket's cutting edge",
-        ),
-        number("bucket_capacity", "m^3", Bound::Positive(1e-3, 10.0), "heaped bucket capacity"),
-        number(
-            "boom_pin_height",
-            "m",
-            Bound::Range(0.0, 10.0),
-            "height of the boom foot pin above the ground",
-        ),
-    ],
-);
+pub const MACHINE: Key = table("machine", "The machine as a whole.", Machine::KEYS);
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Links {
-    pub boom: Link,
-    pub stick: Link,
-    pub bucket: Link,
+section! {
+    /// The three rigid links. Each link's frame has its origin at the proximal pin and x towards the distal pin.
+    pub struct Links {
+        /// The boom: foot pin O to stick pin A.
+        pub boom: Link = table(Link::KEYS),
+        /// The stick: pin A to bucket pin L.
+        pub stick: Link = table(Link::KEYS),
+        /// The bucket: pin L to tooth tip M.
+        pub bucket: Link = table(Link::KEYS),
+    }
 }
 
-/// One rigid link; its frame has the origin at the proximal pin and x towards the distal pin.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Link {
-    pub length: f64,
-    pub mass: f64,
-    #[serde(deserialize_with = "fixed")]
-    pub com: [f64; 2],
-    pub inertia_com: f64,
+section! {
+    /// One rigid link; its frame has the origin at the proximal pin and x towards the distal pin.
+    pub struct Link {
+        /// proximal pin to distal pin (bucket: pin to tooth tip)
+        pub length: f64 = number("m", Bound::Positive(SHORT, REACH)),
+        /// mass of the link
+        pub mass: f64 = number("kg", Bound::Positive(1e-3, MASS_MAX)),
+        /// centre of mass (x, z) in the link frame
+        #[serde(deserialize_with = "fixed")]
+        pub com: [f64; 2] = number("m", COORDINATE),
+        /// moment of inertia about the centre of mass, axis normal to the plane
+        pub inertia_com: f64 = number("kg m^2", INERTIA),
+    }
 }
 
-#[rustfmt::skip]
-const LINK: &[Key] = &[
-    number(
-        "length",
-        "m",
-        Bound::Positive(SHORT, REACH),
-        "proximal pin to distal pin (bucket: pin to tooth tip)",
-    ),
-    number("mass", "kg", Bound::Positive(1e-3, MASS_MAX), "mass of the link"),
-    number("com", "m", COORDINATE, "centre of mass (x, z) in the link frame"),
-    number(
-        "inertia_com",
-        "kg m^2",
-        INERTIA,
-        "moment of inertia about the centre of mass, axis normal to the plane",
-    ),
-];
-
-#[rustfmt::skip]
 pub const LINKS: Key = table(
     "links",
     "The three rigid links. Each link's frame has its origin at the proximal pin and x towards the distal pin.",
-    &[
-        table("boom", "The boom: foot pin O to stick pin A.", LINK),
-        table("stick", "The stick: pin A to bucket pin L.", LINK),
-        table("bucket", "The bucket: pin L to tooth tip M.", LINK),
-    ],
+    Links::KEYS,
 );
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct JointLimitsDeg {
-    #[serde(deserialize_with = "fixed")]
-    pub theta1: [f64; 2],
-    #[serde(deserialize_with = "fixed")]
-    pub theta2: [f64; 2],
-    #[serde(deserialize_with = "fixed")]
-    pub theta3: [f64; 2],
+section! {
+    /// Joint stops, [min, max] in degrees.
+    pub struct JointLimitsDeg {
+        /// boom angle, absolute, from +x
+        #[serde(deserialize_with = "fixed")]
+        pub theta1: [f64; 2] = number("deg", JOINT_RANGE),
+        /// stick angle relative to the boom
+        #[serde(deserialize_with = "fixed")]
+        pub theta2: [f64; 2] = number("deg", JOINT_RANGE),
+        /// bucket angle relative to the stick
+        #[serde(deserialize_with = "fixed")]
+        pub theta3: [f64; 2] = number("deg", JOINT_RANGE),
+    }
 }
 
-#[rustfmt::skip]
 pub const JOINT_LIMITS: Key = table(
     "joint_limits_deg",
     "Joint stops, [min, max] in degrees.",
-    &[
-        number("theta1", "deg", JOINT_RANGE, "boom angle, absolute, from +x"),
-        number("theta2", "deg", JOINT_RANGE, "stick angle relative to the boom"),
-        number("theta3", "deg", JOINT_RANGE, "bucket angle relative to the stick"),
-    ],
+    JointLimitsDeg::KEYS,
 );
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Cylinders {
-    pub boom: Cylinder,
-    pub stick: Cylinder,
-    pub bucket: BucketCylinder,
+section! {
+    /// The cylinders, force elements along the line between their pins.
+    pub struct Cylinders {
+        /// Boom cylinder: slew frame to boom.
+        pub boom: Cylinder = table(Cylinder::KEYS),
+        /// Stick cylinder: boom to stick.
+        pub stick: Cylinder = table(Cylinder::KEYS),
+        /// Bucket cylinder and its four-bar: G on the stick -> H; rocker J-H pivots on the stick at J; link H-K
+        /// joins H to the bucket at K.
+        pub bucket: BucketCylinder = table(BucketCylinder::KEYS),
+    }
 }
 
-/// A cylinder between two pins: `base` on the parent side, `rod` on the driven link.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Cylinder {
-    #[serde(deserialize_with = "fixed")]
-    pub base: [f64; 2],
-    #[serde(deserialize_with = "fixed")]
-    pub rod: [f64; 2],
-    pub bore: f64,
-    pub rod_diameter: f64,
-    #[serde(deserialize_with = "fixed")]
-    pub length_range: [f64; 2],
+section! {
+    /// A cylinder between two pins: `base` on the parent side, `rod` on the driven link.
+    pub struct Cylinder {
+        /// base pin, in the parent's frame (boom cylinder: the world)
+        #[serde(deserialize_with = "fixed")]
+        pub base: [f64; 2] = number("m", COORDINATE),
+        /// rod pin, in the driven link's frame
+        #[serde(deserialize_with = "fixed")]
+        pub rod: [f64; 2] = number("m", COORDINATE),
+        /// piston diameter
+        pub bore: f64 = number("m", BORE),
+        /// rod diameter, smaller than the bore
+        pub rod_diameter: f64 = number("m", ROD),
+        /// pin-to-pin length, [min, max]
+        #[serde(deserialize_with = "fixed")]
+        pub length_range: [f64; 2] = number("m", STROKE),
+    }
 }
 
-#[rustfmt::skip]
-const CYLINDER: &[Key] = &[
-    number("base", "m", COORDINATE, "base pin, in the parent's frame (boom cylinder: the world)"),
-    number("rod", "m", COORDINATE, "rod pin, in the driven link's frame"),
-    number("bore", "m", BORE, "piston diameter"),
-    number("rod_diameter", "m", ROD, "rod diameter, smaller than the bore"),
-    number("length_range", "m", STROKE, "pin-to-pin length, [min, max]"),
-];
-
-/// The bucket cylinder and its four-bar (G on the stick -> H; rocker J-H; link H-K to the bucket).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BucketCylinder {
-    #[serde(deserialize_with = "fixed")]
-    pub base: [f64; 2],
-    #[serde(deserialize_with = "fixed")]
-    pub rocker_pivot: [f64; 2],
-    pub rocker_length: f64,
-    pub link_length: f64,
-    #[serde(deserialize_with = "fixed")]
-    pub bucket_pin: [f64; 2],
-    pub bore: f64,
-    pub rod_diameter: f64,
-    #[serde(deserialize_with = "fixed")]
-    pub length_range: [f64; 2],
+section! {
+    /// The bucket cylinder and its four-bar (G on the stick -> H; rocker J-H; link H-K to the bucket).
+    pub struct BucketCylinder {
+        /// cylinder base pin G, in the stick's frame
+        #[serde(deserialize_with = "fixed")]
+        pub base: [f64; 2] = number("m", COORDINATE),
+        /// rocker pivot J, in the stick's frame
+        #[serde(deserialize_with = "fixed")]
+        pub rocker_pivot: [f64; 2] = number("m", COORDINATE),
+        /// rocker |J-H|
+        pub rocker_length: f64 = number("m", FOUR_BAR),
+        /// link |H-K|
+        pub link_length: f64 = number("m", FOUR_BAR),
+        /// link pin K, in the bucket's frame
+        #[serde(deserialize_with = "fixed")]
+        pub bucket_pin: [f64; 2] = number("m", COORDINATE),
+        /// piston diameter
+        pub bore: f64 = number("m", BORE),
+        /// rod diameter, smaller than the bore
+        pub rod_diameter: f64 = number("m", ROD),
+        /// pin-to-pin length G-H, [min, max]
+        #[serde(deserialize_with = "fixed")]
+        pub length_range: [f64; 2] = number("m", STROKE),
+    }
 }
 
-#[rustfmt::skip]
-const BUCKET_CYLINDER: &[Key] = &[
-    number("base", "m", COORDINATE, "cylinder base pin G, in the stick's frame"),
-    number("rocker_pivot", "m", COORDINATE, "rocker pivot J, in the stick's frame"),
-    number("rocker_length", "m", FOUR_BAR, "rocker |J-H|"),
-    number("link_length", "m", FOUR_BAR, "link |H-K|"),
-    number("bucket_pin", "m", COORDINATE, "link pin K, in the bucket's frame"),
-    number("bore", "m", BORE, "piston diameter"),
-    number("rod_diameter", "m", ROD, "rod diameter, smaller than the bore"),
-    number("length_range", "m", STROKE, "pin-to-pin length G-H, [min, max]"),
-];
-
-#[rustfmt::skip]
 pub const CYLINDERS: Key = table(
     "cylinders",
     "The cylinders, force elements along the line between their pins.",
-    &[
-        table("boom", "Boom cylinder: slew frame to boom.", CYLINDER),
-        table("stick", "Stick cylinder: boom to stick.", CYLINDER),
-        table(
-            "bucket",
-            "Bucket cylinder and its four-bar: G on the stick -> H; rocker J-H pivots on the stick at J; \
-             link H-K joins H to the bucket at K.",
-            BUCKET_CYLINDER,
-        ),
-    ],
+    Cylinders::KEYS,
 );
 
 impl Cylinders {

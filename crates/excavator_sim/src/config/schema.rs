@@ -1,8 +1,10 @@
 //! Owns the schema of the configuration: every key's documentation, unit and allowed values, declared by each
 //! section's file next to its fields, and the checks that read it. The same declaration serves the validation
 //! (`check`: the bounds; `check_shape`: a table is a table), the annotated listing and the reference in
-//! `docs/configuration.md` (`render.rs`), so that a bound or a unit is written once. The sections write their
-//! tables one key per line (`#[rustfmt::skip]`), so that a table reads as one.
+//! `docs/configuration.md` (`render.rs`), so that a bound or a unit is written once. A section declares a table's
+//! struct and its schema together with `section!` (each field with its doc comment, serde attributes and kind),
+//! so that a key's name is written once; a table declared with the key constructors ([`number`], [`table`], ...)
+//! is written one key per line (`#[rustfmt::skip]`), so that it reads as one.
 
 use crate::error::{Result, SimError};
 
@@ -38,6 +40,68 @@ pub enum Bound {
     Positive(f64, f64),
     /// A pair `[min, max]` with `min < max`, both in `[lo, hi]`.
     Interval(f64, f64),
+}
+
+/// Declares a table's struct and its schema from one list of fields, so that a key's name is written once and
+/// cannot lack its entry: each field carries its documentation (`///`, which is also the key's text in the schema),
+/// its serde attributes, and after `=` its kind, written as in [`kind`]. `Struct::KEYS` is the schema of the
+/// table, in the order of the fields (the order of the TOML output and of the reference).
+macro_rules! section {
+    (
+        $(#[$attr:meta])*
+        pub struct $name:ident {
+            $(
+                $(#[doc = $doc:literal])+
+                $(#[serde($($serde:tt)*)])*
+                pub $field:ident: $ty:ty = $kind:ident($($arg:expr),* $(,)?),
+            )*
+        }
+    ) => {
+        $(#[$attr])*
+        #[derive(Debug, Clone, PartialEq, ::serde::Serialize, ::serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            $($(#[doc = $doc])+ $(#[serde($($serde)*)])* pub $field: $ty,)*
+        }
+
+        impl $name {
+            /// The schema of this table's keys, in the order of the fields.
+            pub const KEYS: &'static [$crate::config::schema::Key] = &[$(
+                $crate::config::schema::Key {
+                    name: stringify!($field),
+                    doc: $crate::config::schema::doc(concat!($($doc),+)),
+                    kind: $crate::config::schema::kind::$kind($($arg),*),
+                },
+            )*];
+        }
+    };
+}
+pub(crate) use section;
+
+/// The kinds of the fields of a `section!`, by the names of the key constructors below (without name and doc).
+pub mod kind {
+    use super::{Bound, Key, Kind};
+
+    pub const fn table(keys: &'static [Key]) -> Kind {
+        Kind::Table(keys)
+    }
+
+    pub const fn number(unit: &'static str, bound: Bound) -> Kind {
+        Kind::Number { unit, bound }
+    }
+
+    pub const fn text(allowed: &'static [&'static str]) -> Kind {
+        Kind::Text(allowed)
+    }
+
+    pub const fn flag() -> Kind {
+        Kind::Flag
+    }
+}
+
+/// A field's documentation as its doc comment's lines joined, without the space that follows each `///`.
+pub const fn doc(lines: &'static str) -> &'static str {
+    lines.trim_ascii()
 }
 
 pub const fn table(name: &'static str, doc: &'static str, keys: &'static [Key]) -> Key {
@@ -99,6 +163,11 @@ pub fn type_name(v: &toml::Value) -> &'static str {
     }
 }
 
+/// `key` holds a value of the wrong TOML type: it must be `expected` ("a table").
+pub fn wrong_type(key: impl Into<String>, expected: &str, got: &toml::Value) -> SimError {
+    SimError::config(key, format!("must be {expected}, got {}", type_name(got)))
+}
+
 /// Every key the schema declares as a table is a table in `doc`. Serde would read an array in its place by
 /// position and drop extra elements, so this runs on the raw document before it is deserialised. Keys the
 /// schema does not know are left to serde, whose message lists the known ones.
@@ -110,12 +179,7 @@ pub fn check_shape(prefix: &str, keys: &[Key], doc: &toml::Table) -> Result<()> 
         let name = join(prefix, key.name);
         match value {
             toml::Value::Table(t) => check_shape(&name, sub, t)?,
-            other => {
-                return Err(SimError::config(
-                    name,
-                    format!("must be a table, got {}", type_name(other)),
-                ))
-            }
+            other => return Err(wrong_type(name, "a table", other)),
         }
     }
     Ok(())
@@ -138,12 +202,7 @@ pub fn check(prefix: &str, keys: &[Key], doc: &toml::Table) -> Result<()> {
                     let key = format!("{full}[{i}]");
                     match item {
                         toml::Value::String(s) => check_text(&key, s, allowed)?,
-                        other => {
-                            return Err(SimError::config(
-                                key,
-                                format!("must be a string, got {}", type_name(other)),
-                            ))
-                        }
+                        other => return Err(wrong_type(key, "a string", other)),
                     }
                 }
             }
@@ -203,10 +262,7 @@ fn float(key: &str, v: &toml::Value) -> Result<f64> {
     match v {
         toml::Value::Float(x) => Ok(*x),
         toml::Value::Integer(i) => Ok(*i as f64),
-        other => Err(SimError::config(
-            key,
-            format!("must be a number, got {}", type_name(other)),
-        )),
+        other => Err(wrong_type(key, "a number", other)),
     }
 }
 

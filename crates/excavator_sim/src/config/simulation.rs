@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::fixed;
-use super::schema::{number, table, text, Bound, Key};
+use super::schema::{section, table, Bound, Key};
 use crate::error::{Result, SimError};
 
 /// Which integrator steps the arm.
@@ -22,48 +22,28 @@ impl ArmBackend {
     pub const NAMES: [&'static str; 2] = ["rapier", "analytic"];
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Simulation {
-    pub dt: f64,
-    pub gravity: f64,
-    pub backend: ArmBackend,
-    #[serde(deserialize_with = "fixed")]
-    pub joint_damping: [f64; 3],
-    pub max_pressure: f64,
-}
-
 /// s: physics steps from 1 us to 10 ms; beyond 10 ms the servo's 100 rad/s and the valve's resonance are no
 /// longer resolved (docs/design.md, "Physics step").
 const DT: Bound = Bound::Positive(1e-6, 1e-2);
 
-#[rustfmt::skip]
-pub const SIMULATION: Key = table(
-    "simulation",
-    "The integration.",
-    &[
-        number("dt", "s", DT, "physics step"),
-        number("gravity", "m/s^2", Bound::Range(0.0, 100.0), "magnitude of gravity, acting along -z"),
-        text(
-            "backend",
-            &ArmBackend::NAMES,
-            "rapier: the rapier multibody (reduced-coordinate revolute joints); analytic: the closed-form 3-link \
-             model of the same rigid-body equations, about 5x faster per step",
-        ),
-        number(
-            "joint_damping",
-            "N m s/rad",
-            Bound::Range(0.0, 1e7),
-            "viscous damping in each revolute joint (0 = frictionless)",
-        ),
-        number(
-            "max_pressure",
-            "Pa",
-            Bound::Positive(1e5, 1e10),
-            "a chamber pressure above this is reported as a divergence; at least hydraulics.relief_pressure",
-        ),
-    ],
-);
+section! {
+    pub struct Simulation {
+        /// physics step
+        pub dt: f64 = number("s", DT),
+        /// magnitude of gravity, acting along -z
+        pub gravity: f64 = number("m/s^2", Bound::Range(0.0, 100.0)),
+        /// rapier: the rapier multibody (reduced-coordinate revolute joints); analytic: the closed-form 3-link
+        /// model of the same rigid-body equations, about 5x faster per step
+        pub backend: ArmBackend = text(&ArmBackend::NAMES),
+        /// viscous damping in each revolute joint (0 = frictionless)
+        #[serde(deserialize_with = "fixed")]
+        pub joint_damping: [f64; 3] = number("N m s/rad", Bound::Range(0.0, 1e7)),
+        /// a chamber pressure above this is reported as a divergence; at least hydraulics.relief_pressure
+        pub max_pressure: f64 = number("Pa", Bound::Positive(1e5, 1e10)),
+    }
+}
+
+pub const SIMULATION: Key = table("simulation", "The integration.", Simulation::KEYS);
 
 impl Simulation {
     /// The divergence threshold above the relief pressure, which a healthy run reaches.

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::schema::{number, table, text, Bound, Key};
+use super::schema::{section, table, Bound, Key};
 use crate::error::{Result, SimError};
 
 /// m: terrain coordinates; the arm reaches 5.35 m, the terrain grid may extend beyond it.
@@ -16,6 +16,10 @@ const PSI: Bound = Bound::Range(0.0, 2.0);
 const FRICTION_DEG: Bound = Bound::Range(0.0, 60.0);
 /// Pa: cohesion, adhesion and surcharge up to 10 MPa, the strength of a rock, far beyond stiff clay's 80 kPa.
 const STRESS: Bound = Bound::Range(0.0, 1e7);
+/// The bounds of the FEE's soil values, which both the explicit keys and the named soils obey.
+pub(crate) const FEE_GAMMA: Bound = Bound::Range(0.0, 1e5);
+pub(crate) const FEE_FRICTION: Bound = FRICTION_DEG;
+pub(crate) const FEE_STRESS: Bound = STRESS;
 
 /// Which soil-tool force model acts at the tooth tip.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -36,64 +40,99 @@ impl SoilModel {
     pub const NAMES: [&'static str; 4] = ["none", "paper", "swept", "fee"];
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Soil {
-    pub model: SoilModel,
-    pub velocity_smoothing: f64,
-    pub terrain: Terrain,
-    pub paper: SoilPaper,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub swept: Option<SoilSwept>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fee: Option<SoilFee>,
+section! {
+    pub struct Soil {
+        /// none; paper: F_t = k_c b h, F_n = psi F_t; swept: F_t = k_s b A with A the swept area; fee: the
+        /// Fundamental Earthmoving Equation (Reece / McKyes)
+        pub model: SoilModel = text(&SoilModel::NAMES),
+        /// the sign of the tip velocity is smoothed as tanh(v / velocity_smoothing)
+        pub velocity_smoothing: f64 = number("m/s", Bound::Positive(1e-6, 10.0)),
+        /// The terrain: a height profile z(x) on a uniform grid; the cut lowers it to the tooth path.
+        pub terrain: Terrain = table(Terrain::KEYS),
+        /// The paper's soil constants (section 5): F_t = k_c b h, F_n = psi F_t.
+        pub paper: SoilPaper = table(SoilPaper::KEYS),
+        /// Swept-area variant (required when model = "swept"): F_t = k_s b A, A = integral of h dx, b A capped at
+        /// the bucket capacity.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub swept: Option<SoilSwept> = table(SoilSwept::KEYS),
+        /// Fundamental Earthmoving Equation (required when model = "fee"): `preset` picks a named soil, explicit
+        /// values override it; without a preset all five soil values are required.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub fee: Option<SoilFee> = table(SoilFee::KEYS),
+    }
 }
 
-/// The terrain: a height profile z(x) on a uniform grid; the cut lowers it to the tooth path.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Terrain {
-    pub ground_z: f64,
-    pub x_min: f64,
-    pub x_max: f64,
-    pub resolution: f64,
+pub const SOIL: Key = table(
+    "soil",
+    "The soil-tool force at the tooth tip and the terrain it cuts.",
+    Soil::KEYS,
+);
+
+section! {
+    /// The terrain: a height profile z(x) on a uniform grid; the cut lowers it to the tooth path.
+    pub struct Terrain {
+        /// flat initial surface height
+        pub ground_z: f64 = number("m", Bound::Range(-20.0, 20.0)),
+        /// start of the grid
+        pub x_min: f64 = number("m", TERRAIN_EXTENT),
+        /// end of the grid, beyond x_min
+        pub x_max: f64 = number("m", TERRAIN_EXTENT),
+        /// grid spacing; at most 1e6 cells between x_min and x_max
+        pub resolution: f64 = number("m", Bound::Positive(1e-4, 1.0)),
+    }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SoilPaper {
-    pub k_c: f64,
-    pub b: f64,
-    pub h: f64,
-    pub psi: f64,
+section! {
+    /// The paper's soil model F_t = k_c b h, F_n = psi F_t.
+    pub struct SoilPaper {
+        /// specific cutting resistance
+        pub k_c: f64 = number("N/m^2", Bound::Range(0.0, 1e8)),
+        /// cut width
+        pub b: f64 = number("m", Bound::Positive(1e-3, 10.0)),
+        /// the paper's nominal cut thickness (the plant uses the actual depth of the tip)
+        pub h: f64 = number("m", Bound::Range(0.0, 5.0)),
+        /// normal to tangential force ratio
+        pub psi: f64 = number("", PSI),
+    }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SoilSwept {
-    pub k_s: f64,
-    pub psi: f64,
+section! {
+    /// The swept-area variant F_t = k_s b A.
+    pub struct SoilSwept {
+        /// resistance per unit of swept soil volume
+        pub k_s: f64 = number("N/m^3", Bound::Range(0.0, 1e10)),
+        /// normal to tangential force ratio
+        pub psi: f64 = number("", PSI),
+    }
 }
 
-/// Soil parameters of the Fundamental Earthmoving Equation. `preset` picks one of the named soils; explicit
-/// values, if given, override it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SoilFee {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub preset: Option<String>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub gamma: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub phi_deg: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cohesion: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub delta_deg: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub adhesion: Option<f64>,
-    pub surcharge: f64,
-    pub rake_offset_deg: f64,
+section! {
+    /// Soil parameters of the Fundamental Earthmoving Equation. `preset` picks one of the named soils; explicit
+    /// values, if given, override it.
+    pub struct SoilFee {
+        /// a named soil
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub preset: Option<String> = text(&FEE_SOIL_NAMES),
+        /// unit weight
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub gamma: Option<f64> = number("N/m^3", FEE_GAMMA),
+        /// internal friction angle
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub phi_deg: Option<f64> = number("deg", FEE_FRICTION),
+        /// cohesion
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub cohesion: Option<f64> = number("Pa", FEE_STRESS),
+        /// soil-tool friction angle
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub delta_deg: Option<f64> = number("deg", FEE_FRICTION),
+        /// soil-tool adhesion
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub adhesion: Option<f64> = number("Pa", FEE_STRESS),
+        /// surcharge on the soil surface
+        pub surcharge: f64 = number("Pa", STRESS),
+        /// added to the rake angle read off the bucket's L->M line (the tooth face is not that line exactly)
+        pub rake_offset_deg: f64 = number("deg", Bound::Range(-90.0, 90.0)),
+    }
 }
 
 /// The soil presets of soil-and-hydraulics.md: (name, gamma kN/m^3, phi deg, c kPa, delta deg, c_a kPa).
@@ -116,91 +155,6 @@ pub const FEE_SOIL_NAMES: [&str; FEE_SOIL_PRESETS.len()] = {
     }
     names
 };
-
-/// The bounds of the FEE's soil values, which both the explicit keys and the named soils obey.
-pub(crate) const FEE_GAMMA: Bound = Bound::Range(0.0, 1e5);
-pub(crate) const FEE_FRICTION: Bound = FRICTION_DEG;
-pub(crate) const FEE_STRESS: Bound = STRESS;
-
-#[rustfmt::skip]
-pub const SOIL: Key = table(
-    "soil",
-    "The soil-tool force at the tooth tip and the terrain it cuts.",
-    &[
-        text(
-            "model",
-            &SoilModel::NAMES,
-            "none; paper: F_t = k_c b h, F_n = psi F_t; swept: F_t = k_s b A with A the swept area; fee: the \
-             Fundamental Earthmoving Equation (Reece / McKyes)",
-        ),
-        number(
-            "velocity_smoothing",
-            "m/s",
-            Bound::Positive(1e-6, 10.0),
-            "the sign of the tip velocity is smoothed as tanh(v / velocity_smoothing)",
-        ),
-        table(
-            "terrain",
-            "The terrain: a height profile z(x) on a uniform grid; the cut lowers it to the tooth path.",
-            &[
-                number("ground_z", "m", Bound::Range(-20.0, 20.0), "flat initial surface height"),
-                number("x_min", "m", TERRAIN_EXTENT, "start of the grid"),
-                number("x_max", "m", TERRAIN_EXTENT, "end of the grid, beyond x_min"),
-                number(
-                    "resolution",
-                    "m",
-                    Bound::Positive(1e-4, 1.0),
-                    "grid spacing; at most 1e6 cells between x_min and x_max",
-                ),
-            ],
-        ),
-        table(
-            "paper",
-            "The paper's soil constants (section 5): F_t = k_c b h, F_n = psi F_t.",
-            &[
-                number("k_c", "N/m^2", Bound::Range(0.0, 1e8), "specific cutting resistance"),
-                number("b", "m", Bound::Positive(1e-3, 10.0), "cut width"),
-                number(
-                    "h",
-                    "m",
-                    Bound::Range(0.0, 5.0),
-                    "the paper's nominal cut thickness (the plant uses the actual depth of the tip)",
-                ),
-                number("psi", "", PSI, "normal to tangential force ratio"),
-            ],
-        ),
-        table(
-            "swept",
-            "Swept-area variant (required when model = \"swept\"): F_t = k_s b A, A = integral of h dx, b A capped \
-             at the bucket capacity.",
-            &[
-                number("k_s", "N/m^3", Bound::Range(0.0, 1e10), "resistance per unit of swept soil volume"),
-                number("psi", "", PSI, "normal to tangential force ratio"),
-            ],
-        ),
-        table(
-            "fee",
-            "Fundamental Earthmoving Equation (required when model = \"fee\"): `preset` picks a named soil, \
-             explicit values override it; without a preset all five soil values are required.",
-            &[
-                text("preset", &FEE_SOIL_NAMES, "a named soil"),
-                number("gamma", "N/m^3", FEE_GAMMA, "unit weight"),
-                number("phi_deg", "deg", FEE_FRICTION, "internal friction angle"),
-                number("cohesion", "Pa", FEE_STRESS, "cohesion"),
-                number("delta_deg", "deg", FEE_FRICTION, "soil-tool friction angle"),
-                number("adhesion", "Pa", FEE_STRESS, "soil-tool adhesion"),
-                number("surcharge", "Pa", STRESS, "surcharge on the soil surface"),
-                number(
-                    "rake_offset_deg",
-                    "deg",
-                    Bound::Range(-90.0, 90.0),
-                    "added to the rake angle read off the bucket's L->M line (the tooth face is not that line \
-                     exactly)",
-                ),
-            ],
-        ),
-    ],
-);
 
 /// Resolved FEE soil parameters (SI, radians).
 #[derive(Debug, Clone, Copy, PartialEq)]
