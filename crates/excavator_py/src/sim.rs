@@ -6,7 +6,7 @@
 
 use excavator_sim as core;
 use excavator_sim::config::JointModel;
-use excavator_sim::controller::{ControllerSpec, LqgKind, PID_DEFAULTS};
+use excavator_sim::controller::{ControllerSpec, LqgKind, PidGains, PID_DEFAULTS};
 use excavator_sim::runner::{RunOptions, RunResult, SIGNALS};
 use excavator_sim::trajectory::Reference;
 use excavator_sim::{Plant, SimError};
@@ -224,15 +224,17 @@ pub(crate) fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult
             models: joint_models(d)?,
         },
         "pid" => ControllerSpec::Pid {
-            period,
-            kp: get3(d, "kp", PID_DEFAULTS.kp)?,
-            ki: get3(d, "ki", PID_DEFAULTS.ki)?,
-            kd: get3(d, "kd", PID_DEFAULTS.kd)?,
-            tau_d: d
-                .get_item("tau_d")?
-                .map(|v| v.extract())
-                .transpose()?
-                .unwrap_or(PID_DEFAULTS.tau_d),
+            gains: PidGains {
+                period,
+                kp: get3(d, "kp", PID_DEFAULTS.kp)?,
+                ki: get3(d, "ki", PID_DEFAULTS.ki)?,
+                kd: get3(d, "kd", PID_DEFAULTS.kd)?,
+                tau_d: d
+                    .get_item("tau_d")?
+                    .map(|v| v.extract())
+                    .transpose()?
+                    .unwrap_or(PID_DEFAULTS.tau_d),
+            },
             models: joint_models(d)?,
         },
         "paper_lqg" => ControllerSpec::PaperLqg {

@@ -14,7 +14,7 @@
 use std::time::Instant;
 
 use excavator_sim::config::{ArmBackend, Config};
-use excavator_sim::controller::ControllerSpec;
+use excavator_sim::controller::{ControllerSpec, PID_DEFAULTS};
 use excavator_sim::runner::{run, run_batch_with_threads, RunOptions, RunResult};
 use excavator_sim::trajectory::Reference;
 use excavator_sim::Plant;
@@ -51,13 +51,9 @@ fn config(backend: ArmBackend, dt: Option<f64>) -> excavator_sim::Result<Config>
 }
 
 fn pid() -> ControllerSpec {
-    // The Python defaults of `excavator.sim.pid()`.
+    // The defaults of `excavator.sim.pid()`.
     ControllerSpec::Pid {
-        period: 1e-3,
-        kp: [1.0; 3],
-        ki: [20.0; 3],
-        kd: [0.0; 3],
-        tau_d: 5e-3,
+        gains: PID_DEFAULTS,
         models: None,
     }
 }

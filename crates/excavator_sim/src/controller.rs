@@ -60,11 +60,7 @@ impl Controller for Feedforward {
 /// [`PID_DEFAULTS_RATIONALE`].
 #[derive(Debug, Clone)]
 pub struct Pid {
-    pub period: f64,
-    pub kp: [f64; 3],
-    pub ki: [f64; 3],
-    pub kd: [f64; 3],
-    pub tau_d: f64,
+    pub gains: PidGains,
     pub models: Option<[JointModel; 3]>,
     integral: [f64; 3],
     e_prev: [f64; 3],
@@ -73,20 +69,9 @@ pub struct Pid {
 }
 
 impl Pid {
-    pub fn new(
-        period: f64,
-        kp: [f64; 3],
-        ki: [f64; 3],
-        kd: [f64; 3],
-        tau_d: f64,
-        models: Option<[JointModel; 3]>,
-    ) -> Self {
+    pub fn new(gains: PidGains, models: Option<[JointModel; 3]>) -> Self {
         Pid {
-            period,
-            kp,
-            ki,
-            kd,
-            tau_d,
+            gains,
             models,
             integral: [0.0; 3],
             e_prev: [0.0; 3],
@@ -97,8 +82,7 @@ impl Pid {
 
     /// The documented default gains ([`PID_DEFAULTS`]).
     pub fn paper_defaults() -> Self {
-        let d = PID_DEFAULTS;
-        Pid::new(d.period, d.kp, d.ki, d.kd, d.tau_d, None)
+        Pid::new(PID_DEFAULTS, None)
     }
 }
 
@@ -132,21 +116,22 @@ pub const PID_DEFAULTS_RATIONALE: &str = "kp = 1, ki = 20 /s, kd = 0, derivative
 
 impl Controller for Pid {
     fn period(&self) -> f64 {
-        self.period
+        self.gains.period
     }
     fn reset(&mut self, _t0: f64, _q0: &[f64; 3], _reference: &Reference) -> Result<()> {
-        positive_period(self.period)?;
-        for (k, v) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
+        let g = &self.gains;
+        positive_period(g.period)?;
+        for (k, v) in [("kp", g.kp), ("ki", g.ki), ("kd", g.kd)] {
             if !v.iter().all(|x| x.is_finite()) {
                 return Err(SimError::Shape(format!(
                     "PID gain {k} is not finite: {v:?}"
                 )));
             }
         }
-        if !(self.tau_d >= 0.0 && self.tau_d.is_finite()) {
+        if !(g.tau_d >= 0.0 && g.tau_d.is_finite()) {
             return Err(SimError::Shape(format!(
                 "PID tau_d must be >= 0, got {}",
-                self.tau_d
+                g.tau_d
             )));
         }
         self.integral = [0.0; 3];
@@ -158,8 +143,9 @@ impl Controller for Pid {
     fn control(&mut self, t: f64, y: &[f64; 3], reference: &Reference) -> [f64; 3] {
         let r = reference.sample(t);
         let ff = inverse_model(&self.models, &r);
-        let a = if self.tau_d > 0.0 {
-            (-self.period / self.tau_d).exp()
+        let g = self.gains;
+        let a = if g.tau_d > 0.0 {
+            (-g.period / g.tau_d).exp()
         } else {
             0.0
         };
@@ -167,17 +153,14 @@ impl Controller for Pid {
         for i in 0..3 {
             let e = r.q[i] - y[i];
             let raw = if self.started {
-                (e - self.e_prev[i]) / self.period
+                (e - self.e_prev[i]) / g.period
             } else {
                 0.0
             };
             self.d_filt[i] = a * self.d_filt[i] + (1.0 - a) * raw;
-            self.integral[i] += e * self.period;
+            self.integral[i] += e * g.period;
             self.e_prev[i] = e;
-            u[i] = ff[i]
-                + self.kp[i] * e
-                + self.ki[i] * self.integral[i]
-                + self.kd[i] * self.d_filt[i];
+            u[i] = ff[i] + g.kp[i] * e + g.ki[i] * self.integral[i] + g.kd[i] * self.d_filt[i];
         }
         self.started = true;
         u
@@ -212,7 +195,7 @@ impl Lqg {
         }
     }
 
-    /// The paper's design from the configuration's [paper] section (`design::paper_design`), continuous
+    /// The paper's design from the configuration's `[paper]` section (`design::paper_design`), continuous
     /// (`discrete = false`: CARE gains, estimator stepped at `period`) or discrete (DARE on the ZOH model at
     /// `period`).
     pub fn paper(cfg: &Config, discrete: bool, period: f64) -> Result<Self> {
@@ -289,11 +272,7 @@ pub enum ControllerSpec {
         models: Option<[JointModel; 3]>,
     },
     Pid {
-        period: f64,
-        kp: [f64; 3],
-        ki: [f64; 3],
-        kd: [f64; 3],
-        tau_d: f64,
+        gains: PidGains,
         models: Option<[JointModel; 3]>,
     },
     /// The paper's LQG designed from the configuration.
@@ -317,14 +296,7 @@ impl ControllerSpec {
                 period: *period,
                 models: *models,
             }),
-            ControllerSpec::Pid {
-                period,
-                kp,
-                ki,
-                kd,
-                tau_d,
-                models,
-            } => Box::new(Pid::new(*period, *kp, *ki, *kd, *tau_d, *models)),
+            ControllerSpec::Pid { gains, models } => Box::new(Pid::new(*gains, *models)),
             ControllerSpec::PaperLqg { discrete, period } => {
                 Box::new(Lqg::paper(cfg, *discrete, *period)?)
             }
@@ -345,7 +317,8 @@ impl ControllerSpec {
     }
 }
 
-fn positive_period(p: f64) -> Result<()> {
+/// A controller's sample period is positive and finite.
+pub(crate) fn positive_period(p: f64) -> Result<()> {
     if p > 0.0 && p.is_finite() {
         Ok(())
     } else {

@@ -10,6 +10,7 @@ use lqg_core::lqg::{DiscreteDesign, DiscreteLqg};
 use nalgebra::{Complex, DMatrix, DVector};
 
 use crate::config::{Config, JointModel, Paper};
+use crate::controller::positive_period;
 use crate::error::{Result, SimError};
 
 /// The paper's design and what it was made of.
@@ -91,11 +92,7 @@ pub fn paper_design(
     let discrete = match period {
         None => None,
         Some(dt) => {
-            if !(dt > 0.0 && dt.is_finite()) {
-                return Err(SimError::Shape(format!(
-                    "controller period must be positive, got {dt}"
-                )));
-            }
+            positive_period(dt)?;
             let (_, design) = DiscreteLqg::design(&a, &b, &c, &q, &r, &w, &v, dt)?;
             Some((dt, design))
         }

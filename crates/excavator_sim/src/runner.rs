@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 
 use crate::config::Config;
-use crate::controller::{Controller, ControllerSpec};
+use crate::controller::{positive_period, Controller, ControllerSpec};
 use crate::delay::{DelayLine, LoopSteps};
 use crate::error::{Result, SimError};
 use crate::plant::Plant;
@@ -157,11 +157,7 @@ pub fn run(
     }
     let dt = plant.dt();
     let period = controller.period();
-    if !(period > 0.0 && period.is_finite()) {
-        return Err(SimError::Shape(format!(
-            "controller period must be positive, got {period}"
-        )));
-    }
+    positive_period(period)?;
     // The controller holds its output for a whole number of physics steps; anything else would run it at a rate
     // it was not designed for.
     let ratio = period / dt;

@@ -4,7 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use excavator_sim::config::{ArmBackend, Config};
-use excavator_sim::controller::{Controller, ControllerSpec, Pid};
+use excavator_sim::controller::{Controller, ControllerSpec, Pid, PidGains, PID_DEFAULTS};
 use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
 use excavator_sim::trajectory::Reference;
 use excavator_sim::SimError;
@@ -44,11 +44,7 @@ fn levelling_with_pid_feedforward_and_discrete_lqg() {
         (
             "pid",
             ControllerSpec::Pid {
-                period: 1e-3,
-                kp: [1.0; 3],
-                ki: [20.0; 3],
-                kd: [0.0; 3],
-                tau_d: 5e-3,
+                gains: PID_DEFAULTS,
                 models,
             },
         ),
@@ -182,7 +178,14 @@ fn realistic_levelling_runs_with_pid() {
     let cfg = Config::preset("realistic").unwrap();
     let reference = Reference::levelling(&cfg, 1e-3).unwrap();
     // Gains for the slower valve loops (6-20 rad/s): small, mostly integral.
-    let mut ctl = Pid::new(1e-3, [0.2; 3], [1.0; 3], [0.0; 3], 5e-3, None);
+    let gains = PidGains {
+        period: 1e-3,
+        kp: [0.2; 3],
+        ki: [1.0; 3],
+        kd: [0.0; 3],
+        tau_d: 5e-3,
+    };
+    let mut ctl = Pid::new(gains, None);
     let r = run(&cfg, &reference, &mut ctl, &RunOptions::default()).unwrap();
     let e = max_tip_error(&r);
     let pmax = r
