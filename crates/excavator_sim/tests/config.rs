@@ -5,6 +5,9 @@
 use excavator_sim::config::Config;
 use excavator_sim::SimError;
 
+mod common;
+use common::key_of;
+
 fn paper_text() -> String {
     excavator_sim::config::PRESET_PAPER.to_string()
 }
@@ -47,28 +50,20 @@ fn unknown_key_is_rejected_at_any_level() {
 #[test]
 fn negative_mass_names_key_and_range() {
     let t = paper_text().replace("mass = 270.0", "mass = -270.0");
-    match err_of(&t) {
-        SimError::Config { key, message } => {
-            assert_eq!(key, "links.stick.mass");
-            assert!(
-                message.contains("positive") && message.contains("-270"),
-                "{message}"
-            );
-        }
-        e => panic!("{e}"),
-    }
+    let (key, message) = key_of(err_of(&t));
+    assert_eq!(key, "links.stick.mass");
+    assert!(
+        message.contains("positive") && message.contains("-270"),
+        "{message}"
+    );
 }
 
 #[test]
 fn bore_not_larger_than_rod_is_rejected() {
     let t = paper_text().replace("rod_diameter = 0.050", "rod_diameter = 0.100");
-    match err_of(&t) {
-        SimError::Config { key, message } => {
-            assert_eq!(key, "cylinders.stick.rod_diameter");
-            assert!(message.contains("bore"), "{message}");
-        }
-        e => panic!("{e}"),
-    }
+    let (key, message) = key_of(err_of(&t));
+    assert_eq!(key, "cylinders.stick.rod_diameter");
+    assert!(message.contains("bore"), "{message}");
 }
 
 #[test]
@@ -117,10 +112,7 @@ fn other_ranges_are_checked() {
         if key == "soil.fee.preset" {
             t = t.replace("model = \"paper\"", "model = \"fee\"");
         }
-        match err_of(&t) {
-            SimError::Config { key: k, .. } => assert_eq!(k, key),
-            e => panic!("{key}: {e}"),
-        }
+        assert_eq!(key_of(err_of(&t)).0, key);
     }
 }
 
@@ -128,18 +120,11 @@ fn other_ranges_are_checked() {
 fn a_levelling_pass_that_cuts_nothing_is_refused() {
     for grade in ["-1.10", "-0.90"] {
         let t = paper_text().replacen("grade_z = -1.20", &format!("grade_z = {grade}"), 1);
-        match err_of(&t) {
-            SimError::Config { key, message } => {
-                assert_eq!(key, "levelling.grade_z");
-                assert!(message.contains("below levelling.ground_z"), "{message}");
-            }
-            other => panic!("expected a configuration error, got {other:?}"),
-        }
+        let (key, message) = key_of(err_of(&t));
+        assert_eq!(key, "levelling.grade_z");
+        assert!(message.contains("below levelling.ground_z"), "{message}");
     }
     let t = paper_text().replacen("x_end = 2.2", "x_end = 4.0", 1);
     assert!(t.contains("x_start = 4.0"));
-    match err_of(&t) {
-        SimError::Config { key, .. } => assert_eq!(key, "levelling.x_end"),
-        other => panic!("expected a configuration error, got {other:?}"),
-    }
+    assert_eq!(key_of(err_of(&t)).0, "levelling.x_end");
 }

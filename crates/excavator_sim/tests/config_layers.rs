@@ -6,16 +6,8 @@ use std::path::Path;
 use excavator_sim::config::{Config, Set, PRESET_PAPER};
 use excavator_sim::SimError;
 
-fn key_of(e: SimError) -> (String, String) {
-    match e {
-        SimError::Config { key, message } => (key, message),
-        other => panic!("not a configuration error: {other}"),
-    }
-}
-
-fn sets(assignments: &[&str]) -> Vec<Set> {
-    assignments.iter().map(|a| a.parse().unwrap()).collect()
-}
+mod common;
+use common::{key_of, sets};
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let path = dir.join(name);

@@ -3,14 +3,13 @@
 
 use excavator_sim::config::schema::{Key, Kind};
 use excavator_sim::config::{
-    reference_markdown, ArmBackend, Config, FeeSoil, HydraulicsModel, Set, SoilModel,
-    FEE_SOIL_NAMES, SCHEMA,
+    reference_markdown, ArmBackend, Config, FeeSoil, HydraulicsModel, SoilModel, FEE_SOIL_NAMES,
+    SCHEMA,
 };
 use names::Name;
 
-fn sets(assignments: &[&str]) -> Vec<Set> {
-    assignments.iter().map(|a| a.parse().unwrap()).collect()
-}
+mod common;
+use common::sets;
 
 /// The realistic preset with every optional section and key present.
 fn everything() -> Config {

@@ -12,6 +12,9 @@ use excavator_sim::runner::{run, RunOptions, RunResult};
 use excavator_sim::trajectory::Reference;
 use excavator_sim::{Plant, PlantState};
 
+mod common;
+use common::short;
+
 /// FNV-1a over the bit patterns: stable across Rust releases, unlike `DefaultHasher`.
 struct Fnv(u64);
 
@@ -70,15 +73,6 @@ fn hash_state(h: &mut Fnv, s: &PlantState) {
     h.f(&s.soil_force);
 }
 
-/// The preset on the closed-form arm (the actuators do not depend on the backend; rapier in a debug build would
-/// make this test slow), the levelling pass cut to `duration`.
-fn preset(name: &str, duration: f64) -> Config {
-    let mut cfg = Config::preset(name).unwrap();
-    cfg.simulation.backend = ArmBackend::Analytic;
-    cfg.levelling.duration = duration;
-    cfg
-}
-
 fn levelling(cfg: &Config) -> u64 {
     let reference = Reference::levelling(cfg, 1e-3).unwrap();
     let mut pid = Pid::paper_defaults();
@@ -101,7 +95,7 @@ fn hold(cfg: &Config, passive: bool, steps: usize) -> u64 {
 }
 
 fn cases() -> Vec<(&'static str, u64)> {
-    let paper = preset("paper", 4.0);
+    let paper = short("paper", 4.0);
     let mut paper_limited = paper.clone();
     {
         let s = paper_limited.hydraulics.servo.as_mut().unwrap();
@@ -109,9 +103,9 @@ fn cases() -> Vec<(&'static str, u64)> {
         s.gravity_compensation = false;
         s.load_rejection = [0.0, 5.0, 40.0];
     }
-    let mut paper_rapier = preset("paper", 0.5);
+    let mut paper_rapier = short("paper", 0.5);
     paper_rapier.simulation.backend = ArmBackend::Rapier;
-    let realistic = preset("realistic", 3.0);
+    let realistic = short("realistic", 3.0);
     let mut realistic_variant = realistic.clone();
     {
         let v = realistic_variant.hydraulics.valve.as_mut().unwrap();

@@ -9,11 +9,10 @@ use excavator_sim::runner::{run, run_batch_with_threads, RunOptions};
 use excavator_sim::trajectory::Reference;
 use excavator_sim::SimError;
 
+mod common;
+
 fn short_paper() -> Config {
-    let mut cfg = Config::preset("paper").unwrap();
-    cfg.levelling.duration = 2.0;
-    cfg.simulation.backend = ArmBackend::Analytic;
-    cfg
+    common::short("paper", 2.0)
 }
 
 fn max_tip_error(r: &excavator_sim::RunResult) -> [f64; 2] {
@@ -243,20 +242,11 @@ fn bad_inputs_are_errors() {
     // Lengths beyond the stroke are clipped, not an error.
     plant.step(Some(&[10.0, 1.2, 1.5]), 1).unwrap();
     assert!(plant.command()[0] <= plant.reachable_lengths()[0][1]);
-    assert!(Reference::new(
-        vec![0.0, 0.0],
-        vec![[0.0; 3]; 2],
-        vec![[0.0; 3]; 2],
-        vec![[0.0; 3]; 2]
-    )
-    .is_err());
-    assert!(Reference::new(
-        vec![0.0, 1.0],
-        vec![[0.0; 3]; 3],
-        vec![[0.0; 3]; 2],
-        vec![[0.0; 3]; 2]
-    )
-    .is_err());
+    // Times that do not increase; a series of another length than the times.
+    for (t, samples) in [(vec![0.0, 0.0], 2), (vec![0.0, 1.0], 3)] {
+        let q = vec![[0.0; 3]; samples];
+        assert!(Reference::new(t, q, vec![[0.0; 3]; 2], vec![[0.0; 3]; 2]).is_err());
+    }
 }
 
 #[test]

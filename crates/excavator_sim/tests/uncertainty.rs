@@ -3,14 +3,15 @@
 //! the bounds and the keys that go together are checked with the key named. The distributions are checked
 //! against SciPy from Python (tests/test_uncertainty.py).
 
-use excavator_sim::config::{Config, Set};
+use excavator_sim::config::Config;
 use excavator_sim::soil::Soil;
 use excavator_sim::uncertainty::{draw, Value};
 use excavator_sim::SimError;
 
-fn with(cfg: &Config, sets: &[&str]) -> Config {
-    let sets: Vec<Set> = sets.iter().map(|s| s.parse().unwrap()).collect();
-    cfg.with_sets(&sets).unwrap()
+mod common;
+
+fn with(cfg: &Config, assignments: &[&str]) -> Config {
+    cfg.with_sets(&common::sets(assignments)).unwrap()
 }
 
 fn number(values: &[(String, Value)], key: &str) -> f64 {
