@@ -68,61 +68,71 @@ macro_rules! matrices {
     };
 }
 
-#[allow(clippy::too_many_arguments)]
-fn riccati<'py>(
-    py: Python<'py>,
-    discrete: bool,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    q: Matrix<'py>,
-    r: Matrix<'py>,
-    s: Option<Matrix<'py>>,
-    e: Option<Matrix<'py>>,
-    condition: bool,
-    allow_marginal: bool,
-) -> PyResult<SolutionTuple<'py>> {
-    matrices!(a, b, q, r; s, e);
-    let options = core::SolveOptions {
-        condition_estimate: condition,
-        allow_marginal,
-    };
-    let solver = if discrete {
-        core::solve_dare
-    } else {
-        core::solve_care
-    };
-    let solution = solve(py, a.nrows(), || {
-        solver(&a, &b, &q, &r, s.as_ref(), e.as_ref(), &options)
-    })
-    .py_result(py)?;
-    solution_tuple(py, solution)
-}
-
-/// `solve_care` and `solve_dare`: (X, K, closed-loop eigenvalues, info).
-macro_rules! riccati_function {
-    ($name:ident, $discrete:expr) => {
-        #[doc = concat!("(X, K, closed-loop eigenvalues, info) of `", stringify!($name), "`.")]
+/// A binding of a core function of float64 matrices: `fn name(py; a, b; n) with (dt: f64, flag:
+/// bool = false) -> Out { body }` takes the required matrices `a`, `b`, the optional `n` (default
+/// None) and the further arguments (with their defaults, if any), and runs `body` on the
+/// matrices' nalgebra copies (`matrices!`).
+macro_rules! matrix_function {
+    (
+        $(#[$attr:meta])*
+        fn $name:ident($py:ident; $($m:ident),+ $(; $($o:ident),+)?)
+            $(with ($($arg:ident: $ty:ty $(= $default:tt)?),+))? -> $out:ty $body:block
+    ) => {
+        $(#[$attr])*
         #[pyfunction]
-        #[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false, allow_marginal=false))]
+        #[pyo3(signature = ($($m,)+ $($($o = None,)+)? $($($arg $(= $default)?,)+)?))]
         #[allow(clippy::too_many_arguments)]
         fn $name<'py>(
-            py: Python<'py>,
-            a: Matrix<'py>,
-            b: Matrix<'py>,
-            q: Matrix<'py>,
-            r: Matrix<'py>,
-            s: Option<Matrix<'py>>,
-            e: Option<Matrix<'py>>,
-            condition: bool,
-            allow_marginal: bool,
-        ) -> PyResult<SolutionTuple<'py>> {
-            riccati(py, $discrete, a, b, q, r, s, e, condition, allow_marginal)
+            $py: Python<'py>,
+            $($m: Matrix<'py>,)+
+            $($($o: Option<Matrix<'py>>,)+)?
+            $($($arg: $ty,)+)?
+        ) -> PyResult<$out> {
+            matrices!($($m),+ $(; $($o),+)?);
+            $body
         }
     };
 }
 
-riccati_function!(solve_care, false);
-riccati_function!(solve_dare, true);
+/// `solve_care` and `solve_dare`: (X, K, closed-loop eigenvalues, info).
+macro_rules! riccati_function {
+    ($name:ident) => {
+        matrix_function! {
+            #[doc = concat!("(X, K, closed-loop eigenvalues, info) of `", stringify!($name), "`.")]
+            fn $name(py; a, b, q, r; s, e)
+                with (condition: bool = false, allow_marginal: bool = false) -> SolutionTuple<'py>
+            {
+                let options = core::SolveOptions {
+                    condition_estimate: condition,
+                    allow_marginal,
+                };
+                let solution = solve(py, a.nrows(), || {
+                    core::$name(&a, &b, &q, &r, s.as_ref(), e.as_ref(), &options)
+                });
+                solution_tuple(py, solution.py_result(py)?)
+            }
+        }
+    };
+}
+
+riccati_function!(solve_care);
+riccati_function!(solve_dare);
+
+/// `lqr`, `dlqr` (K, S, E), `lqe` (K, P, E) and `dlqe` (filter gain M, predictor gain L, prior P,
+/// posterior covariance, eig(A - L C)): the core function of the same name on the matrices and an
+/// optional cross term `n`, with its conversion of the result.
+macro_rules! gain_function {
+    ($name:ident($first:ident $(, $m:ident)+) -> $out:ty, $convert:ident) => {
+        matrix_function! {
+            fn $name(py; $first $(, $m)+; n) -> $out {
+                let result = solve(py, $first.nrows(), || {
+                    core::$name(&$first $(, &$m)+, n.as_ref())
+                });
+                Ok($convert(py, result.py_result(py)?))
+            }
+        }
+    };
+}
 
 type GainTuple<'py> = (PyMatrix<'py>, PyMatrix<'py>, PyComplexVector<'py>);
 
@@ -132,51 +142,6 @@ fn gain_tuple<'py>(py: Python<'py>, g: core::Gain) -> GainTuple<'py> {
         to_numpy(py, &g.solution),
         eigenvalues_to_numpy(py, &g.eigenvalues),
     )
-}
-
-/// `lqr` and `dlqr`: (K, S, E).
-macro_rules! regulator_function {
-    ($name:ident) => {
-        #[pyfunction]
-        #[pyo3(signature = (a, b, q, r, n=None))]
-        fn $name<'py>(
-            py: Python<'py>,
-            a: Matrix<'py>,
-            b: Matrix<'py>,
-            q: Matrix<'py>,
-            r: Matrix<'py>,
-            n: Option<Matrix<'py>>,
-        ) -> PyResult<GainTuple<'py>> {
-            matrices!(a, b, q, r; n);
-            let gain = solve(py, a.nrows(), || core::$name(&a, &b, &q, &r, n.as_ref()));
-            Ok(gain_tuple(py, gain.py_result(py)?))
-        }
-    };
-}
-
-regulator_function!(lqr);
-regulator_function!(dlqr);
-
-/// `lqe` (K, P, E) and `dlqe` (filter gain M, predictor gain L, prior P, posterior covariance,
-/// eig(A - L C)), each with its conversion of the result.
-macro_rules! estimator_function {
-    ($name:ident -> $out:ty, $convert:expr) => {
-        #[pyfunction]
-        #[pyo3(signature = (a, g, c, w, v, n=None))]
-        fn $name<'py>(
-            py: Python<'py>,
-            a: Matrix<'py>,
-            g: Matrix<'py>,
-            c: Matrix<'py>,
-            w: Matrix<'py>,
-            v: Matrix<'py>,
-            n: Option<Matrix<'py>>,
-        ) -> PyResult<$out> {
-            matrices!(a, g, c, w, v; n);
-            let result = solve(py, a.nrows(), || core::$name(&a, &g, &c, &w, &v, n.as_ref()));
-            Ok($convert(py, result.py_result(py)?))
-        }
-    };
 }
 
 type EstimatorTuple<'py> = (
@@ -197,28 +162,16 @@ fn estimator_tuple<'py>(py: Python<'py>, e: core::DiscreteEstimator) -> Estimato
     )
 }
 
-estimator_function!(lqe -> GainTuple<'py>, gain_tuple);
-estimator_function!(dlqe -> EstimatorTuple<'py>, estimator_tuple);
+gain_function!(lqr(a, b, q, r) -> GainTuple<'py>, gain_tuple);
+gain_function!(dlqr(a, b, q, r) -> GainTuple<'py>, gain_tuple);
+gain_function!(lqe(a, g, c, w, v) -> GainTuple<'py>, gain_tuple);
+gain_function!(dlqe(a, g, c, w, v) -> EstimatorTuple<'py>, estimator_tuple);
 
-#[pyfunction]
-#[pyo3(signature = (a, b, c, q, r, n=None, dt=None))]
-#[allow(clippy::too_many_arguments)]
-fn lqi<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    c: Matrix<'py>,
-    q: Matrix<'py>,
-    r: Matrix<'py>,
-    n: Option<Matrix<'py>>,
-    dt: Option<f64>,
-) -> PyResult<GainTuple<'py>> {
-    matrices!(a, b, c, q, r; n);
-    let gain = solve(py, a.nrows(), || {
-        core::lqi(&a, &b, &c, &q, &r, n.as_ref(), dt)
-    })
-    .py_result(py)?;
-    Ok(gain_tuple(py, gain))
+matrix_function! {
+    fn lqi(py; a, b, c, q, r; n) with (dt: Option<f64> = None) -> GainTuple<'py> {
+        let gain = solve(py, a.nrows(), || core::lqi(&a, &b, &c, &q, &r, n.as_ref(), dt));
+        Ok(gain_tuple(py, gain.py_result(py)?))
+    }
 }
 
 /// Run a cancellable core computation with Python's signal handlers polled as its cancellation
@@ -241,28 +194,18 @@ fn interruptible<T>(
     }
 }
 
-#[pyfunction]
-fn c2d<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    dt: f64,
-) -> PyResult<(PyMatrix<'py>, PyMatrix<'py>)> {
-    matrices!(a, b);
-    let (ad, bd) = interruptible(py, |cancel| core::c2d_cancellable(&a, &b, dt, cancel))?;
-    Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
+matrix_function! {
+    fn c2d(py; a, b) with (dt: f64) -> (PyMatrix<'py>, PyMatrix<'py>) {
+        let (ad, bd) = interruptible(py, |cancel| core::c2d_cancellable(&a, &b, dt, cancel))?;
+        Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
+    }
 }
 
-#[pyfunction]
-fn c2d_noise<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    w: Matrix<'py>,
-    dt: f64,
-) -> PyResult<PyMatrix<'py>> {
-    matrices!(a, w);
-    let wd = interruptible(py, |cancel| core::c2d_noise_cancellable(&a, &w, dt, cancel))?;
-    Ok(to_numpy(py, &wd))
+matrix_function! {
+    fn c2d_noise(py; a, w) with (dt: f64) -> PyMatrix<'py> {
+        let wd = interruptible(py, |cancel| core::c2d_noise_cancellable(&a, &w, dt, cancel))?;
+        Ok(to_numpy(py, &wd))
+    }
 }
 
 /// Discrete Kalman filter (Joseph-form covariance update).
