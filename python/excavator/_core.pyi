@@ -17,16 +17,10 @@ def solve_care(
     condition: bool = False,
     allow_marginal: bool = False,
 ) -> tuple[_F, _F, _C, dict[str, float | int | None]]: ...
-def solve_dare(
-    a: _F,
-    b: _F,
-    q: _F,
-    r: _F,
-    s: _F | None = None,
-    e: _F | None = None,
-    condition: bool = False,
-    allow_marginal: bool = False,
-) -> tuple[_F, _F, _C, dict[str, float | int | None]]: ...
+
+# The discrete solver is the same binding on the discrete equation.
+solve_dare = solve_care
+
 def lqr(a: _F, b: _F, q: _F, r: _F, n: _F | None = None) -> tuple[_F, _F, _C]: ...
 def dlqr(a: _F, b: _F, q: _F, r: _F, n: _F | None = None) -> tuple[_F, _F, _C]: ...
 def lqe(a: _F, g: _F, c: _F, w: _F, v: _F, n: _F | None = None) -> tuple[_F, _F, _C]: ...
@@ -125,16 +119,12 @@ class Simulator:
     def angles_of(self, lengths: list[float]) -> list[float]: ...
     def to_urdf(self) -> str: ...
 
-def c2d_delayed(
-    a: _F, b: _F, c: _F, dt: float, input_delay: float, output_delay: float
-) -> dict[str, object]: ...
+# The continuous plant and the loop's delays: (A, B, C, dt, input_delay, output_delay).
+_DelayedPlant = tuple[_F, _F, _F, float, float, float]
+
+def c2d_delayed(plant: _DelayedPlant) -> dict[str, object]: ...
 def dlqi_delayed(
-    a: _F,
-    b: _F,
-    c: _F,
-    dt: float,
-    input_delay: float,
-    output_delay: float,
+    plant: _DelayedPlant,
     q: _F,
     q_i: _F,
     r: _F,

@@ -7,7 +7,17 @@ from __future__ import annotations
 from . import _core
 from .lqg import _matrix
 
-# discrete loop: lqg_core::delay and lqg_core::margins)
+
+def _plant(A, B, C, dt, input_delay, output_delay) -> tuple:
+    """The continuous plant and the loop's delays as the binding takes them."""
+    return (
+        _matrix("A", A),
+        _matrix("B", B),
+        _matrix("C", C),
+        float(dt),
+        float(input_delay),
+        float(output_delay),
+    )
 
 
 def c2d_delayed(A, B, C, dt, input_delay=0.0, output_delay=0.0):
@@ -48,14 +58,7 @@ def c2d_delayed(A, B, C, dt, input_delay=0.0, output_delay=0.0):
     >>> Ad.shape, d, s
     ((4, 4), 2, 1)
     """
-    m = _core.c2d_delayed(
-        _matrix("A", A),
-        _matrix("B", B),
-        _matrix("C", C),
-        float(dt),
-        float(input_delay),
-        float(output_delay),
-    )
+    m = _core.c2d_delayed(_plant(A, B, C, dt, input_delay, output_delay))
     return m["A"], m["B"], m["C"], int(m["input_samples"]), int(m["output_samples"])
 
 
@@ -115,12 +118,7 @@ def dlqi_delayed(A, B, C, dt, Q, Qi, R, W, V, *, input_delay=0.0, output_delay=0
     ((1, 4), (4, 1))
     """
     Kx, Ki, M, AL, BL, CL = _core.dlqi_delayed(
-        _matrix("A", A),
-        _matrix("B", B),
-        _matrix("C", C),
-        float(dt),
-        float(input_delay),
-        float(output_delay),
+        _plant(A, B, C, dt, input_delay, output_delay),
         _matrix("Q", Q),
         _matrix("Qi", Qi),
         _matrix("R", R),

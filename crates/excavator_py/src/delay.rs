@@ -3,6 +3,7 @@
 
 use lqg_core::delay::{c2d_delayed as core_c2d_delayed, dlqi_delayed as core_dlqi, DelayedModel};
 use lqg_core::margins::{loop_margins as core_margins, Margins};
+use nalgebra::DMatrix;
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -33,42 +34,36 @@ pub fn margins_dict<'py>(py: Python<'py>, m: &Margins) -> PyResult<Bound<'py, Py
     Ok(d)
 }
 
-/// The ZOH model with input and output delays as states: dict A, B, C, dt, input_samples, output_samples.
-#[pyfunction]
-fn c2d_delayed<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    c: Matrix<'py>,
-    dt: f64,
-    input_delay: f64,
-    output_delay: f64,
-) -> PyResult<Bound<'py, PyDict>> {
-    let m = core_c2d_delayed(
-        &matrix(&a),
-        &matrix(&b),
-        &matrix(&c),
-        dt,
-        input_delay,
-        output_delay,
-    )
-    .map_err(|e| e.to_py_err(py))?;
-    model_dict(py, &m)
+/// The continuous plant and the loop's delays as one tuple `(A, B, C, dt, input_delay, output_delay)`: what both
+/// the delayed model and the delay-aware design are made of.
+#[derive(FromPyObject)]
+struct DelayedPlant<'py>(Matrix<'py>, Matrix<'py>, Matrix<'py>, f64, f64, f64);
+
+impl DelayedPlant<'_> {
+    /// The continuous A and the ZOH model with the delays as states.
+    fn model(&self, py: Python<'_>) -> PyResult<(DMatrix<f64>, DelayedModel)> {
+        let DelayedPlant(a, b, c, dt, input_delay, output_delay) = self;
+        let a = matrix(a);
+        let m = core_c2d_delayed(&a, &matrix(b), &matrix(c), *dt, *input_delay, *output_delay)
+            .map_err(|e| e.to_py_err(py))?;
+        Ok((a, m))
+    }
 }
 
-/// The delay-aware discrete LQI on (A, B, C, dt, delays) given as the model dict's matrices: returns
+/// The ZOH model of the plant (A, B, C, dt, input_delay, output_delay) with its delays as states: dict A, B, C, dt,
+/// input_samples, output_samples.
+#[pyfunction]
+fn c2d_delayed<'py>(py: Python<'py>, plant: DelayedPlant<'py>) -> PyResult<Bound<'py, PyDict>> {
+    model_dict(py, &plant.model(py)?.1)
+}
+
+/// The delay-aware discrete LQI on the plant (A, B, C, dt, input_delay, output_delay): returns
 /// (K_x, K_i, M, A_L, B_L, C_L) with the loop broken at the plant input.
 #[pyfunction]
-#[pyo3(signature = (a, b, c, dt, input_delay, output_delay, q, q_i, r, w, v))]
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[allow(clippy::type_complexity)]
 fn dlqi_delayed<'py>(
     py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    c: Matrix<'py>,
-    dt: f64,
-    input_delay: f64,
-    output_delay: f64,
+    plant: DelayedPlant<'py>,
     q: Matrix<'py>,
     q_i: Matrix<'py>,
     r: Matrix<'py>,
@@ -82,9 +77,7 @@ fn dlqi_delayed<'py>(
     PyMatrix<'py>,
     PyMatrix<'py>,
 )> {
-    let ac = matrix(&a);
-    let model = core_c2d_delayed(&ac, &matrix(&b), &matrix(&c), dt, input_delay, output_delay)
-        .map_err(|e| e.to_py_err(py))?;
+    let (ac, model) = plant.model(py)?;
     let qa = model
         .plant_weight(&matrix(&q))
         .map_err(|e| e.to_py_err(py))?;
