@@ -1,5 +1,6 @@
 //! numpy <-> nalgebra / fixed-array conversions shared by the bindings.
 
+use excavator_sim::config::JointModel;
 use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
@@ -45,6 +46,17 @@ pub fn rows3(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<[f64; 3]
     Ok((0..n)
         .map(|i| [view[[i, 0]], view[[i, 1]], view[[i, 2]]])
         .collect())
+}
+
+/// Three joint models (boom, stick, bucket) from (m, b, c) tuples; `name` is the argument's name for the error.
+pub fn joint_models(models: &[(f64, f64, f64)], name: &str) -> PyResult<[JointModel; 3]> {
+    match models {
+        &[boom, stick, bucket] => Ok([boom, stick, bucket].map(|(m, b, c)| JointModel { m, b, c })),
+        _ => Err(PyValueError::new_err(format!(
+            "{name} needs three (m, b, c) tuples (boom, stick, bucket), got {}",
+            models.len()
+        ))),
+    }
 }
 
 /// Exactly three values (one per joint or cylinder).

@@ -1,7 +1,6 @@
 //! Bindings of the simulator's controller design: the paper's LQG (`excavator_sim::design`) and the PID's
 //! defaults, so that Python designs and defaults come from the one Rust source. Conversion only.
 
-use excavator_sim::config::JointModel;
 use excavator_sim::controller::{PID_DEFAULTS, PID_DEFAULTS_RATIONALE};
 use excavator_sim::design::paper_design;
 use excavator_sim::lqi;
@@ -11,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::config::PyConfig;
-use crate::convert::to_numpy;
+use crate::convert::{joint_models, to_numpy};
 use crate::errors::IntoPyResult;
 
 fn poles<'py>(py: Python<'py>, e: &[Complex<f64>]) -> Bound<'py, PyArray1<Complex<f64>>> {
@@ -30,20 +29,7 @@ fn paper_lqg_design<'py>(
     models: Option<Vec<(f64, f64, f64)>>,
     period: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let models = match models {
-        None => None,
-        Some(m) if m.len() == 3 => Some([0, 1, 2].map(|i| JointModel {
-            m: m[i].0,
-            b: m[i].1,
-            c: m[i].2,
-        })),
-        Some(m) => {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "models needs three (m, b, c) tuples (boom, stick, bucket), got {}",
-                m.len()
-            )))
-        }
-    };
+    let models = models.map(|m| joint_models(&m, "models")).transpose()?;
     let cfg = &config.get().inner;
     let d = py
         .detach(|| paper_design(cfg, models.as_ref(), period))
@@ -82,20 +68,6 @@ fn paper_lqg_design<'py>(
     Ok(out)
 }
 
-fn joint_models(models: Vec<(f64, f64, f64)>) -> PyResult<[JointModel; 3]> {
-    if models.len() != 3 {
-        return Err(pyo3::exceptions::PyValueError::new_err(format!(
-            "models needs three (m, b, c) tuples (boom, stick, bucket), got {}",
-            models.len()
-        )));
-    }
-    Ok([0, 1, 2].map(|i| JointModel {
-        m: models[i].0,
-        b: models[i].1,
-        c: models[i].2,
-    }))
-}
-
 /// The delay-aware LQI of `lqi-discrete` (`excavator_sim::lqi`) from joint models, dead times tau (s) and the
 /// configuration's [timing] and [lqi], at `period` (s): one dict per joint with the augmented model, the gains, the
 /// loop broken at the plant input (A_L, B_L, C_L) and its margins.
@@ -107,7 +79,7 @@ fn lqi_design<'py>(
     tau: Vec<f64>,
     period: f64,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let models = joint_models(models)?;
+    let models = joint_models(&models, "models")?;
     let tau = crate::convert::three(&tau, "tau")?;
     let cfg = &config.get().inner;
     let joints = lqi::design(cfg, &models, &tau, None, period).py_result(py)?;

@@ -18,7 +18,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::config::PyConfig;
-use crate::convert::{matrix, rows, rows3, three};
+use crate::convert::{joint_models, matrix, rows, rows3, three};
 use crate::errors::{IntoPyResult, ToPyErr};
 
 /// The nonlinear backhoe, stepped from Python.
@@ -170,7 +170,7 @@ impl Simulator {
     }
 }
 
-fn joint_models(d: &Bound<'_, PyDict>) -> PyResult<Option<[JointModel; 3]>> {
+fn models_of(d: &Bound<'_, PyDict>) -> PyResult<Option<[JointModel; 3]>> {
     let Some(v) = d.get_item("models")? else {
         return Ok(None);
     };
@@ -178,16 +178,7 @@ fn joint_models(d: &Bound<'_, PyDict>) -> PyResult<Option<[JointModel; 3]>> {
         return Ok(None);
     }
     let m: Vec<(f64, f64, f64)> = v.extract()?;
-    if m.len() != 3 {
-        return Err(PyValueError::new_err(
-            "controller 'models' needs three (m, b, c) tuples",
-        ));
-    }
-    Ok(Some([0, 1, 2].map(|i| JointModel {
-        m: m[i].0,
-        b: m[i].1,
-        c: m[i].2,
-    })))
+    joint_models(&m, "controller 'models'").map(Some)
 }
 
 fn item<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -205,12 +196,17 @@ fn get3(d: &Bound<'_, PyDict>, key: &str, default: [f64; 3]) -> PyResult<[f64; 3
     }
 }
 
-fn get_matrix(d: &Bound<'_, PyDict>, key: &str) -> PyResult<DMatrix<f64>> {
-    let v = d
-        .get_item(key)?
-        .ok_or_else(|| PyValueError::new_err(format!("controller needs matrix '{key}'")))?;
-    let a: PyReadonlyArray2<'_, f64> = v.extract()?;
-    Ok(matrix(&a))
+/// The matrices `keys` of a controller description, in order.
+fn matrices<const N: usize>(d: &Bound<'_, PyDict>, keys: [&str; N]) -> PyResult<[DMatrix<f64>; N]> {
+    let mut out: [DMatrix<f64>; N] = std::array::from_fn(|_| DMatrix::zeros(0, 0));
+    for (slot, key) in out.iter_mut().zip(keys) {
+        let v = d
+            .get_item(key)?
+            .ok_or_else(|| PyValueError::new_err(format!("controller needs matrix '{key}'")))?;
+        let a: PyReadonlyArray2<'_, f64> = v.extract()?;
+        *slot = matrix(&a);
+    }
+    Ok(out)
 }
 
 /// Controller description: a dict with "kind" in feedforward | pid | paper_lqg | continuous_lqg | discrete_lqg.
@@ -221,7 +217,7 @@ pub(crate) fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult
     Ok(match kind.as_str() {
         "feedforward" => ControllerSpec::Feedforward {
             period,
-            models: joint_models(d)?,
+            models: models_of(d)?,
         },
         "pid" => ControllerSpec::Pid {
             gains: PidGains {
@@ -235,36 +231,24 @@ pub(crate) fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult
                     .transpose()?
                     .unwrap_or(PID_DEFAULTS.tau_d),
             },
-            models: joint_models(d)?,
+            models: models_of(d)?,
         },
         "paper_lqg" => ControllerSpec::PaperLqg {
             discrete: item(d, "discrete")?.extract()?,
             period,
         },
-        "continuous_lqg" => ControllerSpec::Lqg(LqgKind::Continuous(
-            ContinuousLqg::new(
-                &get_matrix(d, "a")?,
-                &get_matrix(d, "b")?,
-                &get_matrix(d, "c")?,
-                &get_matrix(d, "k")?,
-                &get_matrix(d, "l")?,
-                period,
-            )
-            .map_err(lqg)?,
-        )),
-        "discrete_lqg" => ControllerSpec::Lqg(LqgKind::Discrete(
-            DiscreteLqg::new(
-                &get_matrix(d, "ad")?,
-                &get_matrix(d, "bd")?,
-                &get_matrix(d, "c")?,
-                &get_matrix(d, "k")?,
-                &get_matrix(d, "m")?,
-                period,
-            )
-            .map_err(lqg)?,
-        )),
+        "continuous_lqg" => {
+            let [a, b, c, k, l] = matrices(d, ["a", "b", "c", "k", "l"])?;
+            let controller = ContinuousLqg::new(&a, &b, &c, &k, &l, period).map_err(lqg)?;
+            ControllerSpec::Lqg(LqgKind::Continuous(controller))
+        }
+        "discrete_lqg" => {
+            let [ad, bd, c, k, m] = matrices(d, ["ad", "bd", "c", "k", "m"])?;
+            let controller = DiscreteLqg::new(&ad, &bd, &c, &k, &m, period).map_err(lqg)?;
+            ControllerSpec::Lqg(LqgKind::Discrete(controller))
+        }
         "lqi" => {
-            let models = joint_models(d)?
+            let models = models_of(d)?
                 .ok_or_else(|| PyValueError::new_err("controller 'lqi' needs 'models'"))?;
             let tau: Vec<f64> = item(d, "tau")?.extract()?;
             let sensor_delay: Option<f64> = match d.get_item("sensor_delay")? {
@@ -284,6 +268,23 @@ pub(crate) fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult
             )))
         }
     })
+}
+
+/// A reference trajectory from its arrays: times t (n,), angles q, rates qd and accelerations qdd (n, 3).
+pub(crate) fn reference(
+    py: Python<'_>,
+    t: &PyReadonlyArray1<'_, f64>,
+    q: &PyReadonlyArray2<'_, f64>,
+    qd: &PyReadonlyArray2<'_, f64>,
+    qdd: &PyReadonlyArray2<'_, f64>,
+) -> PyResult<Reference> {
+    Reference::new(
+        t.as_array().to_vec(),
+        rows3(q, "q")?,
+        rows3(qd, "qd")?,
+        rows3(qdd, "qdd")?,
+    )
+    .py_result(py)
 }
 
 /// One run's series as a dict of numpy arrays, one per entry of the runner's signal table (the buffers move into
@@ -330,13 +331,7 @@ fn run_closed_loop<'py>(
     passive: bool,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let cfg = std::sync::Arc::clone(&config.get().inner);
-    let reference = Reference::new(
-        t.as_array().to_vec(),
-        rows3(&q, "q")?,
-        rows3(&qd, "qd")?,
-        rows3(&qdd, "qdd")?,
-    )
-    .py_result(py)?;
+    let reference = reference(py, &t, &q, &qd, &qdd)?;
     let spec = controller_spec(py, controller)?;
     let opts = RunOptions {
         seed: 0,

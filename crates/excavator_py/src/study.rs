@@ -2,16 +2,14 @@
 //! runs in parallel with the GIL released, each returned as a row whether it succeeded or not. Conversion and
 //! error mapping only.
 
-use excavator_sim::trajectory::Reference;
 use excavator_sim::uncertainty::{self, Value};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::config::PyConfig;
-use crate::convert::rows3;
 use crate::errors::{status_of, IntoPyResult};
-use crate::sim::{controller_spec, result_dict};
+use crate::sim::{controller_spec, reference, result_dict};
 
 fn values_dict<'py>(py: Python<'py>, values: Vec<(String, Value)>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -61,13 +59,7 @@ fn run_study<'py>(
     threads: usize,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let cfg = std::sync::Arc::clone(&config.get().inner);
-    let reference = Reference::new(
-        t.as_array().to_vec(),
-        rows3(&q, "q")?,
-        rows3(&qd, "qd")?,
-        rows3(&qdd, "qdd")?,
-    )
-    .py_result(py)?;
+    let reference = reference(py, &t, &q, &qd, &qdd)?;
     let spec = controller_spec(py, controller)?;
     let runs = py
         .detach(|| uncertainty::run_study(&cfg, &reference, &spec, seed, &indices, threads))
