@@ -68,6 +68,16 @@ def _title(fig: Figure, title: str, subtitle: str | None) -> None:
     fig.suptitle(title if not subtitle else f"{title}\n{subtitle}")
 
 
+def _panel(ax: Axes, title: str, xlabel: str, ylabel: str, legend_loc: str | None = None) -> None:
+    """A panel's title and axis labels, its light grid and its small legend (``legend_loc``:
+    matplotlib's default placement if None)."""
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc=legend_loc)
+
+
 def identification_note(config) -> str | None:
     """What the figure of the identification must say about the actuator model of ``config``
     (an :class:`excavator.config.Config`): with the servo hydraulics whose omega_n and zeta are
@@ -134,20 +144,13 @@ def identification_figure(
             markevery=max(1, len(t_ms) // 25),
             label="linear model",
         )
-        ax.set_title(f"({letter}) {joint}: identification fit {fit.fit_percent:.2f} %")
-        ax.set_xlabel("time (ms)")
-        ax.set_ylabel("joint angle step (deg)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
+        title = f"({letter}) {joint}: identification fit {fit.fit_percent:.2f} %"
+        _panel(ax, title, "time (ms)", "joint angle step (deg)", "lower right")
     ax = axes.flat[3]
     for joint, colour in zip(JOINT_LABELS, _COLOURS, strict=True):
         fit = fits[joint]
         ax.plot(fit.t * 1e3, np.degrees(fit.y - fit.y_model), color=colour, label=joint)
-    ax.set_title("(d) actual minus linear model")
-    ax.set_xlabel("time (ms)")
-    ax.set_ylabel("model error (deg)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _panel(ax, "(d) actual minus linear model", "time (ms)", "model error (deg)")
     _title(
         fig,
         "Fig. 2 - step responses of each joint and the identified models 1/(m s^2 + b s + c)",
@@ -249,19 +252,11 @@ def joints_figure(
             ax.plot(t, np.degrees(q_measured[:, i]), color="0.75", lw=0.5, label="measured")
         ax.plot(t, np.degrees(q_desired[:, i]), "k--", lw=1.5, label="desired")
         ax.plot(t, np.degrees(q_actual[:, i]), color=_COLOURS[i], lw=1.3, label="actual")
-        ax.set_title(f"({letter}) {joint}")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("joint angle (deg)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        _panel(ax, f"({letter}) {joint}", "time (s)", "joint angle (deg)")
     ax = axes.flat[3]
     for i, joint in enumerate(JOINT_LABELS):
         ax.plot(t, np.degrees(q_desired[:, i] - q_actual[:, i]), color=_COLOURS[i], label=joint)
-    ax.set_title("(d) tracking error, desired minus actual")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("error (deg)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _panel(ax, "(d) tracking error, desired minus actual", "time (s)", "error (deg)")
     _title(fig, "Fig. 5 - joint trajectories of the levelling pass", subtitle)
     return fig
 
@@ -316,11 +311,7 @@ def levelling_error_figure(
     )
     ax_a.set_xlim(-hx, hx)
     ax_a.set_ylim(-hz, hz)
-    ax_a.set_xlabel("e_x (cm)")
-    ax_a.set_ylabel("e_z (cm)")
-    ax_a.set_title("(a) levelling error in the x-z plane")
-    ax_a.grid(alpha=0.3)
-    ax_a.legend(fontsize=8, loc="upper right")
+    _panel(ax_a, "(a) levelling error in the x-z plane", "e_x (cm)", "e_z (cm)", "upper right")
     if not (x_in and z_in):
         inset = ax_a.inset_axes(_emptiest_slot(e[:, 0] / (2 * hx) + 0.5, e[:, 1] / (2 * hz) + 0.5))
         inset.add_patch(Rectangle((-lx, -lz), 2 * lx, 2 * lz, fill=False, ls="--", color="tab:red"))
@@ -341,10 +332,12 @@ def levelling_error_figure(
         ax_b.axhline(bound, color=colour, ls=":", lw=1.2, label=label)
         ax_b.axhline(-bound, color=colour, ls=":", lw=1.2)
     ax_b.set_ylim(-h, h)
-    ax_b.set_xlabel("time (s)")
-    ax_b.set_ylabel("tooth tip minus desired (cm)")
-    ax_b.set_title("(b) levelling error per coordinate")
-    ax_b.grid(alpha=0.3)
-    ax_b.legend(fontsize=8, loc="upper left")
+    _panel(
+        ax_b,
+        "(b) levelling error per coordinate",
+        "time (s)",
+        "tooth tip minus desired (cm)",
+        "upper left",
+    )
     _title(fig, "Fig. 6 - levelling error", subtitle)
     return fig
