@@ -39,16 +39,17 @@ Array = NDArray[np.float64]
 FIT_WARNING_PERCENT = 80.0
 
 
-@dataclass(frozen=True)
-class JointFit:
-    """A fitted joint model ``1/(m s^2 + b s + c)`` with its statistics."""
+@dataclass(frozen=True, kw_only=True)
+class ModelFit:
+    """A joint model ``1/(m s^2 + b s + c)`` with dead time ``tau`` fitted to a response: the
+    input ``u``, the measured ``y`` and the model's ``y_model`` at the times ``t``. Shared by the
+    step-test fit (:class:`JointFit`) and the fit to a log (:class:`excavator.logfit.LogFit`)."""
 
     m: float
     b: float
     c: float
-    m_se: float
-    b_se: float
-    c_se: float
+    #: Dead time (s): zero for a step test without the loop's delays (the model has none).
+    tau: float = 0.0
     fit_percent: float
     t: Array = field(repr=False)
     u: Array = field(repr=False)
@@ -59,8 +60,6 @@ class JointFit:
     u_offset: float = 0.0
     y_offset: float = 0.0
     initial_state: tuple[float, float] = (0.0, 0.0)
-    #: Dead time (s): zero for a step test without the loop's delays (the model has none).
-    tau: float = 0.0
 
     @property
     def natural_frequency(self) -> float:
@@ -71,6 +70,15 @@ class JointFit:
     def damping_ratio(self) -> float:
         """zeta = b / (2 sqrt(m c))."""
         return float(self.b / (2.0 * np.sqrt(self.m * self.c)))
+
+
+@dataclass(frozen=True, kw_only=True)
+class JointFit(ModelFit):
+    """A step-test fit of the joint model with the standard errors of ``m``, ``b``, ``c``."""
+
+    m_se: float
+    b_se: float
+    c_se: float
 
     def summary(self) -> dict[str, float]:
         return {

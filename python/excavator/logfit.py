@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import optimize
 
-from .identification import FIT_WARNING_PERCENT
+from .identification import FIT_WARNING_PERCENT, ModelFit
 from .logs import Log, LogError, read_log
 from .logsim import response_basis, simulate_at_stamps
 from .metrics import fit_percent
@@ -46,35 +46,15 @@ MIN_FIT_SAMPLES = 40
 MIN_VALIDATION_SAMPLES = 10
 
 
-@dataclass(frozen=True)
-class LogFit:
+@dataclass(frozen=True, kw_only=True)
+class LogFit(ModelFit):
     """A joint model fitted to a log, with its statistics; SI units, rad."""
 
-    m: float
-    b: float
-    c: float
-    tau: float
     std_err: dict[str, float]
-    fit_percent: float
     validation_fit_percent: float | None
-    t: Array = field(repr=False)
-    u: Array = field(repr=False)
-    y: Array = field(repr=False)
-    y_model: Array = field(repr=False)
     #: Samples before this index are fitted, the rest held out.
     split: int = 0
-    u_offset: float = 0.0
-    y_offset: float = 0.0
-    initial_state: tuple[float, float] = (0.0, 0.0)
     warnings: tuple[str, ...] = ()
-
-    @property
-    def natural_frequency(self) -> float:
-        return float(np.sqrt(self.c / self.m))
-
-    @property
-    def damping_ratio(self) -> float:
-        return float(self.b / (2.0 * np.sqrt(self.m * self.c)))
 
     def summary(self) -> dict[str, Any]:
         """The JSON of ``excavator identify --data``, per joint."""
