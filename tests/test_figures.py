@@ -199,7 +199,9 @@ def gif_pass(paper, paper_reference, tmp_path_factory):
     lv = paper["levelling"]
     args = (poses, paper_reference.tip, paper_reference.tip[frames], paper_reference.t[frames])
     out = tmp_path_factory.mktemp("gif") / "pass.gif"
-    animation.save_animation(*args, lv["ground_z"], lv["grade_z"], out, subtitle="preset paper")
+    scene = (*args, lv["ground_z"], lv["grade_z"])
+    with animation.PassAnimation(*scene, subtitle="preset paper") as gif:
+        gif.save(out)
     return args, out, lv
 
 
@@ -217,16 +219,13 @@ def test_gif_plays_in_real_time(gif_pass):
 def test_gif_frames_carry_a_time_stamp_and_the_subtitle(gif_pass):
     args, _, lv = gif_pass
     times = args[3]
-    anim = animation.PassAnimation(*args, lv["ground_z"], lv["grade_z"], subtitle="seed 4")
-    try:
+    with animation.PassAnimation(*args, lv["ground_z"], lv["grade_z"], subtitle="seed 4") as anim:
         assert "seed 4" in anim.ax.get_title()
         for k in (0, len(times) // 2, len(times) - 1):
             anim.draw(k)
             assert anim.stamp.get_text() == f"t = {times[k]:5.2f} s"
         assert anim.stamp.get_text().strip() == f"t = {lv['duration']:.2f} s"
         assert "hydraulic cylinders" in legend_texts(anim.ax)
-    finally:
-        anim.close()
 
 
 # --- the study's figures -------------------------------------------------------------------------

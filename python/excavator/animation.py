@@ -52,10 +52,17 @@ def frame_durations_ms(times: np.ndarray) -> list[int]:
 
 
 class PassAnimation:
-    """The figure of the animation and its moving parts; :meth:`draw` sets frame ``k``.
+    """The figure of the animation and its moving parts; :meth:`draw` sets frame ``k``,
+    :meth:`save` writes the GIF. A context manager: leaving it closes the figure.
 
     ``poses`` are the arm's segments per frame (as for :func:`excavator.plotting.path_figure`),
-    ``tips`` the tooth tip per frame and ``times`` the simulated time of each frame (s)."""
+    ``tips`` the tooth tip per frame and ``times`` the simulated time of each frame (s).
+
+    Examples
+    --------
+    >>> with PassAnimation(poses, path, tips, times, ground_z, grade_z) as a:  # doctest: +SKIP
+    ...     a.save("levelling.gif")
+    """
 
     def __init__(
         self,
@@ -132,6 +139,8 @@ class PassAnimation:
         return Image.fromarray(rgba[..., :3]).quantize(colors=128)
 
     def save(self, out: str | Path) -> Path:
+        """Write the GIF of the pass: the arm at each pose, the desired path, the tip's trace and
+        the time stamp, each frame shown for the simulated time until the next."""
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
         durations = frame_durations_ms(self.times)
@@ -142,22 +151,8 @@ class PassAnimation:
     def close(self) -> None:
         plt.close(self.figure)
 
+    def __enter__(self) -> PassAnimation:
+        return self
 
-def save_animation(
-    poses: Sequence[Mapping[str, Sequence[tuple[float, float]]]],
-    path: np.ndarray,
-    tips: np.ndarray,
-    times: np.ndarray,
-    ground_z: float,
-    grade_z: float,
-    out: str | Path,
-    *,
-    subtitle: str | None = None,
-) -> Path:
-    """Write the GIF of the pass: the arm at each pose, the desired path, the tip's trace and
-    the time stamp, each frame shown for the simulated time until the next."""
-    animation = PassAnimation(poses, path, tips, times, ground_z, grade_z, subtitle=subtitle)
-    try:
-        return animation.save(out)
-    finally:
-        animation.close()
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -114,17 +114,15 @@ def write_outputs(
     if gif:
         frames = animation.frame_indices(main.t)
         poses = [pose_segments(cfg, main.q[k]) for k in frames]
-        written.append(
-            animation.save_animation(
-                poses,
-                result.reference.tip,
-                main.tip[frames],
-                main.t[frames],
-                lv["ground_z"],
-                lv["grade_z"],
-                out / "levelling.gif",
-                subtitle=subtitle,
-            )
-        )
+        with animation.PassAnimation(
+            poses,
+            result.reference.tip,
+            main.tip[frames],
+            main.t[frames],
+            lv["ground_z"],
+            lv["grade_z"],
+            subtitle=subtitle,
+        ) as gif_pass:
+            written.append(gif_pass.save(out / "levelling.gif"))
         tick("animation")
     return written
