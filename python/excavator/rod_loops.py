@@ -37,6 +37,7 @@ Array = NDArray[np.float64]
 
 _SAMPLE = 1e-3  # s, the response is recorded at 1 kHz
 _SETTLE = 0.2  # s held before the step, so the pressures start at rest
+_DURATION = 1.5  # s recorded after the step by default
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,7 @@ def step_response(
     cylinder: int,
     step: float,
     q: ArrayLike | None = None,
-    duration: float = 1.5,
+    duration: float = _DURATION,
 ) -> tuple[Array, Array]:
     """Rod-length step of ``cylinder`` (0 boom, 1 stick, 2 bucket) by ``step`` metres from the pose
     ``q`` (rad; default the levelling start), soil and noise off: the command holds the lengths of
@@ -115,7 +116,7 @@ def measure(
     cylinder: int,
     step: float,
     q: ArrayLike | None = None,
-    duration: float = 1.5,
+    duration: float = _DURATION,
 ) -> RodLoop:
     """All figures of one step (see the module docstring)."""
     t, y = step_response(cfg, cylinder, step, q, duration)
@@ -223,7 +224,7 @@ def tune(
     max_peak: float = 1.05,
     max_final_error: float = 0.03,
     max_evaluations: int = 80,
-    duration: float = 1.5,
+    duration: float = _DURATION,
     progress: Callable[[int], None] | None = None,
 ) -> Tuning:
     """Tune one cylinder's rod-position loop (``kp`` [1/m], ``velocity_feedback`` [s/m],
