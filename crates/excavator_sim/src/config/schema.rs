@@ -57,8 +57,9 @@ macro_rules! section {
             )*
         }
     ) => {
-        $(#[$attr])*
+        // The derive first, so that a section's own `#[serde(...)]` attributes (`default`) follow it.
         #[derive(Debug, Clone, PartialEq, ::serde::Serialize, ::serde::Deserialize)]
+        $(#[$attr])*
         #[serde(deny_unknown_fields)]
         pub struct $name {
             $($(#[doc = $doc])+ $(#[serde($($serde)*)])* pub $field: $ty,)*
