@@ -10,12 +10,12 @@ section! {
         pub enabled: bool = flag(),
         /// power spectral densities of white process noise added to the state derivative (rad^2/s on the angle
         /// rows, rad^2/s^3 on the rate rows), integrated as Wiener increments (variance psd * dt per physics step)
-        #[serde(deserialize_with = "fixed")]
         // A psd of 1e3 on a rate row is a random walk of 30 rad/s after one second: far beyond a disturbance.
+        #[serde(deserialize_with = "fixed")]
         pub process_psd: [f64; 6] = number("rad^2/s, rad^2/s^3", Bound::Range(0.0, 1e3)),
         /// variance of the sensor noise of each joint-angle sample
-        #[serde(deserialize_with = "fixed")]
         // One rad^2 is a sensor error of a radian, 57 deg: no sensor at all.
+        #[serde(deserialize_with = "fixed")]
         pub measurement_variance: [f64; 3] = number("rad^2", Bound::Range(0.0, 1.0)),
     }
 }
