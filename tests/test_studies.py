@@ -1,10 +1,11 @@
 """Design studies: a Monte Carlo run equals the levelling study's run of the same noise seed;
 tables are the same bit for bit on the local executor, a thread pool and a two-worker Dask
-LocalCluster, whatever the chunking; failed and diverged runs are rows; a sweep's rows are the
+LocalCluster, whatever the chunking; failed, diverged and stalled runs are rows; a sweep's rows are the
 Monte Carlo's of each grid point. Short passes (``levelling.duration``) keep it quick."""
 
 from __future__ import annotations
 
+import re
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -108,13 +109,45 @@ def test_failed_and_diverged_runs_are_rows():
     assert mc.summary()["failures"] == len(failed)
 
 
+def test_a_machine_held_by_the_soil_is_a_stalled_row():
+    # A soil five times as resistant as the nominal holds the bucket: its cylinders reach the
+    # relief pressure and the tip stops.
+    hard = REALISTIC.set("soil.paper.k_c=9e5")
+    mc = studies.monte_carlo(hard, 3, uncertainty=False, keep_series=True)
+    assert list(mc.table["status"]) == ["stalled"] * 3
+    relief = REALISTIC["hydraulics"]["relief_pressure"]
+    for _, row in mc.table.iterrows():
+        match = re.match(
+            r"stalled at t = ([0-9.]+) s: the (.+?) cylinders? at the force limit", row["error"]
+        )
+        assert match, row["error"]
+        t_stall, names = float(match[1]), match[2].split(" and ")
+        # The documented definition, checked on the run's own series: over the 0.5 s from t_stall
+        # each named cylinder has a chamber at >= 98 % of the relief pressure at every sample, and
+        # the tip advances along the path (-x) less than a quarter of the reference's advance.
+        run = mc.series[int(row["index"])]
+        window = (run.t >= t_stall - 1e-9) & (run.t <= t_stall + 0.5 + 1e-9)
+        p = run.pressures[window].reshape(-1, 3, 2).max(axis=2)
+        for name in names:
+            assert (p[:, ["boom", "stick", "bucket"].index(name)] >= 0.98 * relief).all()
+        tip, ref = run.tip[window, 0], run.tip_desired[window, 0]
+        assert tip[0] - tip[-1] < 0.25 * (ref[0] - ref[-1])
+        assert np.isfinite(row["x_max_abs"])  # a stalled run finished: its metrics are kept
+    s = mc.summary()
+    assert s["stalled"] == 3 and s["failures"] == 0
+    assert np.isnan(s["levelling_error_m"]["x_max_abs"]["p50"])  # the percentiles leave it out
+    # The nominal machine in the nominal soil does the pass.
+    nominal = studies.monte_carlo(REALISTIC, 3, uncertainty=False)
+    assert (nominal.table["status"] == "ok").all() and nominal.table["error"].isna().all()
+
+
 def test_summary_and_files(tmp_path):
     mc = studies.monte_carlo(PAPER, 6, uncertainty={"soil": {"psi": [0.05, 0.3]}})
     s = mc.summary()
     z = mc.table["z_max_abs"].to_numpy()
     assert s["levelling_error_m"]["z_max_abs"]["p95"] == np.percentile(z, 95)
     assert s["levelling_error_m"]["z_max_abs"]["max"] == z.max()
-    assert s["runs"] == 6 and s["failures"] == 0 and s["preset"] is None
+    assert s["runs"] == 6 and s["failures"] == 0 and s["stalled"] == 0 and s["preset"] is None
     assert mc.envelope_e.shape[0] == 6 and mc.envelope_e.shape[2] == 2
     assert not mc.series
     written = mc.write(tmp_path)

@@ -74,7 +74,8 @@ def _montecarlo(args, config_of: Callable, progress: Callable, writable: Callabl
     e = summary["levelling_error_m"]
     print(
         f"Monte Carlo: {summary['config']}, controller {summary['controller']}, "
-        f"{summary['runs']} runs (seed {summary['seed']}), {summary['failures']} failed, "
+        f"{summary['runs']} runs (seed {summary['seed']}), {summary['stalled']} stalled, "
+        f"{summary['failures']} failed, "
         f"{summary['wall_time_s']:.1f} s"
     )
     print(f"{'levelling error (mm)':<22}{'p50':>9}{'p95':>9}{'p99':>9}{'max':>9}")
@@ -129,13 +130,15 @@ def _sweep(args, config_of: Callable, progress: Callable, writable: Callable) ->
     points_out = []
     for combo, rows in table.groupby(keys, sort=False, dropna=False):
         ok = rows[rows["status"] == "ok"]
+        stalled = int((rows["status"] == "stalled").sum())
         points_out.append(
             {
                 **dict(
                     zip(keys, (c.item() if hasattr(c, "item") else c for c in combo), strict=True)
                 ),
                 "runs": len(rows),
-                "failures": int(len(rows) - len(ok)),
+                "stalled": stalled,
+                "failures": int(len(rows) - len(ok) - stalled),
                 "levelling_error_m": {k: studies.percentiles(ok[k]) for k in studies.ERRORS},
             }
         )
@@ -150,12 +153,15 @@ def _sweep(args, config_of: Callable, progress: Callable, writable: Callable) ->
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
-    print(f"{'point':<50}{'runs':>5}{'failed':>7}{'x max p95':>11}{'z max p95':>11}  (mm)")
+    print(
+        f"{'point':<50}{'runs':>5}{'stalled':>8}{'failed':>7}{'x max p95':>11}{'z max p95':>11}"
+        "  (mm)"
+    )
     for p in points_out:
         label = ", ".join(f"{k}={p[k]}" for k in keys)
         e = p["levelling_error_m"]
         print(
-            f"{label:<50}{p['runs']:>5}{p['failures']:>7}"
+            f"{label:<50}{p['runs']:>5}{p['stalled']:>8}{p['failures']:>7}"
             f"{1e3 * e['x_max_abs']['p95']:11.2f}{1e3 * e['z_max_abs']['p95']:11.2f}"
         )
     print(f"wrote {path}")

@@ -44,7 +44,8 @@ fn uncertainty_draw<'py>(
 
 /// The runs `indices` of the study of seed `seed` over a reference (t, q, qd, qdd), in parallel on `threads`
 /// threads (0: all cores) with the GIL released. One dict per run, in order: `index`, `noise_seed`, `values`,
-/// `status` (`ok`, `diverged`, `failed`), `error` (None if ok) and `run` (the time series, None unless ok).
+/// `status` (`ok`, `stalled`: finished, but the machine could not follow the reference, `diverged`, `failed`),
+/// `error` (None if ok; what stalled, or the error) and `run` (the time series, None unless the run finished).
 #[pyfunction]
 #[pyo3(signature = (config, t, q, qd, qdd, controller, seed, indices, threads=0))]
 #[allow(clippy::too_many_arguments)]
@@ -81,8 +82,16 @@ fn run_study<'py>(
         d.set_item("wall_time_s", r.wall_time_s)?;
         match r.result {
             Ok(run) => {
-                d.set_item("status", "ok")?;
-                d.set_item("error", py.None())?;
+                match &r.stall {
+                    None => {
+                        d.set_item("status", "ok")?;
+                        d.set_item("error", py.None())?;
+                    }
+                    Some(stall) => {
+                        d.set_item("status", "stalled")?;
+                        d.set_item("error", stall.to_string())?;
+                    }
+                }
                 d.set_item("run", result_dict(py, r.noise_seed.unwrap_or(0), run)?)?;
             }
             Err(e) => {

@@ -20,6 +20,7 @@ pub mod noise;
 pub mod plant;
 pub mod runner;
 pub mod soil;
+pub mod stall;
 pub mod trajectory;
 pub mod uncertainty;
 pub mod urdf;

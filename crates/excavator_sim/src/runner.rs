@@ -1,9 +1,12 @@
 //! Owns the closed loop: a controller sampled at its period drives the plant over a reference trajectory, and the
 //! run's time series are recorded at every controller sample into plain vectors. `run_batch` executes many seeded
 //! runs in parallel with rayon; the loop's timing (`[timing]`: sensor and actuator delays, encoder) acts between
-//! the plant and the controller; each run is a pure function of (configuration, reference, controller spec, seed),
+//! the plant and the controller (with, optionally, measurements late by a sample); each run is a pure function of (configuration, reference, controller spec, seed),
 //! so the results do not depend on the thread count. A diverging run returns `SimError::Diverged` (time, state).
 
+use rand_chacha::rand_core::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardUniform};
 use rayon::prelude::*;
 
 use crate::config::Config;
@@ -23,6 +26,33 @@ pub struct RunOptions {
     pub passive: bool,
     /// Factor on the soil force at each terrain node (`Soil::set_strength`), if the soil varies along the path.
     pub soil_strength: Option<std::sync::Arc<Vec<f64>>>,
+    /// Measurements that arrive one controller period late, if the sensor delay varies by a sample.
+    pub late_measurements: Option<LateMeasurements>,
+}
+
+/// Each controller sample's measurement after the first arrives one controller period late with probability
+/// `probability`, independently, from a stream seeded by `seed` (one variate per sample whatever the probability,
+/// so a larger probability makes late the samples a smaller one made late, and more). A late sample's
+/// measurement reaches the controller a controller period later, so at that sample the controller has the previous
+/// sample's measurement (held, or itself arriving late): its sensor delay is one period longer. A late measurement
+/// that arrives with an on-time successor is superseded by it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LateMeasurements {
+    pub probability: f64,
+    pub seed: u64,
+}
+
+impl LateMeasurements {
+    /// Which of the first `n` samples' measurements are late.
+    pub fn pattern(&self, n: usize) -> Vec<bool> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        (0..n)
+            .map(|k| {
+                let u: f64 = StandardUniform.sample(&mut rng);
+                k > 0 && u < self.probability
+            })
+            .collect()
+    }
 }
 
 /// One recorded value per controller sample: a scalar (`f64`, stored as an (n,) series) or a row of `N` numbers
@@ -186,17 +216,21 @@ pub fn run(
     };
     out.reserve(n);
     // The loop's timing: sample k's measurement is taken `sensor` physics steps before the sample (the arm rested
-    // at q0 before the run), its command reaches the plant `actuator` steps after it, and the plant holds its last
-    // command in between. The plant is stepped from one such event to the next; without delays the events are the
-    // samples themselves and the loop makes exactly the calls of an undelayed loop.
+    // at q0 before the run) and reaches the controller at the sample (a late one a sample later), its command
+    // reaches the plant `actuator` steps after it, and the plant holds its last command in between. The plant is
+    // stepped from one such event to the next; without delays the events are the samples themselves and the loop
+    // makes exactly the calls of an undelayed loop.
     let steps = LoopSteps::new(&cfg.timing, dt)?;
+    let late = opts.late_measurements.map(|l| l.pattern(n));
+    let arrives = |k: usize| k * substeps + late.as_ref().map_or(0, |l| substeps * l[k] as usize);
     let mut sensor: DelayLine<[f64; 3]> = DelayLine::default();
     let mut actuator: DelayLine<[f64; 3]> = DelayLine::default();
     let mut next_measured = 0;
     while next_measured < n && next_measured * substeps < steps.sensor {
-        sensor.send(next_measured * substeps, steps.encode(plant.measure()));
+        sensor.send(arrives(next_measured), steps.encode(plant.measure()));
         next_measured += 1;
     }
+    let mut last_measured = None;
     let mut step = 0;
     for k in 0..n {
         let sample = k * substeps;
@@ -205,7 +239,7 @@ pub fn run(
                 plant.set_joint_command(&u)?;
             }
             while next_measured < n && next_measured * substeps - steps.sensor == step {
-                sensor.send(next_measured * substeps, steps.encode(plant.measure()));
+                sensor.send(arrives(next_measured), steps.encode(plant.measure()));
                 next_measured += 1;
             }
             if step >= sample {
@@ -225,9 +259,11 @@ pub fn run(
             step = next;
         }
         let t = t0 + sample as f64 * dt;
-        let y = sensor.receive(sample).ok_or_else(|| {
+        // Nothing new (a late measurement): the controller holds the last one it received.
+        let y = sensor.receive(sample).or(last_measured).ok_or_else(|| {
             SimError::Shape(format!("no measurement reached the controller at t = {t}"))
         })?;
+        last_measured = Some(y);
         let r = reference.sample(t);
         controller.actuator_limited(plant.actuator_limited());
         let u = controller.control(t, &y, reference);

@@ -9,8 +9,10 @@
 //! (uniform), `soil.fee.preset` (uniform over the listed soils), the bucket's mass by a payload (a point mass at
 //! its centre of mass, so its centre and inertia about it stay), each link's mass and inertia (one factor),
 //! each valve cylinder's viscous and Coulomb friction (one factor), `hydraulics.bulk_modulus` (uniform) and each
-//! valve's flow gain; and a factor on the soil force along x (a log-normal field of exponential correlation,
-//! times the stones). Timing is not drawn: the configuration has no timing section for a delay to vary in.
+//! valve's flow gain; `timing.sensor_delay` and `timing.actuator_delay` (uniform, rounded to a whole physics
+//! step); a factor on the soil force along x (a log-normal field of exponential correlation, times the stones); and
+//! which measurements arrive a controller sample late (`runner::LateMeasurements`, from a seed of the run's
+//! stream). The controller's design is not redrawn: it is the nominal one unless a study redesigns it.
 
 use std::sync::Arc;
 
@@ -22,8 +24,9 @@ use rayon::prelude::*;
 use crate::config::{Config, FEE_SOIL_NAMES};
 use crate::controller::ControllerSpec;
 use crate::error::{Result, SimError};
-use crate::runner::{run, RunOptions, RunResult};
+use crate::runner::{run, LateMeasurements, RunOptions, RunResult};
 use crate::soil::Terrain;
+use crate::stall::{self, Stall};
 use crate::trajectory::Reference;
 
 /// Tells the study's generator apart from every other use of a seed (the noise seeds its own from the run's).
@@ -45,6 +48,8 @@ pub struct Draw {
     pub noise_seed: u64,
     /// Factor on the soil force at each terrain node, if the soil varies along the path.
     pub strength: Option<Vec<f64>>,
+    /// The measurements that arrive a sample late, if the sensor delay varies by a sample.
+    pub late: Option<LateMeasurements>,
     /// What was drawn, by name (dotted configuration keys where the draw sets one), in a fixed order.
     pub values: Vec<(String, Value)>,
 }
@@ -94,6 +99,9 @@ pub fn draw(cfg: &Config, seed: u64, index: u64) -> Result<Draw> {
     let u_bulk = uniform(&mut rng);
     let u_flow = [(); 3].map(|_| uniform(&mut rng));
     let field_seed = rng.next_u64();
+    let u_sensor = uniform(&mut rng);
+    let u_actuator = uniform(&mut rng);
+    let late_seed = rng.next_u64();
 
     if let Some(cov) = s.k_c_cov {
         out.soil.paper.k_c *= lognormal_factor(cov, z_kc);
@@ -175,6 +183,26 @@ pub fn draw(cfg: &Config, seed: u64, index: u64) -> Result<Draw> {
         }
     }
 
+    let tm = &spread.timing;
+    let dt = out.simulation.dt;
+    // A delay is a whole number of physics steps (`delay::LoopSteps`): the draw is rounded to the nearest.
+    let whole = |d: f64| (d / dt).round() * dt;
+    if let Some(range) = tm.sensor_delay {
+        out.timing.sensor_delay = whole(within(range, u_sensor));
+        put("timing.sensor_delay".into(), out.timing.sensor_delay);
+    }
+    if let Some(range) = tm.actuator_delay {
+        out.timing.actuator_delay = whole(within(range, u_actuator));
+        put("timing.actuator_delay".into(), out.timing.actuator_delay);
+    }
+    let late = tm
+        .sensor_late_probability
+        .filter(|p| *p > 0.0)
+        .map(|probability| LateMeasurements {
+            probability,
+            seed: late_seed,
+        });
+
     let strength = along_path(cfg, field_seed, &mut values)?;
     if let Some(name) = fee_preset {
         values.push(("soil.fee.preset".into(), Value::Text(name)));
@@ -185,6 +213,7 @@ pub fn draw(cfg: &Config, seed: u64, index: u64) -> Result<Draw> {
         config: out,
         noise_seed,
         strength,
+        late,
         values,
     })
 }
@@ -266,13 +295,15 @@ fn along_path(
     Ok(Some(factor))
 }
 
-/// One run of a study: its draw (if the draw succeeded) and its result.
+/// One run of a study: its draw (if the draw succeeded), its result and, if it finished, whether it stalled.
 #[derive(Debug)]
 pub struct StudyRun {
     pub index: u64,
     pub noise_seed: Option<u64>,
     pub values: Vec<(String, Value)>,
     pub result: Result<RunResult>,
+    /// The drawn machine could not follow the reference (`crate::stall`).
+    pub stall: Option<Stall>,
     /// Wall-clock time of the draw and the run, s (the one thing of a run that is not reproducible).
     pub wall_time_s: f64,
 }
@@ -294,6 +325,7 @@ pub fn run_one(
                 noise_seed: None,
                 values: Vec::new(),
                 result: Err(e),
+                stall: None,
                 wall_time_s: started.elapsed().as_secs_f64(),
             }
         }
@@ -302,15 +334,21 @@ pub fn run_one(
         let opts = RunOptions {
             seed: d.noise_seed,
             soil_strength: d.strength.map(Arc::new),
+            late_measurements: d.late,
             ..Default::default()
         };
         run(&d.config, reference, ctl.as_mut(), &opts)
     });
+    let stall = result
+        .as_ref()
+        .ok()
+        .and_then(|r| stall::detect(&d.config, r));
     StudyRun {
         index,
         noise_seed: Some(d.noise_seed),
         values: d.values,
         result,
+        stall,
         wall_time_s: started.elapsed().as_secs_f64(),
     }
 }

@@ -1,5 +1,5 @@
 //! Monte Carlo draws: a pure function of (configuration, seed, index); an absent section varies only the noise
-//! seed; one spread does not move the others' draws; the soil factor scales the force by the profile at the tip;
+//! seed; one spread does not move the others' draws; drawn delays are whole physics steps in their range; the soil factor scales the force by the profile at the tip;
 //! the bounds and the keys that go together are checked with the key named. The distributions are checked
 //! against SciPy from Python (tests/test_uncertainty.py).
 
@@ -71,6 +71,52 @@ fn one_spread_leaves_the_others_draws_alone() {
         let p = number(&b.values, "payload");
         assert!((0.0..=1.0).contains(&p));
     }
+}
+
+#[test]
+fn timing_spreads_leave_the_soil_and_machine_draws_alone() {
+    let base = Config::preset("realistic").unwrap();
+    let mut without = base.clone();
+    without.uncertainty.as_mut().unwrap().timing = Default::default();
+    for i in 0..10 {
+        let a = draw(&base, 5, i).unwrap();
+        let b = draw(&without, 5, i).unwrap();
+        assert_eq!(a.noise_seed, b.noise_seed);
+        assert_eq!(a.strength, b.strength);
+        let timing = |v: &[(String, Value)]| -> Vec<(String, Value)> {
+            v.iter()
+                .filter(|(k, _)| !k.starts_with("timing."))
+                .cloned()
+                .collect()
+        };
+        assert_eq!(timing(&a.values), b.values);
+        assert!(b.late.is_none() && a.late.is_some());
+        assert_eq!(b.config.timing, base.timing);
+    }
+}
+
+#[test]
+fn drawn_delays_are_whole_physics_steps_in_their_ranges() {
+    let cfg = Config::preset("realistic").unwrap();
+    let spread = cfg.uncertainty.as_ref().unwrap().timing.clone();
+    let (s, a) = (spread.sensor_delay.unwrap(), spread.actuator_delay.unwrap());
+    let dt = cfg.simulation.dt;
+    let mut seen = std::collections::HashSet::new();
+    for i in 0..200 {
+        let d = draw(&cfg, 3, i).unwrap();
+        let t = &d.config.timing;
+        for (delay, [lo, hi]) in [(t.sensor_delay, s), (t.actuator_delay, a)] {
+            assert!(delay >= lo - 0.5 * dt && delay <= hi + 0.5 * dt, "{delay}");
+            let steps = delay / dt;
+            assert!((steps - steps.round()).abs() < 1e-9, "{delay}");
+        }
+        assert_eq!(number(&d.values, "timing.sensor_delay"), t.sensor_delay);
+        assert_eq!(number(&d.values, "timing.actuator_delay"), t.actuator_delay);
+        let late = d.late.unwrap();
+        assert_eq!(late.probability, spread.sensor_late_probability.unwrap());
+        seen.insert(late.seed);
+    }
+    assert_eq!(seen.len(), 200);
 }
 
 #[test]
@@ -163,6 +209,14 @@ fn bad_spreads_name_their_key() {
             "uncertainty.soil.fee_presets",
         ),
         ("uncertainty.machine.mass=0.1", "uncertainty.machine"),
+        (
+            "uncertainty.timing.sensor_delay=[0.01, 0.8]",
+            "uncertainty.timing.sensor_delay[1]",
+        ),
+        (
+            "uncertainty.timing.sensor_late_probability=0.7",
+            "uncertainty.timing.sensor_late_probability",
+        ),
     ];
     for (set, key) in cases {
         let err = cfg.with_sets(&[set.parse().unwrap()]).unwrap_err();

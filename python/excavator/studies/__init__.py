@@ -6,7 +6,9 @@ designed on the nominal machine, as an engineer would, then each run draws its o
 and noise seed from the configuration's ``[uncertainty]`` spreads (sampled in Rust) and from
 ``(seed, i)`` alone, and runs the levelling pass. A table is therefore the same bit for bit
 whatever the executor, the number of workers or the chunking (every column but ``wall_time_s``).
-A run that fails or diverges is a row with its ``status`` and ``error``.
+A run that fails or diverges is a row with its ``status`` and ``error``; so is a run whose drawn
+machine could not follow the reference (``status`` ``"stalled"``: a cylinder at its force limit
+while the tip stopped, ``docs/studies.md``), which the percentiles leave out and count.
 
 >>> from excavator import studies
 >>> mc = studies.monte_carlo("paper", 4, uncertainty={"soil": {"k_c_cov": 0.25}})  # doctest: +SKIP
@@ -112,7 +114,8 @@ def _gather(tasks, executor, progress) -> tuple[list[dict], dict, dict]:
 class MonteCarloResult:
     """A Monte Carlo study: :attr:`table` has one row per run (the drawn parameters, the noise
     ``seed``, the ``controller``, the levelling errors ``x_max_abs``, ``z_max_abs``, ``x_rmse``,
-    ``z_rmse`` in m, the tracking fits ``fit_boom`` ... in percent, ``status``, ``error`` and
+    ``z_rmse`` in m, the tracking fits ``fit_boom`` ... in percent, ``status`` (``ok``,
+    ``stalled``, ``diverged``, ``failed``), ``error`` (what stalled, or the error) and
     ``wall_time_s``); :attr:`envelope_t` (s) and :attr:`envelope_e` (runs, samples, 2) the tip
     error e_x, e_z (m) of the successful runs at a few hundred instants; :attr:`series` the whole
     time series (``sim.RunResult`` by run index) if ``keep_series``."""
@@ -135,9 +138,11 @@ class MonteCarloResult:
 
     def summary(self) -> dict:
         """The content of ``summary.json``: ``runs``, ``seed``, ``controller``, ``preset``,
-        ``levelling_error_m`` (p50 / p95 / p99 / max of each error over the finished runs),
-        ``failures`` (runs that did not finish) and ``wall_time_s``."""
+        ``levelling_error_m`` (p50 / p95 / p99 / max of each error over the runs of status
+        ``ok``), ``stalled`` (runs whose machine could not follow the reference), ``failures``
+        (runs that did not finish) and ``wall_time_s``."""
         ok = self.ok
+        stalled = int((self.table["status"] == "stalled").sum())
         return {
             "runs": len(self.table),
             "seed": self.seed,
@@ -146,7 +151,8 @@ class MonteCarloResult:
             "preset": self.preset,
             "config": self.config.source,
             "levelling_error_m": {k: percentiles(ok[k]) for k in ERRORS},
-            "failures": int(len(self.table) - len(ok)),
+            "stalled": stalled,
+            "failures": int(len(self.table) - len(ok) - stalled),
             "wall_time_s": self.wall_time_s,
         }
 

@@ -17,7 +17,8 @@ BANDS = ((1.0, 99.0), (5.0, 95.0), (25.0, 75.0))
 def _subtitle(mc) -> str:
     return (
         f"{provenance(mc.preset or mc.config.source, mc.controller, mc.seed)}; "
-        f"{len(mc.table)} runs, {int((mc.table['status'] != 'ok').sum())} failed"
+        f"{len(mc.table)} runs, {int((mc.table['status'] == 'stalled').sum())} stalled, "
+        f"{int((~mc.table['status'].isin(['ok', 'stalled'])).sum())} failed"
     )
 
 

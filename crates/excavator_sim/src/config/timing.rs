@@ -36,10 +36,12 @@ impl Timing {
 
 /// Hz: machine ECUs run 20-200 Hz (reference: "Timing"); up to 100 kHz for the paper's idealised loops.
 const RATE: Bound = Bound::Positive(1.0, 1e5);
+/// s: the longest delay of either kind, the 0.5 s response delay of a large machine's whole loop (reference).
+pub(super) const MAX_DELAY: f64 = 0.5;
 /// s: a sensor delay of one bus frame is 5-20 ms (reference); 0.5 s covers the worst whole-loop delays reported.
-const SENSOR_DELAY: Bound = Bound::Range(0.0, 0.5);
+const SENSOR_DELAY: Bound = Bound::Range(0.0, MAX_DELAY);
 /// s: valve dead times of 10-50 ms (reference), up to the 0.5 s response delay of a large machine's loop.
-const ACTUATOR_DELAY: Bound = Bound::Range(0.0, 0.5);
+const ACTUATOR_DELAY: Bound = Bound::Range(0.0, MAX_DELAY);
 /// rad per count: 12-16 bit absolute encoders give 1.5 mrad to 0.1 mrad (reference); 0.01 rad is an 10-bit
 /// encoder's coarsest useful value.
 const ENCODER: Bound = Bound::Range(0.0, 1e-2);

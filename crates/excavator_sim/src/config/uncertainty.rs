@@ -1,5 +1,5 @@
-//! Owns `[uncertainty]`: the spreads a Monte Carlo study draws each run's soil and machine from (the sampling
-//! itself is `crate::uncertainty`), their schema and the checks between their fields. Every key is optional: an
+//! Owns `[uncertainty]`: the spreads a Monte Carlo study draws each run's soil, machine and loop timing from (the
+//! sampling itself is `crate::uncertainty`), their schema and the checks between their fields. Every key is optional: an
 //! absent key leaves its quantity at the configuration's nominal value, so an absent section varies only the noise
 //! seed. Ranges and their sources: docs/reference/timing-and-uncertainty.md.
 
@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::schema::{number, table, text, Bound, Key};
 use super::soil::FEE_SOIL_NAMES;
+use super::timing::MAX_DELAY;
 use crate::error::{Result, SimError};
 
 /// Coefficient of variation of soil strength: up to 55 % in laboratory data (Phoon and Kulhawy 1999); 1.0 is a
@@ -28,6 +29,10 @@ const STONE_RATE: Bound = Bound::Range(0.0, 100.0);
 const STONE_LENGTH: Bound = Bound::Interval(1e-3, 2.0);
 /// A stone multiplies the cutting resistance by this factor (several times stiffer, typical).
 const STONE_FACTOR: Bound = Bound::Interval(1.0, 100.0);
+/// s: a drawn delay, within `[timing]`'s bounds on the sensor and actuator delays.
+const DELAY: Bound = Bound::Interval(0.0, MAX_DELAY);
+/// A probability per controller sample; at one half every other measurement would be late, a broken bus.
+const LATE: Bound = Bound::Range(0.0, 0.5);
 
 /// The spreads of a Monte Carlo study.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -37,6 +42,8 @@ pub struct Uncertainty {
     pub soil: SoilSpread,
     #[serde(default)]
     pub machine: MachineSpread,
+    #[serde(default)]
+    pub timing: TimingSpread,
 }
 
 /// Spreads of the soil: per run, and along the path.
@@ -77,11 +84,23 @@ pub struct MachineSpread {
     pub flow_gain: Option<f64>,
 }
 
+/// Spreads of the control loop's timing: per run, and per controller sample.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimingSpread {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor_delay: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuator_delay: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor_late_probability: Option<f64>,
+}
+
 #[rustfmt::skip]
 pub const UNCERTAINTY: Key = table(
     "uncertainty",
     "Spreads of a Monte Carlo study (`excavator montecarlo`, `excavator.studies`): run i of a study of seed s \
-     draws its soil, machine and noise seed from (s, i) alone. Every key is optional; an absent key keeps the \
+     draws its soil, machine, loop timing and noise seed from (s, i) alone. Every key is optional; an absent key keeps the \
      nominal value, an absent section varies only the noise seed. Ranges and sources: \
      docs/reference/timing-and-uncertainty.md.",
     &[
@@ -167,6 +186,35 @@ pub const UNCERTAINTY: Key = table(
                     "",
                     RELATIVE,
                     "relative half-width of each valve's flow gain (valve_flow_nominal), uniform (+-10 % typical)",
+                ),
+            ],
+        ),
+        table(
+            "timing",
+            "The control loop's timing, per run and per controller sample. The controller is not told: it keeps \
+             the nominal design.",
+            &[
+                number(
+                    "sensor_delay",
+                    "s",
+                    DELAY,
+                    "[min, max] of timing.sensor_delay, uniform, rounded to a whole physics step (5-20 ms: one bus \
+                     frame plus filtering)",
+                ),
+                number(
+                    "actuator_delay",
+                    "s",
+                    DELAY,
+                    "[min, max] of timing.actuator_delay, uniform, rounded to a whole physics step (10-50 ms of \
+                     valve dead time)",
+                ),
+                number(
+                    "sensor_late_probability",
+                    "",
+                    LATE,
+                    "probability that a controller sample's measurement arrives one controller period late, \
+                     independently at every sample: at that sample the controller has the previous sample's \
+                     measurement, a sensor delay that varies by a sample",
                 ),
             ],
         ),
