@@ -1,5 +1,6 @@
 """A Monte Carlo of the realistic machine over its documented [uncertainty] (soil, payload, link
-masses, friction, bulk modulus, valve gains, noise), with its summary and figures. Add
+masses, friction, bulk modulus, valve gains, loop delays and late measurements, noise), with its
+summary and figures. Runs the drawn machine cannot do are counted as stalled. Add
 --scheduler tcp://host:port to run it on a Dask cluster.
 
     python examples/realistic_montecarlo.py [--quick] [--runs N] [--scheduler ADDRESS] [--out DIR]
@@ -23,5 +24,7 @@ cfg = config.load("realistic", sets=QUICK if args.quick else [])
 executor = studies.connect(args.scheduler) if args.scheduler else None
 mc = studies.monte_carlo(cfg, 6 if args.quick else args.runs, executor=executor)
 written = mc.write(args.out)
-print(json.dumps(mc.summary()["levelling_error_m"], indent=1))
+summary = mc.summary()
+print(json.dumps(summary["levelling_error_m"], indent=1))
+print(f"stalled: {summary['stalled']} of {summary['runs']}, failed: {summary['failures']}")
 print("wrote", ", ".join(str(p) for p in written))
