@@ -88,6 +88,8 @@ def timed(call):
 
 
 def _mp(M):
+    if isinstance(M, mpmath.matrix):
+        return M
     M = np.atleast_2d(M)
     return mpmath.matrix([[mpmath.mpf(float(v)) for v in row] for row in M])
 
@@ -125,6 +127,14 @@ def _relres(discrete, A, B, Q, R, X, S, E):
     return value, gain
 
 
+def exact_weight(G, W):
+    """G W G' of the float64 data in 30 digits: numpy's float64 product can lose every digit to
+    cancellation (a W of 1e11 that G maps to something small), and then poses another problem."""
+    with mpmath.workdps(30):
+        g = _mp(G)
+        return g * _mp(W) * g.T
+
+
 def relres_care(A, B, Q, R, X, S, E):
     return _relres(False, A, B, Q, R, X, S, E)
 
@@ -134,21 +144,27 @@ def relres_dare(A, B, Q, R, X, S, E):
 
 
 def assert_stable(A, B, K, E, discrete):
-    """The closed loop of the returned (float) gain, its eigenvalues in 30-digit arithmetic: a
+    """The closed loop of the returned (float) gain, its eigenvalues in extended precision: a
     strongly non-normal A - B K has eigenvalues that float64 eigensolvers (numpy's included)
-    cannot place to within their distance from the boundary."""
+    cannot place to within their distance from the boundary. 30 digits, and more where an
+    eigenvalue lies closer to the boundary than those resolve (an eigenvalue of 1e-80 beside one
+    of 1 needs some 90); one that 480 digits do not separate from the boundary fails."""
     n = A.shape[0]
     E = np.eye(n) if E is None else E
-    with mpmath.workdps(30):
-        closed = mpmath.inverse(_mp(E)) * (_mp(A) - _mp(B) * _mp(K))
-        if closed.rows == 1:
-            lam = [closed[0, 0]]  # mpmath.eig does not take a 1 x 1 matrix
-        else:
-            lam = mpmath.eig(closed, left=False, right=False)
-        if discrete:
-            assert all(abs(x) < 1 for x in lam), lam
-        else:
-            assert all(mpmath.re(x) < 0 for x in lam), lam
+    for dps in (30, 60, 120, 240, 480):
+        with mpmath.workdps(dps):
+            closed = mpmath.inverse(_mp(E)) * (_mp(A) - _mp(B) * _mp(K))
+            if closed.rows == 1:
+                lam = [closed[0, 0]]  # mpmath.eig does not take a 1 x 1 matrix
+            else:
+                lam = mpmath.eig(closed, left=False, right=False)
+            margins = [1 - abs(x) if discrete else -mpmath.re(x) for x in lam]
+            # Ten digits of the working precision left for the eigenvalues' conditioning.
+            resolution = mpmath.mpf(10) ** (10 - dps) * max(1, mpmath.mnorm(closed, 1))
+            if all(abs(d) > resolution for d in margins):
+                assert all(d > 0 for d in margins), lam
+                return
+    raise AssertionError(f"an eigenvalue within {float(resolution):.1e} of the boundary: {lam}")
 
 
 def check_riccati(args, discrete):
@@ -180,11 +196,6 @@ def regulator(draw):
     return A, B, Q, R, S
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known defect: the example set can meet a case whose returned gain the 30-digit oracle "
-    "rejects (which examples it meets depends on which hit the time bound)",
-)
 @SETTINGS
 @given(regulator())
 def test_lqr(args):
@@ -226,11 +237,6 @@ def estimator(draw):
     )
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known defect: the example set can meet a case whose returned gain the 30-digit oracle "
-    "rejects (which examples it meets depends on which hit the time bound)",
-)
 @SETTINGS
 @given(estimator())
 def test_lqe(args):
@@ -239,26 +245,12 @@ def test_lqe(args):
     if isinstance(out, Exception):
         return
     L, P, _ = out
-    res, _ = relres_care(A.T, C.T, G @ W @ G.T, V, P, None, None)
+    res, _ = relres_care(A.T, C.T, exact_weight(G, W), V, P, None, None)
     assert res <= RESIDUAL
     assert_stable(A.T, C.T, L.T, None, False)
 
 
-@pytest.mark.parametrize(
-    "predictor",
-    [
-        False,
-        pytest.param(
-            True,
-            marks=pytest.mark.xfail(
-                strict=False,
-                reason="known defect: for A with entries near 1e6 the predictor gain, rounded to "
-                "double precision, can leave A - L C unstable in 30-digit arithmetic; whether the "
-                "example set meets such a case depends on which examples hit the time bound",
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("predictor", [False, True])
 @SETTINGS
 @given(args=estimator())
 def test_dlqe(predictor, args):
@@ -268,7 +260,7 @@ def test_dlqe(predictor, args):
     if isinstance(out, Exception):
         return
     gain, P = out[0], out[1]
-    res, _ = relres_dare(A.T, C.T, G @ W @ G.T, V, P, None, None)
+    res, _ = relres_dare(A.T, C.T, exact_weight(G, W), V, P, None, None)
     assert res <= RESIDUAL
     L = gain if predictor else A @ gain
     assert_stable(A.T, C.T, L.T, None, True)

@@ -2,6 +2,8 @@
 //! Arrays arrive as float64 2-D arrays (the Python layer coerces array-likes) and leave as
 //! new numpy arrays; every check happens in the core.
 
+use std::sync::Mutex;
+
 use lqg_core as core;
 use nalgebra::{Complex, DMatrix};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
@@ -25,12 +27,42 @@ fn eigenvalues_to_numpy<'py>(py: Python<'py>, e: &[Complex<f64>]) -> PyComplexVe
     e.to_vec().into_pyarray(py)
 }
 
-/// Run `f` without the GIL when the problem is large enough for that to pay.
-fn solve<T: Send>(py: Python<'_>, order: usize, f: impl FnOnce() -> T + Send) -> T {
-    if order >= DETACH_ORDER {
-        py.detach(f)
+/// Run a cancellable core computation with Python's signal handlers as its cancellation check,
+/// so that Ctrl-C stops it and its exception (KeyboardInterrupt) is raised; without the GIL when
+/// the problem is large enough for that to pay (the check then takes the GIL for each poll).
+/// The check stays `true` once a handler has raised (the core polls it again as it stops).
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    order: usize,
+    f: impl FnOnce(core::error::Cancel) -> core::Result<T> + Send,
+) -> PyResult<T> {
+    let pending: Mutex<Option<PyErr>> = Mutex::new(None);
+    let check = || {
+        let mut pending = pending
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if pending.is_some() {
+            return true;
+        }
+        match Python::attach(|py| py.check_signals()) {
+            Ok(()) => false,
+            Err(e) => {
+                *pending = Some(e);
+                true
+            }
+        }
+    };
+    let result = if order >= DETACH_ORDER {
+        py.detach(|| f(&check))
     } else {
-        f()
+        f(&check)
+    };
+    let pending = pending
+        .into_inner()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    match pending {
+        Some(e) => Err(e),
+        None => result.py_result(py),
     }
 }
 
@@ -87,14 +119,22 @@ fn riccati<'py>(
         allow_marginal,
     };
     let solver = if discrete {
-        core::solve_dare
+        core::riccati::solve_dare_cancellable
     } else {
-        core::solve_care
+        core::riccati::solve_care_cancellable
     };
-    let solution = solve(py, a.nrows(), || {
-        solver(&a, &b, &q, &r, s.as_ref(), e.as_ref(), &options)
-    })
-    .py_result(py)?;
+    let solution = interruptible(py, a.nrows(), |cancel| {
+        let (s, e) = (s.as_ref(), e.as_ref());
+        let problem = core::Problem {
+            a: &a,
+            b: &b,
+            q: &q,
+            r: &r,
+            s,
+            e,
+        };
+        solver(&problem, &core::Roles::RICCATI, &options, cancel)
+    })?;
     solution_tuple(py, solution)
 }
 
@@ -136,7 +176,7 @@ fn gain_tuple<'py>(py: Python<'py>, g: core::Gain) -> GainTuple<'py> {
 
 /// `lqr` and `dlqr`: (K, S, E).
 macro_rules! regulator_function {
-    ($name:ident) => {
+    ($name:ident, $core:ident) => {
         #[pyfunction]
         #[pyo3(signature = (a, b, q, r, n=None))]
         fn $name<'py>(
@@ -148,19 +188,21 @@ macro_rules! regulator_function {
             n: Option<Matrix<'py>>,
         ) -> PyResult<GainTuple<'py>> {
             matrices!(a, b, q, r; n);
-            let gain = solve(py, a.nrows(), || core::$name(&a, &b, &q, &r, n.as_ref()));
-            Ok(gain_tuple(py, gain.py_result(py)?))
+            let gain = interruptible(py, a.nrows(), |cancel| {
+                core::gains::$core(&a, &b, &q, &r, n.as_ref(), cancel)
+            })?;
+            Ok(gain_tuple(py, gain))
         }
     };
 }
 
-regulator_function!(lqr);
-regulator_function!(dlqr);
+regulator_function!(lqr, lqr_cancellable);
+regulator_function!(dlqr, dlqr_cancellable);
 
 /// `lqe` (K, P, E) and `dlqe` (filter gain M, predictor gain L, prior P, posterior covariance,
 /// eig(A - L C)), each with its conversion of the result.
 macro_rules! estimator_function {
-    ($name:ident -> $out:ty, $convert:expr) => {
+    ($name:ident, $core:ident -> $out:ty, $convert:expr) => {
         #[pyfunction]
         #[pyo3(signature = (a, g, c, w, v, n=None))]
         fn $name<'py>(
@@ -173,8 +215,10 @@ macro_rules! estimator_function {
             n: Option<Matrix<'py>>,
         ) -> PyResult<$out> {
             matrices!(a, g, c, w, v; n);
-            let result = solve(py, a.nrows(), || core::$name(&a, &g, &c, &w, &v, n.as_ref()));
-            Ok($convert(py, result.py_result(py)?))
+            let result = interruptible(py, a.nrows(), |cancel| {
+                core::gains::$core(&a, &g, &c, &w, &v, n.as_ref(), cancel)
+            })?;
+            Ok($convert(py, result))
         }
     };
 }
@@ -197,8 +241,8 @@ fn estimator_tuple<'py>(py: Python<'py>, e: core::DiscreteEstimator) -> Estimato
     )
 }
 
-estimator_function!(lqe -> GainTuple<'py>, gain_tuple);
-estimator_function!(dlqe -> EstimatorTuple<'py>, estimator_tuple);
+estimator_function!(lqe, lqe_cancellable -> GainTuple<'py>, gain_tuple);
+estimator_function!(dlqe, dlqe_cancellable -> EstimatorTuple<'py>, estimator_tuple);
 
 #[pyfunction]
 #[pyo3(signature = (a, b, c, q, r, n=None, dt=None))]
@@ -214,31 +258,10 @@ fn lqi<'py>(
     dt: Option<f64>,
 ) -> PyResult<GainTuple<'py>> {
     matrices!(a, b, c, q, r; n);
-    let gain = solve(py, a.nrows(), || {
-        core::lqi(&a, &b, &c, &q, &r, n.as_ref(), dt)
-    })
-    .py_result(py)?;
+    let gain = interruptible(py, a.nrows(), |cancel| {
+        core::gains::lqi_cancellable(&a, &b, &c, &q, &r, n.as_ref(), dt, cancel)
+    })?;
     Ok(gain_tuple(py, gain))
-}
-
-/// Run a cancellable core computation with Python's signal handlers polled as its cancellation
-/// check, so that Ctrl-C stops it; the handler's exception (KeyboardInterrupt) is re-raised.
-fn interruptible<T>(
-    py: Python<'_>,
-    f: impl FnOnce(&mut dyn FnMut() -> bool) -> core::Result<T>,
-) -> PyResult<T> {
-    let mut pending: Option<PyErr> = None;
-    let result = f(&mut || match py.check_signals() {
-        Ok(()) => false,
-        Err(e) => {
-            pending = Some(e);
-            true
-        }
-    });
-    match (result, pending) {
-        (Err(core::LqgError::Interrupted), Some(e)) => Err(e),
-        (result, _) => result.py_result(py),
-    }
 }
 
 #[pyfunction]
@@ -249,7 +272,9 @@ fn c2d<'py>(
     dt: f64,
 ) -> PyResult<(PyMatrix<'py>, PyMatrix<'py>)> {
     matrices!(a, b);
-    let (ad, bd) = interruptible(py, |cancel| core::c2d_cancellable(&a, &b, dt, cancel))?;
+    let (ad, bd) = interruptible(py, a.nrows(), |cancel| {
+        core::c2d_cancellable(&a, &b, dt, cancel)
+    })?;
     Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
 }
 
@@ -261,7 +286,9 @@ fn c2d_noise<'py>(
     dt: f64,
 ) -> PyResult<PyMatrix<'py>> {
     matrices!(a, w);
-    let wd = interruptible(py, |cancel| core::c2d_noise_cancellable(&a, &w, dt, cancel))?;
+    let wd = interruptible(py, a.nrows(), |cancel| {
+        core::c2d_noise_cancellable(&a, &w, dt, cancel)
+    })?;
     Ok(to_numpy(py, &wd))
 }
 

@@ -8,8 +8,8 @@
 
 use nalgebra::DMatrix;
 
-use crate::error::{LqgError, Result};
-use crate::expm::{expm, Cancel};
+use crate::error::{Cancel, LqgError, Result, NEVER};
+use crate::expm::expm;
 use crate::linalg::norm1;
 use crate::validate;
 
@@ -40,7 +40,7 @@ fn scaled_back(m: DMatrix<f64>, k: i32, what: &'static str) -> Result<DMatrix<f6
 
 /// (Ad, Bd) = (e^{A dt}, integral_0^dt e^{A s} ds B), from one exponential of [[A, B], [0, 0]] dt.
 pub fn c2d(a: &DMatrix<f64>, b: &DMatrix<f64>, dt: f64) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
-    c2d_cancellable(a, b, dt, &mut || false)
+    c2d_cancellable(a, b, dt, NEVER)
 }
 
 /// `c2d`, polling `cancel` during the exponential.
@@ -77,7 +77,7 @@ pub fn c2d_cancellable(
 /// Wd = integral_0^dt e^{A s} W e^{A' s} ds, the covariance of the sampled process noise of
 /// dx = A x dt + dw with E[dw dw'] = W dt (Van Loan, 1978).
 pub fn c2d_noise(a: &DMatrix<f64>, w: &DMatrix<f64>, dt: f64) -> Result<DMatrix<f64>> {
-    c2d_noise_cancellable(a, w, dt, &mut || false)
+    c2d_noise_cancellable(a, w, dt, NEVER)
 }
 
 /// `c2d_noise`, polling `cancel` during the exponential.

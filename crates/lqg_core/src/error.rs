@@ -125,3 +125,21 @@ pub enum LqgError {
 }
 
 pub type Result<T> = std::result::Result<T, LqgError>;
+
+/// A cancellation check, polled by every long computation of the core (each iteration of the
+/// Riccati methods and their kernels, each squaring of the exponential): `true` stops it with
+/// `LqgError::Interrupted`. Once it has returned `true` it should keep doing so: a computation
+/// that stops polls it again on its way out (at each stage that could otherwise start a fallback).
+pub type Cancel<'a> = &'a dyn Fn() -> bool;
+
+/// The check of computations nobody can cancel.
+pub const NEVER: Cancel<'static> = &|| false;
+
+/// `Err(Interrupted)` if `cancel` asks to stop.
+pub(crate) fn poll(cancel: Cancel) -> Result<()> {
+    if cancel() {
+        Err(LqgError::Interrupted)
+    } else {
+        Ok(())
+    }
+}

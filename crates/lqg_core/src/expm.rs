@@ -7,11 +7,8 @@
 
 use nalgebra::DMatrix;
 
-use crate::error::{LqgError, Result};
+use crate::error::{poll, Cancel, LqgError, Result};
 use crate::linalg::norm1;
-
-/// Polled between squarings (and before the Padé step): `true` stops the computation.
-pub type Cancel<'a> = &'a mut dyn FnMut() -> bool;
 
 /// Largest ||A||_1 for which the Padé approximant of each degree is accurate to double precision.
 const THETA: [(usize, f64); 4] = [
@@ -88,7 +85,8 @@ fn overflow(detail: String) -> LqgError {
     }
 }
 
-/// e^A, or an error when it overflows or `cancel` asks to stop.
+/// e^A, or an error when it overflows or `cancel` (polled before the Padé step and between
+/// squarings) asks to stop.
 pub fn expm(a: &DMatrix<f64>, cancel: Cancel) -> Result<DMatrix<f64>> {
     let norm = norm1(a);
     if !norm.is_finite() {
@@ -115,9 +113,7 @@ pub fn expm(a: &DMatrix<f64>, cancel: Cancel) -> Result<DMatrix<f64>> {
             (u, v, squarings)
         }
     };
-    if cancel() {
-        return Err(LqgError::Interrupted);
-    }
+    poll(cancel)?;
     let Some(mut e) = (&v - &u).lu().solve(&(&v + &u)) else {
         return Err(overflow("the Padé denominator is singular".into()));
     };
@@ -127,9 +123,7 @@ pub fn expm(a: &DMatrix<f64>, cancel: Cancel) -> Result<DMatrix<f64>> {
                 "an entry exceeds the floating-point range after {step} of {squarings} squarings"
             )));
         }
-        if cancel() {
-            return Err(LqgError::Interrupted);
-        }
+        poll(cancel)?;
         e = &e * &e;
     }
     if !e.iter().all(|x| x.is_finite()) {
@@ -149,7 +143,7 @@ mod tests {
         for x in [
             -700.0, -30.0, -1.0, -1e-3, 0.0, 1e-8, 0.1, 0.5, 2.0, 7.0, 50.0, 700.0,
         ] {
-            let e = expm(&DMatrix::from_element(1, 1, x), &mut || false).unwrap();
+            let e = expm(&DMatrix::from_element(1, 1, x), crate::error::NEVER).unwrap();
             let expected: f64 = f64::exp(x);
             assert!((e[(0, 0)] - expected).abs() <= 1e-13 * expected, "{x}");
         }
@@ -158,15 +152,15 @@ mod tests {
     #[test]
     fn overflow_is_an_error_and_squaring_is_bounded() {
         assert!(matches!(
-            expm(&DMatrix::from_element(1, 1, 1000.0), &mut || false),
+            expm(&DMatrix::from_element(1, 1, 1000.0), crate::error::NEVER),
             Err(LqgError::Overflow { .. })
         ));
-        let tiny = expm(&DMatrix::from_element(1, 1, -1e300), &mut || false).unwrap();
+        let tiny = expm(&DMatrix::from_element(1, 1, -1e300), crate::error::NEVER).unwrap();
         assert_eq!(tiny[(0, 0)], 0.0);
-        let mut polls = 0;
-        let stopped = expm(&DMatrix::from_element(1, 1, -1e300), &mut || {
-            polls += 1;
-            polls > 3
+        let polls = std::cell::Cell::new(0);
+        let stopped = expm(&DMatrix::from_element(1, 1, -1e300), &|| {
+            polls.set(polls.get() + 1);
+            polls.get() > 3
         });
         assert!(matches!(stopped, Err(LqgError::Interrupted)));
     }

@@ -4,9 +4,10 @@
 
 use nalgebra::{Complex, DMatrix};
 
-use crate::error::{LqgError, NoSolution, Result};
+use crate::error::{Cancel, LqgError, NoSolution, Result, NEVER};
 use crate::riccati::{self, Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions};
-use crate::validate;
+use crate::tolerances as tol;
+use crate::{linalg, validate};
 
 /// A gain with the Riccati solution behind it.
 #[derive(Debug, Clone)]
@@ -63,9 +64,22 @@ pub fn lqr(
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<Gain> {
+    lqr_cancellable(a, b, q, r, n, NEVER)
+}
+
+/// `lqr`, polling `cancel` in every iteration of the Riccati solver.
+pub fn lqr_cancellable(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+    cancel: Cancel,
+) -> Result<Gain> {
     let p = regulator_problem(a, b, q, r, n)?;
     // Everything `solve_care` checks is checked (R positive definite included).
-    Ok(riccati::solve_care_validated(&p, &Roles::REGULATOR, &SolveOptions::default())?.into())
+    let options = SolveOptions::default();
+    Ok(riccati::solve_care_validated(&p, &Roles::REGULATOR, &options, cancel)?.into())
 }
 
 /// Discrete LQR: minimises sum of x'Qx + u'Ru + 2x'Nu for x+ = Ax + Bu; u = -Kx.
@@ -76,9 +90,22 @@ pub fn dlqr(
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<Gain> {
+    dlqr_cancellable(a, b, q, r, n, NEVER)
+}
+
+/// `dlqr`, polling `cancel` in every iteration of the Riccati solver.
+pub fn dlqr_cancellable(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+    cancel: Cancel,
+) -> Result<Gain> {
     let p = regulator_problem(a, b, q, r, n)?;
     // Everything `solve_dare` checks is checked, and R is positive definite.
-    Ok(riccati::solve_dare_validated(&p, &Roles::REGULATOR, &SolveOptions::default())?.into())
+    let options = SolveOptions::default();
+    Ok(riccati::solve_dare_validated(&p, &Roles::REGULATOR, &options, cancel)?.into())
 }
 
 /// The dual (filter) problem's data: A', C', G W G', V, G N.
@@ -116,14 +143,13 @@ fn dual_problem(
     if let Some(n) = n {
         validate::shape("N", n, disturbances, outputs)?;
     }
-    let mut gwg = g * w * g.transpose();
-    crate::linalg::symmetrize(&mut gwg);
+    let (gwg, gn) = riccati::dual_weights(g, w, n);
     Ok(Dual {
         at: a.transpose(),
         ct: c.transpose(),
         gwg,
         v: v.clone(),
-        gn: n.map(|n| g * n),
+        gn,
     })
 }
 
@@ -165,13 +191,14 @@ fn estimator_error(e: LqgError) -> LqgError {
     }
 }
 
+/// A Riccati solver as the estimators call it.
+type Solver = fn(&Problem, &Roles, &SolveOptions, Cancel) -> Result<RiccatiSolution>;
+
 /// The solution of the dual (filter) Riccati equation by `solve`, its failures restated in the
 /// estimator's terms.
-fn dual_solution(
-    solve: fn(&Problem, &Roles, &SolveOptions) -> Result<RiccatiSolution>,
-    dual: Result<Dual>,
-) -> Result<RiccatiSolution> {
-    solve(&dual?.problem(), &DUAL_ROLES, &SolveOptions::default()).map_err(estimator_error)
+fn dual_solution(solve: Solver, dual: Result<Dual>, cancel: Cancel) -> Result<RiccatiSolution> {
+    let options = SolveOptions::default();
+    solve(&dual?.problem(), &DUAL_ROLES, &options, cancel).map_err(estimator_error)
 }
 
 /// Continuous Kalman(-Bucy) gain for dx/dt = Ax + Bu + Gw, y = Cx + v, E[ww'] = W, E[vv'] = V,
@@ -184,7 +211,21 @@ pub fn lqe(
     v: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<Gain> {
-    let s = dual_solution(riccati::solve_care, dual_problem(a, g, c, w, v, n))?;
+    lqe_cancellable(a, g, c, w, v, n, NEVER)
+}
+
+/// `lqe`, polling `cancel` in every iteration of the Riccati solver.
+pub fn lqe_cancellable(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    w: &DMatrix<f64>,
+    v: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+    cancel: Cancel,
+) -> Result<Gain> {
+    let dual = dual_problem(a, g, c, w, v, n);
+    let s = dual_solution(riccati::solve_care_cancellable, dual, cancel)?;
     Ok(Gain {
         gain: s.gain.transpose(),
         solution: s.x,
@@ -218,14 +259,52 @@ pub fn dlqe(
     v: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<DiscreteEstimator> {
-    let s = dual_solution(riccati::solve_dare, dual_problem(a, g, c, w, v, n))?;
+    dlqe_cancellable(a, g, c, w, v, n, NEVER)
+}
+
+/// `dlqe`, polling `cancel` in every iteration of the Riccati solver.
+pub fn dlqe_cancellable(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    w: &DMatrix<f64>,
+    v: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+    cancel: Cancel,
+) -> Result<DiscreteEstimator> {
+    let dual = dual_problem(a, g, c, w, v, n);
+    let s = dual_solution(riccati::solve_dare_cancellable, dual, cancel)?;
     let p = s.x;
     let mut innovation = c * &p * c.transpose() + v;
     crate::linalg::symmetrize(&mut innovation);
     let chol = innovation
+        .clone()
         .cholesky()
         .ok_or(LqgError::NotPositiveDefinite { name: "C P C' + V" })?;
-    let filter_gain = chol.solve(&(c * &p)).transpose();
+    // Where the float64 solve with C P C' + V would lose digits, the accurate one.
+    let outputs = c.nrows() as f64;
+    let filter_gain = if linalg::skeel_condition(&innovation) > tol::POLISH_FACTOR * outputs {
+        riccati::filter_gain(&p, c, v)
+    } else {
+        None
+    };
+    let filter_gain = filter_gain.unwrap_or_else(|| chol.solve(&(c * &p)).transpose());
+    if n.is_none() {
+        // The filter's error dynamics (I - M C) A, which have the eigenvalues of A - A M C
+        // (= A - L C exactly): M itself must give a stable filter.
+        let closed = a - a * &filter_gain * c;
+        let eigenvalues = linalg::eigenvalues(&closed);
+        if let Some(l) = eigenvalues.iter().find(|l| l.norm() >= 1.0) {
+            return Err(NoSolution::NotStabilizing { re: l.re, im: l.im }.into());
+        }
+        if eigenvalues.is_empty() {
+            return Err(NoSolution::Breakdown {
+                method: "filter gain check",
+                reason: "the eigenvalues of A - A M C did not converge",
+            }
+            .into());
+        }
+    }
     let order = a.nrows();
     let mut posterior = (DMatrix::identity(order, order) - &filter_gain * c) * &p;
     crate::linalg::symmetrize(&mut posterior);
@@ -251,6 +330,21 @@ pub fn lqi(
     n: Option<&DMatrix<f64>>,
     dt: Option<f64>,
 ) -> Result<Gain> {
+    lqi_cancellable(a, b, c, q, r, n, dt, NEVER)
+}
+
+/// `lqi`, polling `cancel` in every iteration of the Riccati solver.
+#[allow(clippy::too_many_arguments)]
+pub fn lqi_cancellable(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+    dt: Option<f64>,
+    cancel: Cancel,
+) -> Result<Gain> {
     let order = validate::square("A", a)?;
     let inputs = validate::with_rows("B", b, order)?;
     validate::with_cols("C", c, order)?;
@@ -263,7 +357,7 @@ pub fn lqi(
     match dt {
         None => {
             aa.view_mut((order, 0), (outputs, order)).copy_from(&(-c));
-            lqr(&aa, &ba, q, r, n)
+            lqr_cancellable(&aa, &ba, q, r, n, cancel)
         }
         Some(dt) => {
             validate::positive_scalar("dt", dt)?;
@@ -271,7 +365,7 @@ pub fn lqi(
                 .copy_from(&(-c * dt));
             aa.view_mut((order, order), (outputs, outputs))
                 .fill_with_identity();
-            dlqr(&aa, &ba, q, r, n)
+            dlqr_cancellable(&aa, &ba, q, r, n, cancel)
         }
     }
 }

@@ -9,6 +9,7 @@ use nalgebra::allocator::Allocator;
 use nalgebra::{Complex, DMatrix, DefaultAllocator, Dim, DimDiff, DimSub, Matrix, OMatrix, Schur};
 use nalgebra::{RawStorage, RawStorageMut, U1};
 
+use crate::error::Cancel;
 use crate::lu::Factor;
 use crate::tolerances as tol;
 
@@ -96,18 +97,40 @@ pub fn pivot_log_det(n: usize, pivot: impl Fn(usize) -> f64, with_log: bool) -> 
     Some((0..n).map(|i| pivot(i).abs().ln()).sum())
 }
 
-/// Outcome of an iteration that can fail without a structural explanation.
-#[derive(Debug)]
-pub struct NotConverged {
-    pub iterations: usize,
+/// Skeel's componentwise condition number || |M^-1| |M| ||_inf: a solve with M loses about
+/// log10 of it in digits (the Riccati residual's own relative rounding error is about eps times
+/// that of the matrix it solves with). 1 for a diagonal matrix (exact row scaling), infinite
+/// when singular.
+pub fn skeel_condition(m: &DMatrix<f64>) -> f64 {
+    let k = m.nrows();
+    let diagonal = (0..k).all(|i| (0..k).all(|j| i == j || m[(i, j)] == 0.0));
+    if diagonal {
+        return 1.0;
+    }
+    let Some((inverse, _)) = inverse_and_log_det(m, false) else {
+        return f64::INFINITY;
+    };
+    let product = inverse.abs() * m.abs();
+    product.row_iter().map(|row| row.sum()).fold(0.0, f64::max)
+}
+
+/// Why an iteration stopped without a result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stopped {
+    /// No convergence (or a singular iterate) after this many iterations, without a structural
+    /// explanation.
+    NotConverged { iterations: usize },
+    /// The cancellation check asked to stop.
+    Interrupted,
 }
 
 /// sign(H) by Newton's iteration Z <- (c Z + (c Z)^-1) / 2 with determinant scaling
 /// c = |det Z|^(-1/n) (Byers 1987), which takes a badly scaled Hamiltonian to convergence in
-/// a dozen steps. Returns the sign and the iteration count.
+/// a dozen steps. Returns the sign and the iteration count; `cancel` is polled every iteration.
 pub fn matrix_sign<D: Factor>(
     h: OMatrix<f64, D, D>,
-) -> Result<(OMatrix<f64, D, D>, usize), NotConverged>
+    cancel: Cancel,
+) -> Result<(OMatrix<f64, D, D>, usize), Stopped>
 where
     DefaultAllocator: Allocator<D, D>,
 {
@@ -116,8 +139,11 @@ where
     let mut scaling = true;
     let mut previous_change = f64::INFINITY;
     for iteration in 1..=tol::MAX_SIGN_ITERATIONS {
+        if cancel() {
+            return Err(Stopped::Interrupted);
+        }
         let Some((inverse, log_det)) = inverse_and_log_det(&z, scaling) else {
-            return Err(NotConverged {
+            return Err(Stopped::NotConverged {
                 iterations: iteration,
             });
         };
@@ -141,23 +167,30 @@ where
         }
         previous_change = change;
     }
-    Err(NotConverged {
+    Err(Stopped::NotConverged {
         iterations: tol::MAX_SIGN_ITERATIONS,
     })
 }
 
 /// X solving F' X + X F + C = 0 for a Hurwitz F, by the sign-function iteration of
 /// Roberts (1980) with determinant scaling: F <- (c F + (c F)^-1)/2,
-/// C <- (c C + F^-T C F^-1 / c)/2, and X = C_inf / 2.
-pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotConverged> {
+/// C <- (c C + F^-T C F^-1 / c)/2, and X = C_inf / 2; `cancel` is polled every iteration.
+pub fn lyapunov(
+    f: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    cancel: Cancel,
+) -> Result<DMatrix<f64>, Stopped> {
     let n = f.nrows() as f64;
     let mut fk = f.clone();
     let mut ck = c.clone();
     let mut scaling = true;
     let mut previous_change = f64::INFINITY;
     for iteration in 1..=tol::MAX_SIGN_ITERATIONS {
+        if cancel() {
+            return Err(Stopped::Interrupted);
+        }
         let Some((inverse, log_det)) = inverse_and_log_det(&fk, scaling) else {
-            return Err(NotConverged {
+            return Err(Stopped::NotConverged {
                 iterations: iteration,
             });
         };
@@ -180,17 +213,21 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotC
         }
         previous_change = change;
     }
-    Err(NotConverged {
+    Err(Stopped::NotConverged {
         iterations: tol::MAX_SIGN_ITERATIONS,
     })
 }
 
 /// X solving F' X F - X + C = 0 for a Schur-stable F, by Smith's doubling:
-/// X = sum_k (F')^k C F^k, accumulated as C <- C + F'^(2^j) C F^(2^j).
-pub fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotConverged> {
+/// X = sum_k (F')^k C F^k, accumulated as C <- C + F'^(2^j) C F^(2^j); `cancel` is polled every
+/// squaring.
+pub fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>, cancel: Cancel) -> Result<DMatrix<f64>, Stopped> {
     let mut power = f.clone();
     let mut x = c.clone();
     for _ in 0..tol::MAX_STEIN_DOUBLINGS {
+        if cancel() {
+            return Err(Stopped::Interrupted);
+        }
         let increment = power.transpose() * &x * &power;
         let size = norm1(&x);
         x += &increment;
@@ -204,7 +241,7 @@ pub fn stein(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, NotConv
         }
         power = &power * &power;
     }
-    Err(NotConverged {
+    Err(Stopped::NotConverged {
         iterations: tol::MAX_STEIN_DOUBLINGS,
     })
 }
@@ -229,12 +266,76 @@ where
         Allocator<D, D> + Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D>,
 {
     let budget = 30 * m.nrows().max(10);
+    let mut balanced = m.clone();
+    // Matrices of order 1 and 2 are left as they are: their eigenvalues depend on the diagonal
+    // and the product of the off-diagonal entries, which the scaling does not change.
+    if m.nrows() > 2 {
+        balance(&mut balanced);
+    }
     for tolerance in tol::SCHUR_DEFLATION {
-        if let Some(schur) = Schur::try_new(m.clone(), tolerance, budget) {
+        if let Some(schur) = Schur::try_new(balanced.clone(), tolerance, budget) {
             return Some(schur.complex_eigenvalues());
         }
     }
     None
+}
+
+/// The diagonal similarity D^-1 M D by powers of two (exact) that balances the 2-norms of each
+/// row and column, as LAPACK's `dgebal` (the scaling part, which `dgeev` and so numpy's `eigvals`
+/// apply). The QR algorithm's eigenvalues are accurate relative to the norm of the matrix it
+/// is given; a closed loop A - B K with a huge gain on a barely reachable mode has a column of
+/// size 1e9 against O(1) eigenvalues, which balancing brings down by orders of magnitude.
+fn balance<D: Dim>(m: &mut OMatrix<f64, D, D>)
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    let n = m.nrows();
+    if !m.iter().all(|v| v.is_finite()) {
+        return;
+    }
+    const RADIX: f64 = 2.0;
+    let small = f64::MIN_POSITIVE / f64::EPSILON * RADIX;
+    let large = 1.0 / small;
+    for _sweep in 0..tol::BALANCING_SWEEPS {
+        let mut changed = false;
+        for i in 0..n {
+            let mut c = m.column(i).norm();
+            let mut r = m.row(i).norm();
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let total = c + r;
+            let mut f: f64 = 1.0;
+            while c < r / RADIX && f.max(c) < large && r.min(r / RADIX) > small {
+                f *= RADIX;
+                c *= RADIX;
+                r /= RADIX;
+            }
+            while c / RADIX >= r && r < large && f.min(c / RADIX) > small {
+                f /= RADIX;
+                c /= RADIX;
+                r *= RADIX;
+            }
+            if f == 1.0 || c + r >= tol::BALANCING_GAIN * total {
+                continue;
+            }
+            // Row i by 1 / f, column i by f.
+            m.row_mut(i).scale_mut(1.0 / f);
+            m.column_mut(i).scale_mut(f);
+            changed = true;
+        }
+        if !changed {
+            break;
+        }
+    }
+}
+
+/// The Frobenius norm of the balanced matrix (see `balance`): the scale of the rounding errors
+/// of its computed eigenvalues, which for a badly scaled matrix is far below its own norm.
+pub fn balanced_norm(m: &DMatrix<f64>) -> f64 {
+    let mut balanced = m.clone();
+    balance(&mut balanced);
+    balanced.norm()
 }
 
 /// Smallest singular value of [A - lambda I, B] relative to its largest (by_columns = true),
@@ -299,7 +400,7 @@ mod tests {
     fn lyapunov_matches_scalar_closed_form() {
         let f = DMatrix::from_element(1, 1, -3.0);
         let c = DMatrix::from_element(1, 1, 2.0);
-        let x = lyapunov(&f, &c).unwrap();
+        let x = lyapunov(&f, &c, crate::error::NEVER).unwrap();
         assert!((x[(0, 0)] - 1.0 / 3.0).abs() < 1e-15);
     }
 
@@ -307,14 +408,14 @@ mod tests {
     fn stein_matches_scalar_closed_form() {
         let f = DMatrix::from_element(1, 1, 0.5);
         let c = DMatrix::from_element(1, 1, 3.0);
-        let x = stein(&f, &c).unwrap();
+        let x = stein(&f, &c, crate::error::NEVER).unwrap();
         assert!((x[(0, 0)] - 4.0).abs() < 1e-14);
     }
 
     #[test]
     fn sign_of_diagonal_matrix() {
         let h = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1e4, 3.0, -0.5, 2e-3]));
-        let (s, _) = matrix_sign(h).unwrap();
+        let (s, _) = matrix_sign(h, crate::error::NEVER).unwrap();
         let expected =
             DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![-1.0, 1.0, -1.0, 1.0]));
         assert!((s - expected).norm() < 1e-13);

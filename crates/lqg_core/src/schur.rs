@@ -10,6 +10,8 @@
 
 use nalgebra::{Complex, DMatrix, Schur};
 
+use crate::error::Cancel;
+
 /// An ordered real Schur form.
 pub struct OrderedSchur {
     /// Orthogonal Schur vectors.
@@ -29,19 +31,36 @@ struct Block {
     lambda: Complex<f64>,
 }
 
-/// The real Schur form of `m` with the eigenvalues for which `select` holds first; `None` when
-/// the Schur iteration does not converge or a swap is refused.
+/// Why no ordered Schur form came out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refused {
+    /// The Schur iteration did not converge or a swap was refused.
+    NotComputed,
+    /// The cancellation check asked to stop.
+    Interrupted,
+}
+
+/// The real Schur form of `m` with the eigenvalues for which `select` holds first; `cancel` is
+/// polled between the attempts of the Schur iteration and between swaps.
 pub fn ordered_schur(
     m: &DMatrix<f64>,
     select: impl Fn(Complex<f64>) -> bool,
-) -> Option<OrderedSchur> {
+    cancel: Cancel,
+) -> Result<OrderedSchur, Refused> {
     let n = m.nrows();
     let budget = 30 * n.max(10);
-    let schur = [8.0 * f64::EPSILON, 1e-14, 1e-12]
-        .into_iter()
-        .find_map(|tolerance| Schur::try_new(m.clone(), tolerance, budget))?;
-    let (mut u, mut t) = schur.unpack();
-    let mut blocks = split_blocks(&mut t, &mut u)?;
+    let mut schur = None;
+    for tolerance in crate::tolerances::SCHUR_DEFLATION {
+        if cancel() {
+            return Err(Refused::Interrupted);
+        }
+        schur = Schur::try_new(m.clone(), tolerance, budget);
+        if schur.is_some() {
+            break;
+        }
+    }
+    let (mut u, mut t) = schur.ok_or(Refused::NotComputed)?.unpack();
+    let mut blocks = split_blocks(&mut t, &mut u).ok_or(Refused::NotComputed)?;
     let mut selected = 0;
     // Bubble every selected block up to the end of the selected prefix (as `dtrsen`).
     let mut prefix = 0;
@@ -52,15 +71,18 @@ pub fn ordered_schur(
         selected += blocks[k].size;
         let mut j = k;
         while j > prefix {
-            swap(&mut t, &mut u, &mut blocks, j - 1)?;
+            if cancel() {
+                return Err(Refused::Interrupted);
+            }
+            swap(&mut t, &mut u, &mut blocks, j - 1).ok_or(Refused::NotComputed)?;
             j -= 1;
         }
         prefix += 1;
     }
     if !t.iter().chain(u.iter()).all(|v| v.is_finite()) {
-        return None;
+        return Err(Refused::NotComputed);
     }
-    Some(OrderedSchur { u, t, selected })
+    Ok(OrderedSchur { u, t, selected })
 }
 
 /// Eigenvalues of a 2 x 2 block [[a, b], [c, d]] (either of a complex pair, or both real ones).
@@ -284,7 +306,7 @@ mod tests {
             for _ in 0..20 {
                 let m = DMatrix::from_fn(n, n, |_, _| lcg(&mut state) * 4.0);
                 let select = |l: Complex<f64>| l.re < 0.0;
-                let s = ordered_schur(&m, select).expect("reorder");
+                let s = ordered_schur(&m, select, crate::error::NEVER).expect("reorder");
                 let scale = m.norm().max(1.0);
                 let back = &s.u * &s.t * s.u.transpose();
                 assert!((back - &m).norm() <= 1e-13 * scale * n as f64, "n = {n}");

@@ -43,6 +43,17 @@ pub const DOUBLING_REGULARISATION: f64 = 1e-6;
 pub const RANK_TOLERANCE: f64 = 1e-9;
 /// Open-loop eigenvalues this close (relative) to the stability boundary count as on it.
 pub const OPEN_LOOP_BOUNDARY: f64 = 1e-9;
+/// The QR algorithm's eigenvalues of M are exact for a matrix within a small multiple of
+/// n eps ||M|| of M: an eigenvalue closer than `EIGENVALUE_ROUNDING * n * eps * ||M||_F` to the
+/// stability boundary may lie on it (an undetectable or unreachable mode at 0 of a matrix with
+/// entries of 1e6 comes out anywhere within about 1e-9 of the axis, and a closed loop that keeps
+/// it, with a gain of 1e11, within 1e-4). The relative margins above and below add to it.
+pub const EIGENVALUE_ROUNDING: f64 = 100.0;
+
+/// `EIGENVALUE_ROUNDING * n * eps * norm`.
+pub fn eigenvalue_rounding(n: usize, norm: f64) -> f64 {
+    EIGENVALUE_ROUNDING * n as f64 * f64::EPSILON * norm
+}
 /// Hamiltonian eigenvalues count as imaginary within this relative distance (a defective pair on
 /// the axis moves by sqrt(eps))...
 pub const HAMILTONIAN_AXIS: f64 = 1e-7;

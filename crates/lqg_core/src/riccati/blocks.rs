@@ -13,7 +13,7 @@ use super::solve::DenseSolver;
 use super::{
     relative_residual, small, Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions, Time,
 };
-use crate::error::Result;
+use crate::error::{Cancel, Result};
 
 pub(crate) struct Block {
     states: Vec<usize>,
@@ -105,6 +105,7 @@ pub(crate) fn solve(
     options: &SolveOptions,
     blocks: &[Block],
     dense: DenseSolver,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
     let n = p.a.nrows();
     let m = p.b.ncols();
@@ -149,7 +150,7 @@ pub(crate) fn solve(
             s: cross.as_ref(),
             e: e.as_ref(),
         };
-        let solution = dense(&sub, roles, options, false)?;
+        let solution = dense(&sub, roles, options, false, cancel)?;
         for (i, &si) in s.iter().enumerate() {
             for (j, &sj) in s.iter().enumerate() {
                 x[(si, sj)] = solution.x[(i, j)];

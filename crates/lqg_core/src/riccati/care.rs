@@ -14,7 +14,7 @@ use super::solve::{first_then_schur, Prepared};
 use super::{
     marginal_case, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveOptions, Time,
 };
-use crate::error::{NoSolution, Result};
+use crate::error::{Cancel, LqgError, NoSolution, Result, NEVER};
 
 const TIME: Time = Time::Continuous;
 
@@ -24,11 +24,24 @@ pub fn solve_care(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
+    solve_care_cancellable(problem, roles, options, NEVER)
+}
+
+/// `solve_care`, polling `cancel` in every iteration (`LqgError::Interrupted` when it asks to
+/// stop).
+pub fn solve_care_cancellable(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+    cancel: Cancel,
+) -> Result<RiccatiSolution> {
     problem.validate(roles)?;
-    let first = solve_validated(problem, roles, options);
+    let first = solve_validated(problem, roles, options, cancel);
     if options.allow_marginal && marginal_case(&first) {
-        if let Ok(solution) = maximal(problem, roles, options) {
-            return Ok(solution);
+        match maximal(problem, roles, options, cancel) {
+            Ok(solution) => return Ok(solution),
+            Err(LqgError::Interrupted) => return Err(LqgError::Interrupted),
+            Err(_) => {}
         }
     }
     first
@@ -39,8 +52,17 @@ pub(crate) fn solve_validated(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
-    first_then_schur(TIME, problem, roles, options, "matrix sign method", dense)
+    first_then_schur(
+        TIME,
+        problem,
+        roles,
+        options,
+        "matrix sign method",
+        dense,
+        cancel,
+    )
 }
 
 /// The CARE without looking for decoupled blocks (the input is already validated).
@@ -49,10 +71,11 @@ pub(super) fn dense(
     roles: &Roles,
     options: &SolveOptions,
     with_residual: bool,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
-    let prepared = Prepared::new(TIME, problem, roles, options)?;
-    let (mut z, iterations) = stable_subspace(&prepared.scaled).map_err(|failure| {
-        prepared.fail(match failure {
+    let prepared = Prepared::new(TIME, problem, roles, options, cancel)?;
+    let (mut z, iterations) = stable_subspace(&prepared.scaled, cancel).map_err(|failure| {
+        let cause = match failure {
             SubspaceFailure::NotConverged(iterations) => NoSolution::NotConverged {
                 method: "matrix sign iteration",
                 iterations,
@@ -61,27 +84,39 @@ pub(super) fn dense(
                 method: "matrix sign method",
                 reason: "the stable subspace is not the graph of a solution",
             },
-        })
+            SubspaceFailure::Interrupted => return LqgError::Interrupted,
+        };
+        prepared.fail(cause)
     })?;
-    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE);
+    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE)?;
     prepared.finish(&z, (iterations, refinement_steps), with_residual)
 }
 
 /// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the
 /// stabilising solution of `Prepared::maximal_start`.
-fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
-    let prepared = Prepared::new(TIME, problem, roles, options)?;
-    let (mut z, iterations) = stable_subspace(&prepared.maximal_start()).map_err(|_| {
-        prepared.fail(NoSolution::Breakdown {
-            method: "matrix sign method",
-            reason: "no stabilising start for Newton's method",
-        })
-    })?;
-    let steps = prepared.refine(&mut z, NewtonPolicy::CONVERGE);
+fn maximal(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+    cancel: Cancel,
+) -> Result<RiccatiSolution> {
+    let prepared = Prepared::new(TIME, problem, roles, options, cancel)?;
+    let (mut z, iterations) =
+        stable_subspace(&prepared.maximal_start(), cancel).map_err(|failure| match failure {
+            SubspaceFailure::Interrupted => LqgError::Interrupted,
+            _ => prepared.fail(NoSolution::Breakdown {
+                method: "matrix sign method",
+                reason: "no stabilising start for Newton's method",
+            }),
+        })?;
+    let steps = prepared.refine(&mut z, NewtonPolicy::CONVERGE)?;
     prepared.finish_maximal(&z, (iterations, steps))
 }
 
 /// The stable subspace of the scaled problem's Hamiltonian.
-fn stable_subspace(scaled: &Scaled) -> std::result::Result<(DMatrix<f64>, usize), SubspaceFailure> {
-    methods::sign_subspace(scaled, Dyn(2 * scaled.a.nrows()))
+fn stable_subspace(
+    scaled: &Scaled,
+    cancel: Cancel,
+) -> std::result::Result<(DMatrix<f64>, usize), SubspaceFailure> {
+    methods::sign_subspace(scaled, Dyn(2 * scaled.a.nrows()), cancel)
 }

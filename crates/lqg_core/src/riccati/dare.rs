@@ -15,12 +15,19 @@ use super::{
     marginal_case, relative_residual, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
     Scaled, SolveOptions, Time,
 };
-use crate::error::{LqgError, NoSolution, Result};
+use crate::error::{poll, Cancel, LqgError, NoSolution, Result, NEVER};
 use crate::linalg;
 use crate::tolerances as tol;
 use crate::validate;
 
 const TIME: Time = Time::Discrete;
+
+/// The shifted problem as the verification sees it (its answer comes from the Schur method as
+/// often as from the doubling).
+const SHIFTED: verify::Method = verify::Method {
+    name: "shifted problem",
+    selects: true,
+};
 
 /// Solve the DARE; see the module documentation for the equation.
 pub fn solve_dare(
@@ -28,14 +35,29 @@ pub fn solve_dare(
     roles: &Roles,
     options: &SolveOptions,
 ) -> Result<RiccatiSolution> {
+    solve_dare_cancellable(problem, roles, options, NEVER)
+}
+
+/// `solve_dare`, polling `cancel` in every iteration (`LqgError::Interrupted` when it asks to
+/// stop).
+pub fn solve_dare_cancellable(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+    cancel: Cancel,
+) -> Result<RiccatiSolution> {
     problem.validate_with(roles, true)?;
     if validate::nonsingular_symmetric(roles.r, problem.r, problem.r.nrows()).is_err() {
-        return solve_with_singular_r(problem, roles, options);
+        // Verified on the shifted equation, and then on the equation as given.
+        let shifted = solve_with_singular_r(problem, roles, options, cancel);
+        return verify::verify(TIME, problem, roles, SHIFTED, shifted, cancel);
     }
-    let first = solve_validated(problem, roles, options);
+    let first = solve_validated(problem, roles, options, cancel);
     if options.allow_marginal && marginal_case(&first) {
-        if let Ok(solution) = maximal(problem, roles, options) {
-            return Ok(solution);
+        match maximal(problem, roles, options, cancel) {
+            Ok(solution) => return Ok(solution),
+            Err(LqgError::Interrupted) => return Err(LqgError::Interrupted),
+            Err(_) => {}
         }
     }
     first
@@ -43,17 +65,21 @@ pub fn solve_dare(
 
 /// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the
 /// stabilising solution of `Prepared::maximal_start`.
-fn maximal(problem: &Problem, roles: &Roles, options: &SolveOptions) -> Result<RiccatiSolution> {
-    let prepared = Prepared::new(TIME, problem, roles, options)?;
+fn maximal(
+    problem: &Problem,
+    roles: &Roles,
+    options: &SolveOptions,
+    cancel: Cancel,
+) -> Result<RiccatiSolution> {
+    let prepared = Prepared::new(TIME, problem, roles, options, cancel)?;
     let (z, iterations, steps) =
-        newton_from(&prepared, prepared.maximal_start(), NewtonPolicy::CONVERGE)
-            .map_err(|e| prepared.fail(doubling_failure(e)))?;
+        newton_from(&prepared, prepared.maximal_start(), NewtonPolicy::CONVERGE)?;
     prepared.finish_maximal(&z, (iterations, steps))
 }
 
-/// What a doubling failure says about the equation (before `diagnose` looks for a cause).
-fn doubling_failure(e: DoublingFailure) -> NoSolution {
-    match e {
+/// The error of a doubling failure: `Interrupted`, or what `diagnose` finds behind it.
+fn doubling_error(prepared: &Prepared, e: DoublingFailure) -> LqgError {
+    let cause = match e {
         DoublingFailure::Singular => NoSolution::Breakdown {
             method: "doubling iteration",
             reason: "I + G H is singular",
@@ -62,7 +88,9 @@ fn doubling_failure(e: DoublingFailure) -> NoSolution {
             method: "doubling iteration",
             iterations,
         },
-    }
+        DoublingFailure::Interrupted => return LqgError::Interrupted,
+    };
+    prepared.fail(cause)
 }
 
 /// `solve_dare` for a problem whose data already passed `Problem::validate` (R nonsingular).
@@ -74,23 +102,24 @@ pub(crate) fn solve_validated(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
-    let result = two_methods(problem, roles, options);
+    let result = two_methods(problem, roles, options, cancel);
     let Err(LqgError::NoStabilizingSolution(NoSolution::BothFailed { .. })) = &result else {
         return result;
     };
-    match shifted(problem, roles, options, two_methods, ShiftSize::DominateR) {
-        Ok(solution) => verify::verify(
-            TIME,
-            problem,
-            roles,
-            verify::Method {
-                name: "shifted problem",
-                selects: true,
-            },
-            Ok(solution),
-        )
-        .or(result),
+    let shifted = shifted(
+        problem,
+        roles,
+        options,
+        two_methods,
+        ShiftSize::DominateR,
+        cancel,
+    );
+    let verified = verify::verify(TIME, problem, roles, SHIFTED, shifted, cancel);
+    match verified {
+        Ok(solution) => Ok(solution),
+        Err(LqgError::Interrupted) => Err(LqgError::Interrupted),
         Err(_) => result,
     }
 }
@@ -100,8 +129,17 @@ fn two_methods(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
-    first_then_schur(TIME, problem, roles, options, "doubling method", dense)
+    first_then_schur(
+        TIME,
+        problem,
+        roles,
+        options,
+        "doubling method",
+        dense,
+        cancel,
+    )
 }
 
 /// R singular (but R + B'XB not): X = Y + g I turns the equation into one for Y with
@@ -111,8 +149,16 @@ fn solve_with_singular_r(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
-    shifted(problem, roles, options, solve_dare, ShiftSize::SingularR)
+    shifted(
+        problem,
+        roles,
+        options,
+        solve_dare_cancellable,
+        ShiftSize::SingularR,
+        cancel,
+    )
 }
 
 /// How large the shift g of `shifted` is chosen.
@@ -127,9 +173,11 @@ fn shifted(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,
-    solve: fn(&Problem, &Roles, &SolveOptions) -> Result<RiccatiSolution>,
+    solve: fn(&Problem, &Roles, &SolveOptions, Cancel) -> Result<RiccatiSolution>,
     size: ShiftSize,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
+    poll(cancel)?;
     let n = problem.a.nrows();
     let btb = problem.b.transpose() * problem.b;
     let btb_norm = linalg::norm1(&btb);
@@ -175,7 +223,7 @@ fn shifted(
         s: Some(&s),
         e: problem.e,
     };
-    let mut solution = solve(&shifted, roles, options)?;
+    let mut solution = solve(&shifted, roles, options, cancel)?;
     for i in 0..n {
         solution.x[(i, i)] += g;
     }
@@ -189,12 +237,13 @@ pub(super) fn dense(
     roles: &Roles,
     options: &SolveOptions,
     with_residual: bool,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
-    let prepared = Prepared::new(TIME, problem, roles, options)?;
+    let prepared = Prepared::new(TIME, problem, roles, options, cancel)?;
     let scaled = &prepared.scaled;
     let (mut z, iterations) =
-        methods::doubling(scaled).map_err(|e| prepared.fail(doubling_failure(e)))?;
-    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE);
+        methods::doubling(scaled, cancel).map_err(|e| doubling_error(&prepared, e))?;
+    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE)?;
     let first = prepared.finish(&z, (iterations, refinement_steps), with_residual);
     // Only a solution that came out non-stabilising for no structural reason is retried.
     let Err(LqgError::NoStabilizingSolution(
@@ -221,13 +270,12 @@ pub(super) fn dense(
     match newton_from(&prepared, regularised, NewtonPolicy::REFINE) {
         Ok((z, more, steps)) => {
             let counts = (iterations + more, refinement_steps + steps);
-            let second = prepared.finish(&z, counts, with_residual);
-            if second.is_ok() {
-                second
-            } else {
-                first
+            match prepared.finish(&z, counts, with_residual) {
+                Err(LqgError::NoStabilizingSolution(_)) => first,
+                second => second,
             }
         }
+        Err(LqgError::Interrupted) => Err(LqgError::Interrupted),
         Err(_) => first,
     }
 }
@@ -239,8 +287,9 @@ fn newton_from(
     prepared: &Prepared,
     start: Scaled,
     policy: NewtonPolicy,
-) -> std::result::Result<(DMatrix<f64>, usize, usize), DoublingFailure> {
-    let (mut z, iterations) = methods::doubling(&start)?;
-    let steps = prepared.refine(&mut z, policy);
+) -> Result<(DMatrix<f64>, usize, usize)> {
+    let (mut z, iterations) =
+        methods::doubling(&start, prepared.cancel).map_err(|e| doubling_error(prepared, e))?;
+    let steps = prepared.refine(&mut z, policy)?;
     Ok((z, iterations, steps))
 }

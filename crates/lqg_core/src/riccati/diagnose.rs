@@ -5,16 +5,19 @@
 use nalgebra::{Complex, DMatrix};
 
 use super::{Problem, RiccatiSolution, Roles, Standard, Time};
-use crate::error::{LqgError, NoSolution, Result};
-use crate::linalg;
+use crate::error::{Cancel, LqgError, NoSolution, Result};
+use crate::linalg::{self, Stopped};
 use crate::tolerances as tol;
 
 /// An unstable or marginal mode of the standard problem that the input cannot reach (the PBH
 /// test at the open-loop eigenvalues), which rules out a stabilising solution.
 pub(crate) fn unstabilizable_mode(time: Time, std: &Standard, roles: &Roles) -> Option<NoSolution> {
+    let rounding = tol::eigenvalue_rounding(std.a.nrows(), linalg::balanced_norm(&std.a));
     let marginal = |lambda: &Complex<f64>| match time {
-        Time::Continuous => lambda.re >= -tol::OPEN_LOOP_BOUNDARY * (1.0 + lambda.norm()),
-        Time::Discrete => lambda.norm() >= 1.0 - tol::OPEN_LOOP_BOUNDARY,
+        Time::Continuous => {
+            lambda.re >= -tol::OPEN_LOOP_BOUNDARY * (1.0 + lambda.norm()) - rounding
+        }
+        Time::Discrete => lambda.norm() >= 1.0 - tol::OPEN_LOOP_BOUNDARY - rounding,
     };
     linalg::eigenvalues(&std.a)
         .into_iter()
@@ -41,9 +44,12 @@ pub(crate) fn diagnose(
     }
     // A mode invisible in Q only rules out a stabilising solution on the stability boundary
     // (strictly unstable ones are mirrored).
+    let rounding = tol::eigenvalue_rounding(n, linalg::balanced_norm(&std.a));
     let on_boundary = |lambda: &Complex<f64>| match time {
-        Time::Continuous => lambda.re.abs() <= tol::OPEN_LOOP_BOUNDARY * (1.0 + lambda.norm()),
-        Time::Discrete => (lambda.norm() - 1.0).abs() <= tol::OPEN_LOOP_BOUNDARY,
+        Time::Continuous => {
+            lambda.re.abs() <= tol::OPEN_LOOP_BOUNDARY * (1.0 + lambda.norm()) + rounding
+        }
+        Time::Discrete => (lambda.norm() - 1.0).abs() <= tol::OPEN_LOOP_BOUNDARY + rounding,
     };
     let open_loop = linalg::eigenvalues(&std.a);
     let q_semidefinite = linalg::smallest_symmetric_eigenvalue(&std.q)
@@ -199,23 +205,27 @@ pub(crate) fn byers_estimate(
     numerator * inverse_at_identity_norm / x_norm
 }
 
-/// `byers_estimate` of a solution of the dynamic solvers.
+/// `byers_estimate` of a solution of the dynamic solvers (infinite when the operator's inverse
+/// cannot be computed), or `Interrupted`.
 pub(crate) fn condition_estimate(
     time: Time,
     std: &Standard,
     k_standard: &DMatrix<f64>,
     x: &DMatrix<f64>,
     p: &Problem,
-) -> f64 {
+    cancel: Cancel,
+) -> Result<f64> {
     let closed = &std.a - &std.b * k_standard;
     let identity = DMatrix::identity(x.nrows(), x.ncols());
     let inverse_at_identity = match time {
-        Time::Continuous => linalg::lyapunov(&closed, &identity),
-        Time::Discrete => linalg::stein(&closed, &identity),
+        Time::Continuous => linalg::lyapunov(&closed, &identity, cancel),
+        Time::Discrete => linalg::stein(&closed, &identity, cancel),
     };
-    let Ok(inverse_at_identity) = inverse_at_identity else {
-        return f64::INFINITY;
+    let inverse_at_identity = match inverse_at_identity {
+        Ok(inverse) => inverse,
+        Err(Stopped::Interrupted) => return Err(LqgError::Interrupted),
+        Err(Stopped::NotConverged { .. }) => return Ok(f64::INFINITY),
     };
     let norms = [p.q.norm(), p.a.norm(), std.g().norm(), x.norm()];
-    byers_estimate(time, norms, inverse_at_identity.norm())
+    Ok(byers_estimate(time, norms, inverse_at_identity.norm()))
 }

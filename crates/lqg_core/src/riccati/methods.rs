@@ -9,7 +9,8 @@ use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, DimMin, OMatrix};
 
 use super::standard::{Alloc, ScaledOf};
-use crate::linalg;
+use crate::error::Cancel;
+use crate::linalg::{self, Stopped};
 use crate::lu::Factor;
 use crate::tolerances as tol;
 
@@ -17,14 +18,16 @@ use crate::tolerances as tol;
 pub(crate) enum SubspaceFailure {
     NotConverged(usize),
     NoGraph,
+    Interrupted,
 }
 
 /// The solution Z of the scaled equation whose graph span([I; Z]) is the stable invariant
 /// subspace of the Hamiltonian [[A, -G], [-Q, -A']], by its matrix sign function, and the sign
-/// iteration's steps.
+/// iteration's steps; `cancel` is polled every iteration.
 pub(crate) fn sign_subspace<D, K, H>(
     s: &ScaledOf<D, K>,
     h_dim: H,
+    cancel: Cancel,
 ) -> Result<(OMatrix<f64, D, D>, usize), SubspaceFailure>
 where
     D: Dim,
@@ -42,8 +45,10 @@ where
     h.generic_view_mut((n, n), (d, d))
         .copy_from(&(-s.a.transpose()));
 
-    let (sign, iterations) =
-        linalg::matrix_sign(h).map_err(|e| SubspaceFailure::NotConverged(e.iterations))?;
+    let (sign, iterations) = linalg::matrix_sign(h, cancel).map_err(|e| match e {
+        Stopped::NotConverged { iterations } => SubspaceFailure::NotConverged(iterations),
+        Stopped::Interrupted => SubspaceFailure::Interrupted,
+    })?;
     // The stable invariant subspace span([I; Z]) is the null space of sign(H) + I:
     // [W12; W22 + I] Z = -[W11 + I; W21], solved in the least-squares sense.
     let identity = OMatrix::<f64, D, D>::identity_generic(d, d);
@@ -75,12 +80,15 @@ pub(crate) enum DoublingFailure {
     /// I + G H is singular (it can be for an indefinite Q).
     Singular,
     NotConverged(usize),
+    Interrupted,
 }
 
 /// SDA-1: A <- A (I + G H)^-1 A, G <- G + A (I + G H)^-1 G A', H <- H + A' H (I + G H)^-1 A,
 /// with H -> the stabilising solution of Z = A' Z (I + G Z)^-1 A + Q; the solution and the steps.
+/// `cancel` is polled every step.
 pub(crate) fn doubling<D: Factor, K: Dim>(
     s: &ScaledOf<D, K>,
+    cancel: Cancel,
 ) -> Result<(OMatrix<f64, D, D>, usize), DoublingFailure>
 where
     DefaultAllocator: Alloc<D, K>,
@@ -89,6 +97,9 @@ where
     let identity = OMatrix::<f64, D, D>::identity_generic(d, d);
     let (mut a, mut g, mut h) = (s.a.clone(), s.g.clone(), s.q.clone());
     for iteration in 1..=tol::MAX_DOUBLING_STEPS {
+        if cancel() {
+            return Err(DoublingFailure::Interrupted);
+        }
         let lu = D::lu(&identity + &g * &h).ok_or(DoublingFailure::Singular)?;
         let (Some(wa), Some(wg)) = (D::lu_solve(&lu, &a), D::lu_solve(&lu, &g)) else {
             return Err(DoublingFailure::Singular);

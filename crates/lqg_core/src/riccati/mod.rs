@@ -12,6 +12,7 @@
 //!
 //! This file holds the public types: the problem, its options and its solution.
 
+mod accurate;
 mod blocks;
 mod care;
 mod dare;
@@ -26,10 +27,11 @@ mod solve;
 mod standard;
 mod verify;
 
-pub use care::solve_care;
+pub(crate) use accurate::{dual_weights, filter_gain};
 pub(crate) use care::solve_validated as solve_care_validated;
-pub use dare::solve_dare;
+pub use care::{solve_care, solve_care_cancellable};
 pub(crate) use dare::solve_validated as solve_dare_validated;
+pub use dare::{solve_dare, solve_dare_cancellable};
 
 use nalgebra::{Complex, DMatrix};
 

@@ -21,8 +21,9 @@
 use nalgebra::DMatrix;
 
 use super::{Scaled, Time};
+use crate::error::Cancel;
 use crate::linalg;
-use crate::schur::ordered_schur;
+use crate::schur::{ordered_schur, Refused};
 
 /// Why the Schur method gave no solution.
 #[derive(Debug, Clone, Copy)]
@@ -34,6 +35,8 @@ pub(super) enum Failure {
     Dimension,
     /// The stable subspace is not the graph of a matrix (its upper block is singular).
     NoGraph,
+    /// The cancellation check asked to stop.
+    Interrupted,
 }
 
 impl Failure {
@@ -42,12 +45,18 @@ impl Failure {
             Failure::Schur => "the ordered Schur form could not be computed",
             Failure::Dimension => "the stable subspace does not have the state's dimension",
             Failure::NoGraph => "the stable subspace is not the graph of a solution",
+            Failure::Interrupted => "interrupted",
         }
     }
 }
 
-/// The scaled solution Z with span([I; Z]) the stable subspace.
-pub(super) fn stable_solution(time: Time, s: &Scaled) -> Result<DMatrix<f64>, Failure> {
+/// The scaled solution Z with span([I; Z]) the stable subspace; `cancel` is polled between the
+/// reordering's swaps.
+pub(super) fn stable_solution(
+    time: Time,
+    s: &Scaled,
+    cancel: Cancel,
+) -> Result<DMatrix<f64>, Failure> {
     let n = s.a.nrows();
     let identity = DMatrix::<f64>::identity(n, n);
     let matrix = match time {
@@ -91,7 +100,10 @@ pub(super) fn stable_solution(time: Time, s: &Scaled) -> Result<DMatrix<f64>, Fa
                 .1
         }
     };
-    let schur = ordered_schur(&matrix, |l| l.re < 0.0).ok_or(Failure::Schur)?;
+    let schur = ordered_schur(&matrix, |l| l.re < 0.0, cancel).map_err(|e| match e {
+        Refused::Interrupted => Failure::Interrupted,
+        Refused::NotComputed => Failure::Schur,
+    })?;
     if schur.selected != n {
         return Err(Failure::Dimension);
     }

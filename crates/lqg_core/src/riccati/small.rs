@@ -7,6 +7,9 @@
 //! operator inverse), the 2 x 2 Lyapunov and Stein equations, solved directly through their
 //! (at most 4 x 4) Kronecker form instead of by the sign iteration and Smith's doubling.
 //!
+//! It polls no cancellation check: its iterations are bounded and take microseconds at these
+//! sizes.
+//!
 //! Every failure (no convergence, a singular matrix, an indefinite R, a non-stabilising result)
 //! returns `None`; the caller then runs the dense solver on the same problem, so errors and
 //! their diagnostics come from one place. A successful result agrees with the dense solver's to
@@ -19,6 +22,7 @@ use super::newton::{newton_hewer, newton_kleinman, NewtonPolicy};
 use super::residual::{residual_terms, Equation, ResidualTerms};
 use super::standard::{ScaledOf, StandardOf};
 use super::{diagnose::byers_estimate, Problem, SolveOptions, Time};
+use crate::error::NEVER;
 use crate::linalg;
 use crate::lu::Factor;
 
@@ -101,14 +105,14 @@ where
     let scaled = ScaledOf::new(&std);
     let (z, iterations, refinement_steps) = match time {
         Time::Continuous => {
-            let (mut z, iterations) = methods::sign_subspace(&scaled, Const::<H>).ok()?;
+            let (mut z, iterations) = methods::sign_subspace(&scaled, Const::<H>, NEVER).ok()?;
             let steps = newton_kleinman(&scaled, &mut z, NewtonPolicy::REFINE, |f, c| {
                 kronecker_solve::<N, NN>(f, c, false)
             });
             (z, iterations, steps)
         }
         Time::Discrete => {
-            let (mut z, iterations) = methods::doubling(&scaled).ok()?;
+            let (mut z, iterations) = methods::doubling(&scaled, NEVER).ok()?;
             let steps = newton_hewer(&scaled, &mut z, NewtonPolicy::REFINE, |f, c| {
                 kronecker_solve::<N, NN>(f, c, true)
             });
@@ -253,6 +257,7 @@ mod tests {
     use nalgebra::DMatrix;
 
     use super::super::{care, dare, Problem, Roles, SolveOptions, Time};
+    use crate::error::NEVER;
 
     use crate::linalg::lcg as random;
 
@@ -289,8 +294,12 @@ mod tests {
             };
             for time in [Time::Continuous, Time::Discrete] {
                 let dense = match time {
-                    Time::Continuous => care::dense(&p, &Roles::RICCATI, &with_condition, true),
-                    Time::Discrete => dare::dense(&p, &Roles::RICCATI, &with_condition, true),
+                    Time::Continuous => {
+                        care::dense(&p, &Roles::RICCATI, &with_condition, true, NEVER)
+                    }
+                    Time::Discrete => {
+                        dare::dense(&p, &Roles::RICCATI, &with_condition, true, NEVER)
+                    }
                 };
                 let small = super::solve_whole(time, &p, &with_condition);
                 match (dense, small) {

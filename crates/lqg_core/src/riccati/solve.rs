@@ -4,6 +4,8 @@
 //! problem (`Prepared`): the diagnosis of a failure, the Newton refinement on the dynamic path,
 //! and the way from a scaled solution to a checked solution of the original problem.
 
+use std::cell::Cell;
+
 use nalgebra::DMatrix;
 
 use super::{
@@ -11,12 +13,13 @@ use super::{
     relative_residual, schur, small, verify, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
     SolveInfo, SolveOptions, Standard, Time,
 };
-use crate::error::{LqgError, NoSolution, Result};
-use crate::linalg;
+use crate::error::{poll, Cancel, LqgError, NoSolution, Result};
+use crate::linalg::{self, Stopped};
 
-/// A dense first method; its last argument says whether to compute the residual (the blocks skip
-/// it: the assembled solution's residual is computed once).
-pub(super) type DenseSolver = fn(&Problem, &Roles, &SolveOptions, bool) -> Result<RiccatiSolution>;
+/// A dense first method; its fourth argument says whether to compute the residual (the blocks
+/// skip it: the assembled solution's residual is computed once).
+pub(super) type DenseSolver =
+    fn(&Problem, &Roles, &SolveOptions, bool, Cancel) -> Result<RiccatiSolution>;
 
 /// The first method (`name`, run as `dense` on whatever the fixed-size path does not take),
 /// verified, else the Schur method, verified.
@@ -27,12 +30,13 @@ pub(super) fn first_then_schur(
     options: &SolveOptions,
     name: &'static str,
     dense: DenseSolver,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
     let first = match blocks::decoupled(problem) {
-        Some(blocks) => blocks::solve(time, problem, roles, options, &blocks, dense),
+        Some(blocks) => blocks::solve(time, problem, roles, options, &blocks, dense, cancel),
         None => match small::solve_whole(time, problem, options) {
             Some(solution) => Ok(solution),
-            None => dense(problem, roles, options, true),
+            None => dense(problem, roles, options, true, cancel),
         },
     };
     let method = verify::Method {
@@ -45,8 +49,9 @@ pub(super) fn first_then_schur(
         roles,
         (method, first),
         (verify::SCHUR, &|| {
-            schur_method(time, problem, roles, options)
+            schur_method(time, problem, roles, options, cancel)
         }),
+        cancel,
     )
 }
 
@@ -57,6 +62,7 @@ pub(super) struct Prepared<'a> {
     pub problem: &'a Problem<'a>,
     pub roles: &'a Roles,
     pub options: &'a SolveOptions,
+    pub cancel: Cancel<'a>,
     pub std: Standard,
     pub scaled: Scaled,
 }
@@ -67,6 +73,7 @@ impl<'a> Prepared<'a> {
         problem: &'a Problem<'a>,
         roles: &'a Roles,
         options: &'a SolveOptions,
+        cancel: Cancel<'a>,
     ) -> Result<Self> {
         let std = Standard::new(problem, roles)?;
         let scaled = Scaled::new(&std);
@@ -75,6 +82,7 @@ impl<'a> Prepared<'a> {
             problem,
             roles,
             options,
+            cancel,
             std,
             scaled,
         })
@@ -86,15 +94,30 @@ impl<'a> Prepared<'a> {
     }
 
     /// Newton's method on the scaled problem with the dynamic Lyapunov (CARE) or Stein (DARE)
-    /// solver for the corrections.
-    pub fn refine(&self, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> usize {
-        let s = &self.scaled;
-        match self.time {
-            Time::Continuous => {
-                newton::newton_kleinman(s, z, policy, |f, c| linalg::lyapunov(f, c).ok())
+    /// solver for the corrections; its steps, or `Interrupted`.
+    pub fn refine(&self, z: &mut DMatrix<f64>, policy: NewtonPolicy) -> Result<usize> {
+        let (s, cancel) = (&self.scaled, self.cancel);
+        let interrupted = Cell::new(false);
+        let correction = |solved: std::result::Result<DMatrix<f64>, Stopped>| match solved {
+            Ok(d) => Some(d),
+            Err(Stopped::Interrupted) => {
+                interrupted.set(true);
+                None
             }
-            Time::Discrete => newton::newton_hewer(s, z, policy, |f, c| linalg::stein(f, c).ok()),
+            Err(Stopped::NotConverged { .. }) => None,
+        };
+        let steps = match self.time {
+            Time::Continuous => newton::newton_kleinman(s, z, policy, |f, c| {
+                correction(linalg::lyapunov(f, c, cancel))
+            }),
+            Time::Discrete => {
+                newton::newton_hewer(s, z, policy, |f, c| correction(linalg::stein(f, c, cancel)))
+            }
+        };
+        if interrupted.get() {
+            return Err(LqgError::Interrupted);
         }
+        Ok(steps)
     }
 
     /// The start of Newton's method towards the maximal solution: the same problem with Q
@@ -151,10 +174,18 @@ impl<'a> Prepared<'a> {
         } else {
             f64::NAN
         };
-        let condition_estimate = self
-            .options
-            .condition_estimate
-            .then(|| condition_estimate(time, std, &k_standard, &x, problem));
+        let condition_estimate = if self.options.condition_estimate {
+            Some(condition_estimate(
+                time,
+                std,
+                &k_standard,
+                &x,
+                problem,
+                self.cancel,
+            )?)
+        } else {
+            None
+        };
         Ok(RiccatiSolution {
             x,
             gain,
@@ -175,14 +206,20 @@ fn schur_method(
     problem: &Problem,
     roles: &Roles,
     options: &SolveOptions,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
-    let prepared = Prepared::new(time, problem, roles, options)?;
-    let mut z = schur::stable_solution(time, &prepared.scaled).map_err(|failure| {
-        prepared.fail(NoSolution::Breakdown {
-            method: "Schur method",
-            reason: failure.reason(),
-        })
-    })?;
-    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE);
+    poll(cancel)?;
+    let prepared = Prepared::new(time, problem, roles, options, cancel)?;
+    let mut z =
+        schur::stable_solution(time, &prepared.scaled, cancel).map_err(
+            |failure| match failure {
+                schur::Failure::Interrupted => LqgError::Interrupted,
+                _ => prepared.fail(NoSolution::Breakdown {
+                    method: "Schur method",
+                    reason: failure.reason(),
+                }),
+            },
+        )?;
+    let refinement_steps = prepared.refine(&mut z, NewtonPolicy::REFINE)?;
     prepared.finish(&z, (0, refinement_steps), true)
 }

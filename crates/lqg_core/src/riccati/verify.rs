@@ -6,13 +6,15 @@
 //! explain means the candidate is not a solution, whatever produced it. The tolerances of the
 //! check are in `tolerances.rs` with the solvers' others.
 
-use nalgebra::DMatrix;
+use nalgebra::{Complex, DMatrix};
 
+use super::accurate::{self, Evaluation, Unavailable};
 use super::{
     condition_estimate, diagnose, polish, relative_residual, unstabilizable_mode, Problem,
     RiccatiSolution, Roles, Standard, Time,
 };
-use crate::error::{LqgError, NoSolution, Result};
+use crate::error::{poll, Cancel, LqgError, NoSolution, Result};
+use crate::linalg;
 use crate::tolerances as tol;
 
 fn cheap_bound(n: usize) -> f64 {
@@ -27,47 +29,82 @@ pub(crate) fn residual_bound(n: usize, kappa: f64) -> f64 {
         .min(tol::residual_ceiling())
 }
 
-/// Closed-loop eigenvalues within `BOUNDARY_MARGIN` (relative) of the stability boundary are
-/// checked for a structural cause there: rounding can put an eigenvalue that no feedback moves off the
-/// boundary just inside it. Every candidate is checked for an unreachable boundary mode (the PBH
-/// test). A Schur-method candidate is also checked for Hamiltonian eigenvalues on the imaginary
-/// axis (symplectic ones on the unit circle), as `diagnose` finds them: that method selects
-/// eigenvalues by the computed sign of their real part, so it "separates" a defective pair on
-/// the axis that rounding split by sqrt(eps), where the sign iteration and the doubling do not
-/// converge (their success is itself evidence that the spectrum is split).
-fn near_boundary(time: Time, s: &RiccatiSolution) -> bool {
-    s.closed_loop_eigenvalues.iter().any(|l| match time {
-        Time::Continuous => l.re >= -tol::BOUNDARY_MARGIN * (1.0 + l.norm()),
-        Time::Discrete => l.norm() >= 1.0 - tol::BOUNDARY_MARGIN,
-    })
+/// Where a candidate's closed-loop eigenvalues lie: how close the closest comes to the stability
+/// boundary, against the margin `BOUNDARY_MARGIN` (relative) and the rounding of the computed
+/// eigenvalues (`tol::eigenvalue_rounding` of the balanced closed loop).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Boundary {
+    /// Every eigenvalue clear of the margin and the rounding.
+    Clear,
+    /// An eigenvalue within the margin: rounding can put an eigenvalue that no feedback moves
+    /// off the boundary just inside it, so the candidate is checked for a structural cause
+    /// there. Every candidate is checked for an unreachable boundary mode (the PBH test). A
+    /// Schur-method candidate is also checked for Hamiltonian eigenvalues on the imaginary axis
+    /// (symplectic ones on the unit circle), as `diagnose` finds them: that method selects
+    /// eigenvalues by the computed sign of their real part, so it "separates" a defective pair
+    /// on the axis that rounding split by sqrt(eps), where the sign iteration and the doubling
+    /// do not converge (their success is itself evidence that the spectrum is split).
+    Near,
+    /// An eigenvalue within the rounding of the boundary: the closed loop cannot be certified
+    /// stable, whatever method gave it (a doubling that converges at once, Q = 0 leaving X = 0,
+    /// is no evidence of a split spectrum); a structural cause is looked for to say why.
+    Uncertain,
+}
+
+fn boundary(time: Time, p: &Problem, s: &RiccatiSolution) -> Boundary {
+    let distance = |l: &Complex<f64>| match time {
+        Time::Continuous => -l.re,
+        Time::Discrete => 1.0 - l.norm(),
+    };
+    let margin = |l: &Complex<f64>| match time {
+        Time::Continuous => tol::BOUNDARY_MARGIN * (1.0 + l.norm()),
+        Time::Discrete => tol::BOUNDARY_MARGIN,
+    };
+    let worst = |rounding: f64| {
+        let eigenvalues = s.closed_loop_eigenvalues.iter();
+        let within = |l: &&Complex<f64>| distance(l) <= margin(l) + rounding;
+        match eigenvalues.clone().find(|l| distance(l) <= rounding) {
+            Some(_) => Boundary::Uncertain,
+            None if eigenvalues.clone().any(|l| within(&l)) => Boundary::Near,
+            None => Boundary::Clear,
+        }
+    };
+    let n = p.a.nrows();
+    // First with a cheap bound of the closed loop's norm (enough for most candidates), then
+    // with the norm of the balanced closed loop, which sets its eigenvalues' rounding.
+    if p.e.is_none() {
+        let bound = p.a.norm() + p.b.norm() * s.gain.norm();
+        if worst(tol::eigenvalue_rounding(n, bound)) == Boundary::Clear {
+            return Boundary::Clear;
+        }
+    }
+    let closed = p.a - p.b * &s.gain;
+    let closed = match p.e {
+        Some(e) => match e.clone().lu().solve(&closed) {
+            Some(m) if m.iter().all(|v| v.is_finite()) => m,
+            _ => return Boundary::Uncertain,
+        },
+        None => closed,
+    };
+    worst(tol::eigenvalue_rounding(n, linalg::balanced_norm(&closed)))
 }
 
 /// The relative condition estimate of a candidate of the original problem.
-fn kappa(time: Time, p: &Problem, std: &Standard, s: &RiccatiSolution) -> f64 {
+fn kappa(
+    time: Time,
+    p: &Problem,
+    std: &Standard,
+    s: &RiccatiSolution,
+    cancel: Cancel,
+) -> Result<f64> {
     if let Some(kappa) = s.info.condition_estimate {
-        return kappa;
+        return Ok(kappa);
     }
     let k_standard: DMatrix<f64> = match &std.cross_gain {
         Some(cross) => &s.gain - cross,
         None => s.gain.clone(),
     };
-    condition_estimate(time, std, &k_standard, &s.x, p)
-}
-
-/// Skeel's componentwise condition number || |M^-1| |M| ||_inf of the matrix the residual solves
-/// with (R for the CARE, R + B'XB for the DARE): the residual's own relative rounding error is
-/// about eps times it. 1 for a diagonal matrix (exact row scaling), infinite when singular.
-fn skeel_condition(m: &DMatrix<f64>) -> f64 {
-    let k = m.nrows();
-    let diagonal = (0..k).all(|i| (0..k).all(|j| i == j || m[(i, j)] == 0.0));
-    if diagonal {
-        return 1.0;
-    }
-    let Some((inverse, _)) = crate::linalg::inverse_and_log_det(m, false) else {
-        return f64::INFINITY;
-    };
-    let product = inverse.abs() * m.abs();
-    product.row_iter().map(|row| row.sum()).fold(0.0, f64::max)
+    condition_estimate(time, std, &k_standard, &s.x, p, cancel)
 }
 
 /// A method as the verification sees it: its name for messages, and whether it selects the
@@ -90,6 +127,7 @@ pub(crate) fn verify(
     roles: &Roles,
     method: Method,
     candidate: Result<RiccatiSolution>,
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
     let Method {
         name: method,
@@ -116,29 +154,35 @@ pub(crate) fn verify(
     }
     // The matrix the residual solves with (no copy of R on the CARE's fast path).
     let (condition, name) = match time {
-        Time::Continuous => (skeel_condition(p.r), "R"),
+        Time::Continuous => (linalg::skeel_condition(p.r), "R"),
         Time::Discrete => (
-            skeel_condition(&(p.r + p.b.transpose() * &s.x * p.b)),
+            linalg::skeel_condition(&(p.r + p.b.transpose() * &s.x * p.b)),
             "R + B'XB",
         ),
     };
     if condition * f64::EPSILON > tol::residual_ceiling() {
         return Err(NoSolution::Uncertifiable { name, condition }.into());
     }
-    let residual = s.info.relative_residual;
     let n = p.a.nrows();
-    let near = near_boundary(time, &s);
     let polish_bound = tol::POLISH_FACTOR * n as f64 * f64::EPSILON;
-    if residual <= polish_bound && !near {
+    // The float64 residual is itself uncertain by about eps * condition (relative); where that
+    // can reach the polish bound, the accurate residual decides.
+    let mut evaluation = None;
+    if condition * f64::EPSILON > polish_bound {
+        evaluation = evaluate(time, p, &mut s, cancel)?;
+    }
+    let residual = s.info.relative_residual;
+    let place = boundary(time, p, &s);
+    if residual <= polish_bound && place == Boundary::Clear {
         return Ok(s);
     }
     let std = Standard::new(p, roles)?;
-    if near {
+    if place != Boundary::Clear {
         if let Some(cause) = unstabilizable_mode(time, &std, roles) {
             return Err(cause.into());
         }
     }
-    if near && selects {
+    if place == Boundary::Uncertain || (place == Boundary::Near && selects) {
         // What `diagnose` returns when it finds no structural cause (then ignored).
         let probe = NoSolution::NotConverged {
             method: "boundary check",
@@ -150,9 +194,25 @@ pub(crate) fn verify(
             }
         }
     }
+    if place == Boundary::Uncertain {
+        let closest = s.closed_loop_eigenvalues.iter().copied().max_by(|x, y| {
+            let key = |l: &Complex<f64>| match time {
+                Time::Continuous => l.re,
+                Time::Discrete => l.norm(),
+            };
+            key(x).total_cmp(&key(y))
+        });
+        let l = closest.unwrap_or_default();
+        return Err(NoSolution::NotStabilizing { re: l.re, im: l.im }.into());
+    }
     if residual > polish_bound {
-        if let Some(polished) = polish::polish(time, p, &std, &s) {
-            if polished.info.relative_residual < residual {
+        poll(cancel)?;
+        if evaluation.is_none() {
+            evaluation = evaluate(time, p, &mut s, cancel)?;
+        }
+        // Without an accurate residual (data beyond its range) the candidate stays as it is.
+        if let Some(known) = evaluation {
+            if let Some(polished) = polish::polish(time, p, &std, &s, known, cancel)? {
                 s = polished;
             }
         }
@@ -168,7 +228,7 @@ pub(crate) fn verify(
     if residual <= cheap_bound(n) {
         return Ok(s);
     }
-    let bound = residual_bound(n, kappa(time, p, &std, &s));
+    let bound = residual_bound(n, kappa(time, p, &std, &s, cancel)?);
     if residual <= bound {
         Ok(s)
     } else {
@@ -178,6 +238,24 @@ pub(crate) fn verify(
             bound,
         }
         .into())
+    }
+}
+
+/// The candidate's residual by `accurate::residual`, which replaces its float64 one; `None`
+/// (the float64 one kept) where it cannot be computed (data beyond the splitting's range).
+fn evaluate(
+    time: Time,
+    p: &Problem,
+    s: &mut RiccatiSolution,
+    cancel: Cancel,
+) -> Result<Option<Evaluation>> {
+    match accurate::residual(time, p, &s.x, cancel) {
+        Ok(evaluation) => {
+            s.info.relative_residual = evaluation.1;
+            Ok(Some(evaluation))
+        }
+        Err(Unavailable::Interrupted) => Err(LqgError::Interrupted),
+        Err(Unavailable::NotComputable) => Ok(None),
     }
 }
 
@@ -200,13 +278,14 @@ pub(crate) fn first_verified(
     roles: &Roles,
     first: (Method, Result<RiccatiSolution>),
     second: (Method, &dyn Fn() -> Result<RiccatiSolution>),
+    cancel: Cancel,
 ) -> Result<RiccatiSolution> {
-    let first_error = match verify(time, p, roles, first.0, first.1) {
+    let first_error = match verify(time, p, roles, first.0, first.1, cancel) {
         Ok(s) => return Ok(s),
         Err(LqgError::NoStabilizingSolution(e)) => e,
         Err(other) => return Err(other),
     };
-    let second_error = match verify(time, p, roles, second.0, second.1()) {
+    let second_error = match verify(time, p, roles, second.0, second.1(), cancel) {
         Ok(s) => return Ok(s),
         Err(LqgError::NoStabilizingSolution(e)) => e,
         Err(other) => return Err(other),
