@@ -2,6 +2,8 @@
 //! Arrays arrive as float64 2-D arrays (the Python layer coerces array-likes) and leave as
 //! new numpy arrays; every check happens in the core.
 
+use std::sync::Mutex;
+
 use lqg_core as core;
 use nalgebra::{Complex, DMatrix};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
@@ -25,12 +27,42 @@ fn eigenvalues_to_numpy<'py>(py: Python<'py>, e: &[Complex<f64>]) -> PyComplexVe
     e.to_vec().into_pyarray(py)
 }
 
-/// Run `f` without the GIL when the problem is large enough for that to pay.
-fn solve<T: Send>(py: Python<'_>, order: usize, f: impl FnOnce() -> T + Send) -> T {
-    if order >= DETACH_ORDER {
-        py.detach(f)
+/// Run a cancellable core computation with Python's signal handlers as its cancellation check,
+/// so that Ctrl-C stops it and its exception (KeyboardInterrupt) is raised; without the GIL when
+/// the problem is large enough for that to pay (the check then takes the GIL for each poll).
+/// The check stays `true` once a handler has raised (the core polls it again as it stops).
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    order: usize,
+    f: impl FnOnce(core::error::Cancel) -> core::Result<T> + Send,
+) -> PyResult<T> {
+    let pending: Mutex<Option<PyErr>> = Mutex::new(None);
+    let check = || {
+        let mut pending = pending
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if pending.is_some() {
+            return true;
+        }
+        match Python::attach(|py| py.check_signals()) {
+            Ok(()) => false,
+            Err(e) => {
+                *pending = Some(e);
+                true
+            }
+        }
+    };
+    let result = if order >= DETACH_ORDER {
+        py.detach(|| f(&check))
     } else {
-        f()
+        f(&check)
+    };
+    let pending = pending
+        .into_inner()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    match pending {
+        Some(e) => Err(e),
+        None => result.py_result(py),
     }
 }
 
@@ -68,71 +100,69 @@ macro_rules! matrices {
     };
 }
 
-/// A binding of a core function of float64 matrices: `fn name(py; a, b; n) with (dt: f64, flag:
-/// bool = false) -> Out { body }` takes the required matrices `a`, `b`, the optional `n` (default
-/// None) and the further arguments (with their defaults, if any), and runs `body` on the
-/// matrices' nalgebra copies (`matrices!`).
-macro_rules! matrix_function {
-    (
-        $(#[$attr:meta])*
-        fn $name:ident($py:ident; $($m:ident),+ $(; $($o:ident),+)?)
-            $(with ($($arg:ident: $ty:ty $(= $default:tt)?),+))? -> $out:ty $body:block
-    ) => {
-        $(#[$attr])*
-        #[pyfunction]
-        #[pyo3(signature = ($($m,)+ $($($o = None,)+)? $($($arg $(= $default)?,)+)?))]
-        #[allow(clippy::too_many_arguments)]
-        fn $name<'py>(
-            $py: Python<'py>,
-            $($m: Matrix<'py>,)+
-            $($($o: Option<Matrix<'py>>,)+)?
-            $($($arg: $ty,)+)?
-        ) -> PyResult<$out> {
-            matrices!($($m),+ $(; $($o),+)?);
-            $body
-        }
+#[allow(clippy::too_many_arguments)]
+fn riccati<'py>(
+    py: Python<'py>,
+    discrete: bool,
+    a: Matrix<'py>,
+    b: Matrix<'py>,
+    q: Matrix<'py>,
+    r: Matrix<'py>,
+    s: Option<Matrix<'py>>,
+    e: Option<Matrix<'py>>,
+    condition: bool,
+    allow_marginal: bool,
+) -> PyResult<SolutionTuple<'py>> {
+    matrices!(a, b, q, r; s, e);
+    let options = core::SolveOptions {
+        condition_estimate: condition,
+        allow_marginal,
     };
+    let solver = if discrete {
+        core::riccati::solve_dare_cancellable
+    } else {
+        core::riccati::solve_care_cancellable
+    };
+    let solution = interruptible(py, a.nrows(), |cancel| {
+        let (s, e) = (s.as_ref(), e.as_ref());
+        let problem = core::Problem {
+            a: &a,
+            b: &b,
+            q: &q,
+            r: &r,
+            s,
+            e,
+        };
+        solver(&problem, &core::Roles::RICCATI, &options, cancel)
+    })?;
+    solution_tuple(py, solution)
 }
 
 /// `solve_care` and `solve_dare`: (X, K, closed-loop eigenvalues, info).
 macro_rules! riccati_function {
-    ($name:ident) => {
-        matrix_function! {
-            #[doc = concat!("(X, K, closed-loop eigenvalues, info) of `", stringify!($name), "`.")]
-            fn $name(py; a, b, q, r; s, e)
-                with (condition: bool = false, allow_marginal: bool = false) -> SolutionTuple<'py>
-            {
-                let options = core::SolveOptions {
-                    condition_estimate: condition,
-                    allow_marginal,
-                };
-                let solution = solve(py, a.nrows(), || {
-                    core::$name(&a, &b, &q, &r, s.as_ref(), e.as_ref(), &options)
-                });
-                solution_tuple(py, solution.py_result(py)?)
-            }
+    ($name:ident, $discrete:expr) => {
+        #[doc = concat!("(X, K, closed-loop eigenvalues, info) of `", stringify!($name), "`.")]
+        #[pyfunction]
+        #[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false, allow_marginal=false))]
+        #[allow(clippy::too_many_arguments)]
+        fn $name<'py>(
+            py: Python<'py>,
+            a: Matrix<'py>,
+            b: Matrix<'py>,
+            q: Matrix<'py>,
+            r: Matrix<'py>,
+            s: Option<Matrix<'py>>,
+            e: Option<Matrix<'py>>,
+            condition: bool,
+            allow_marginal: bool,
+        ) -> PyResult<SolutionTuple<'py>> {
+            riccati(py, $discrete, a, b, q, r, s, e, condition, allow_marginal)
         }
     };
 }
 
-riccati_function!(solve_care);
-riccati_function!(solve_dare);
-
-/// `lqr`, `dlqr` (K, S, E), `lqe` (K, P, E) and `dlqe` (filter gain M, predictor gain L, prior P,
-/// posterior covariance, eig(A - L C)): the core function of the same name on the matrices and an
-/// optional cross term `n`, with its conversion of the result.
-macro_rules! gain_function {
-    ($name:ident($first:ident $(, $m:ident)+) -> $out:ty, $convert:ident) => {
-        matrix_function! {
-            fn $name(py; $first $(, $m)+; n) -> $out {
-                let result = solve(py, $first.nrows(), || {
-                    core::$name(&$first $(, &$m)+, n.as_ref())
-                });
-                Ok($convert(py, result.py_result(py)?))
-            }
-        }
-    };
-}
+riccati_function!(solve_care, false);
+riccati_function!(solve_dare, true);
 
 type GainTuple<'py> = (PyMatrix<'py>, PyMatrix<'py>, PyComplexVector<'py>);
 
@@ -142,6 +172,55 @@ fn gain_tuple<'py>(py: Python<'py>, g: core::Gain) -> GainTuple<'py> {
         to_numpy(py, &g.solution),
         eigenvalues_to_numpy(py, &g.eigenvalues),
     )
+}
+
+/// `lqr` and `dlqr`: (K, S, E).
+macro_rules! regulator_function {
+    ($name:ident, $core:ident) => {
+        #[pyfunction]
+        #[pyo3(signature = (a, b, q, r, n=None))]
+        fn $name<'py>(
+            py: Python<'py>,
+            a: Matrix<'py>,
+            b: Matrix<'py>,
+            q: Matrix<'py>,
+            r: Matrix<'py>,
+            n: Option<Matrix<'py>>,
+        ) -> PyResult<GainTuple<'py>> {
+            matrices!(a, b, q, r; n);
+            let gain = interruptible(py, a.nrows(), |cancel| {
+                core::gains::$core(&a, &b, &q, &r, n.as_ref(), cancel)
+            })?;
+            Ok(gain_tuple(py, gain))
+        }
+    };
+}
+
+regulator_function!(lqr, lqr_cancellable);
+regulator_function!(dlqr, dlqr_cancellable);
+
+/// `lqe` (K, P, E) and `dlqe` (filter gain M, predictor gain L, prior P, posterior covariance,
+/// eig(A - L C)), each with its conversion of the result.
+macro_rules! estimator_function {
+    ($name:ident, $core:ident -> $out:ty, $convert:expr) => {
+        #[pyfunction]
+        #[pyo3(signature = (a, g, c, w, v, n=None))]
+        fn $name<'py>(
+            py: Python<'py>,
+            a: Matrix<'py>,
+            g: Matrix<'py>,
+            c: Matrix<'py>,
+            w: Matrix<'py>,
+            v: Matrix<'py>,
+            n: Option<Matrix<'py>>,
+        ) -> PyResult<$out> {
+            matrices!(a, g, c, w, v; n);
+            let result = interruptible(py, a.nrows(), |cancel| {
+                core::gains::$core(&a, &g, &c, &w, &v, n.as_ref(), cancel)
+            })?;
+            Ok($convert(py, result))
+        }
+    };
 }
 
 type EstimatorTuple<'py> = (
@@ -162,50 +241,55 @@ fn estimator_tuple<'py>(py: Python<'py>, e: core::DiscreteEstimator) -> Estimato
     )
 }
 
-gain_function!(lqr(a, b, q, r) -> GainTuple<'py>, gain_tuple);
-gain_function!(dlqr(a, b, q, r) -> GainTuple<'py>, gain_tuple);
-gain_function!(lqe(a, g, c, w, v) -> GainTuple<'py>, gain_tuple);
-gain_function!(dlqe(a, g, c, w, v) -> EstimatorTuple<'py>, estimator_tuple);
+estimator_function!(lqe, lqe_cancellable -> GainTuple<'py>, gain_tuple);
+estimator_function!(dlqe, dlqe_cancellable -> EstimatorTuple<'py>, estimator_tuple);
 
-matrix_function! {
-    fn lqi(py; a, b, c, q, r; n) with (dt: Option<f64> = None) -> GainTuple<'py> {
-        let gain = solve(py, a.nrows(), || core::lqi(&a, &b, &c, &q, &r, n.as_ref(), dt));
-        Ok(gain_tuple(py, gain.py_result(py)?))
-    }
+#[pyfunction]
+#[pyo3(signature = (a, b, c, q, r, n=None, dt=None))]
+#[allow(clippy::too_many_arguments)]
+fn lqi<'py>(
+    py: Python<'py>,
+    a: Matrix<'py>,
+    b: Matrix<'py>,
+    c: Matrix<'py>,
+    q: Matrix<'py>,
+    r: Matrix<'py>,
+    n: Option<Matrix<'py>>,
+    dt: Option<f64>,
+) -> PyResult<GainTuple<'py>> {
+    matrices!(a, b, c, q, r; n);
+    let gain = interruptible(py, a.nrows(), |cancel| {
+        core::gains::lqi_cancellable(&a, &b, &c, &q, &r, n.as_ref(), dt, cancel)
+    })?;
+    Ok(gain_tuple(py, gain))
 }
 
-/// Run a cancellable core computation with Python's signal handlers polled as its cancellation
-/// check, so that Ctrl-C stops it; the handler's exception (KeyboardInterrupt) is re-raised.
-fn interruptible<T>(
-    py: Python<'_>,
-    f: impl FnOnce(&mut dyn FnMut() -> bool) -> core::Result<T>,
-) -> PyResult<T> {
-    let mut pending: Option<PyErr> = None;
-    let result = f(&mut || match py.check_signals() {
-        Ok(()) => false,
-        Err(e) => {
-            pending = Some(e);
-            true
-        }
-    });
-    match (result, pending) {
-        (Err(core::LqgError::Interrupted), Some(e)) => Err(e),
-        (result, _) => result.py_result(py),
-    }
+#[pyfunction]
+fn c2d<'py>(
+    py: Python<'py>,
+    a: Matrix<'py>,
+    b: Matrix<'py>,
+    dt: f64,
+) -> PyResult<(PyMatrix<'py>, PyMatrix<'py>)> {
+    matrices!(a, b);
+    let (ad, bd) = interruptible(py, a.nrows(), |cancel| {
+        core::c2d_cancellable(&a, &b, dt, cancel)
+    })?;
+    Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
 }
 
-matrix_function! {
-    fn c2d(py; a, b) with (dt: f64) -> (PyMatrix<'py>, PyMatrix<'py>) {
-        let (ad, bd) = interruptible(py, |cancel| core::c2d_cancellable(&a, &b, dt, cancel))?;
-        Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
-    }
-}
-
-matrix_function! {
-    fn c2d_noise(py; a, w) with (dt: f64) -> PyMatrix<'py> {
-        let wd = interruptible(py, |cancel| core::c2d_noise_cancellable(&a, &w, dt, cancel))?;
-        Ok(to_numpy(py, &wd))
-    }
+#[pyfunction]
+fn c2d_noise<'py>(
+    py: Python<'py>,
+    a: Matrix<'py>,
+    w: Matrix<'py>,
+    dt: f64,
+) -> PyResult<PyMatrix<'py>> {
+    matrices!(a, w);
+    let wd = interruptible(py, a.nrows(), |cancel| {
+        core::c2d_noise_cancellable(&a, &w, dt, cancel)
+    })?;
+    Ok(to_numpy(py, &wd))
 }
 
 /// Discrete Kalman filter (Joseph-form covariance update).
