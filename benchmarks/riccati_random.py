@@ -3,7 +3,10 @@
 Draws the equations of ``tests/riccati_random.py`` (seeds 0..cases-1) and reports how many
 SciPy solves (stabilising, relative residual <= 1e-8), how many of those we refuse or solve
 worse than SciPy (residual above max(SciPy's, 1e-13)), how many wrong answers we return, and
-the cases SciPy does not solve and we do. Exit status 1 if any case fails.
+the cases SciPy does not solve and we do. Where our float64 residual is above SciPy's, both are
+evaluated again in 40-digit arithmetic (the float64 evaluation has rounding errors of its own,
+which with an ill-conditioned R exceed the residual of the correctly rounded solution). Exit
+status 1 if any case fails the float64 comparison.
 """
 
 from __future__ import annotations
@@ -51,6 +54,19 @@ def main() -> int:
         print(f"  {kind}: {count} / {refused_kinds[kind]}")
     for o in (refused + worse + wrong)[:20]:
         print("FAIL", o)
+    # The float64 residual carries its own rounding; where ours is above SciPy's, the two
+    # solutions' residuals in 40-digit arithmetic say which solves the equation better.
+    exact = {}
+    for o in worse:
+        case = rr.draw(o.seed)
+        mine, theirs = (
+            rr.exact_residual(case, rr.ours(case)),
+            rr.exact_residual(case, rr.scipy_solution(case)),
+        )
+        exact[o.seed] = (mine, theirs)
+        print(f"  seed {o.seed} in 40 digits: ours {mine:.2e}, SciPy's {theirs:.2e}")
+    worse_exact = [seed for seed, (mine, theirs) in exact.items() if mine > max(theirs, rr.FLOOR)]
+    print(f"  of those worse in 40-digit arithmetic too: {len(worse_exact)}")
     for o in only_ours[:20]:
         print(
             f"  only ours: seed {o.seed} ({o.kind}, n={o.n}, m={o.m}, "
@@ -62,6 +78,9 @@ def main() -> int:
             scipy_solves=len(scipy_solves),
             refused=len(refused),
             worse=len(worse),
+            worse_seeds=[o.seed for o in worse],
+            worse_in_40_digits=worse_exact,
+            residuals_in_40_digits={seed: dict(ours=m, scipy=t) for seed, (m, t) in exact.items()},
             wrong=len(wrong),
             only_ours=[o.seed for o in only_ours],
             neither=len(neither),

@@ -103,6 +103,38 @@ def residual(case: Case, X: np.ndarray) -> float:
     return float(np.linalg.norm(res) / scale) if scale > 0 else float(np.linalg.norm(res))
 
 
+def exact_residual(case: Case, X: np.ndarray, dps: int = 40) -> float:
+    """``residual`` in ``dps``-digit arithmetic, the float64 data and X taken as exact: where the
+    float64 evaluation's own rounding (eps times the conditioning of R or R + B'XB, times the
+    terms) exceeds the residual, it tells which of two solutions solves the equation better."""
+    import mpmath
+
+    def mp(M):
+        return mpmath.matrix(np.atleast_2d(M).tolist())
+
+    def fro(M):
+        return mpmath.sqrt(sum(M[i, j] ** 2 for i in range(M.rows) for j in range(M.cols)))
+
+    n, m = case.B.shape
+    E = np.eye(n) if case.E is None else case.E
+    S = np.zeros((n, m)) if case.S is None else case.S
+    with mpmath.workdps(dps):
+        A, B, Q, R, Xm, Sm, Em = map(mp, (case.A, case.B, case.Q, case.R, X, S, E))
+        if case.discrete:
+            t1, t2 = A.T * Xm * A, Em.T * Xm * Em
+            coupling = A.T * Xm * B + Sm
+            middle = R + B.T * Xm * B
+        else:
+            t1 = A.T * Xm * Em
+            t2 = t1.T
+            coupling = Em.T * Xm * B + Sm
+            middle = R
+        t3 = coupling * mpmath.inverse(middle) * coupling.T
+        res = (t1 - t2 if case.discrete else t1 + t2) - t3 + Q
+        scale = fro(t1) + fro(t2) + fro(t3) + fro(Q)
+        return float(fro(res) / scale) if scale > 0 else float(fro(res))
+
+
 def stabilising(case: Case, X: np.ndarray) -> bool:
     A, B, R = case.A, case.B, case.R
     n, m = B.shape

@@ -39,7 +39,7 @@ FIELDS = (
 # (preset, controller) -> {run: sha256 of its series}: the CLI's `excavator levelling` study.
 EXPECTED = {
     ("paper", "lqg"): {
-        "main": "36822ef780c46dd186396d1463bdda147aaa778995e89d61acec977734b131f7",
+        "main": "7f3600062f451cc77d2d4d2063a1121429e789a8d908e4728296933a3b7aa378",
         "pid_ideal": "326134abf1c190a36f2b683a092faa72c178edb899a339632907dd3e2ff8fef9",
         "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
     },

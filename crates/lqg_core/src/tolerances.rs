@@ -67,6 +67,10 @@ pub const MARGINAL_CLOSED_LOOP: f64 = 1e-6;
 
 // ---- Verification ----------------------------------------------------------------------------
 
+/// A product whose absolute-value product |A| |B| is more than this many times larger (in norm)
+/// cancels: its float64 value loses digits, and the estimators' weights G W G' and G N are
+/// formed in double-double instead (`riccati/accurate.rs`).
+pub const CANCELLATION: f64 = 4.0;
 /// Relative residuals up to `CHEAP_FACTOR * n * eps` are accepted without a condition estimate.
 pub const CHEAP_FACTOR: f64 = 64.0;
 /// Above `POLISH_FACTOR * n * eps` a candidate is first refined on the original equation

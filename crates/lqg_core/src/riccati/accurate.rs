@@ -23,6 +23,7 @@ use nalgebra::DMatrix;
 use super::{Problem, Time};
 use crate::error::{Cancel, NEVER};
 use crate::linalg;
+use crate::tolerances as tol;
 
 /// Why no accurate residual came out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -260,29 +261,50 @@ pub(super) fn residual(
     Ok((res, relative, k.rounded()))
 }
 
-/// G W G' and G N rounded from double-double products (`None` for N = None): the weight and
-/// cross term of the dual (filter) problem, accurate to rounding even where the float64 products
-/// lose digits to cancellation (a weight W of 1e11 that G maps to something small). Data beyond
-/// the splitting's range fall back to float64 products.
+/// G W G' and G N (`None` for N = None), the weight and cross term of the dual (filter)
+/// problem: from double-double products, rounded, where the float64 products lose digits to
+/// cancellation (`cancels`: a weight W of 1e11 that G maps to something small); else, and for
+/// data beyond the splitting's range, the float64 products.
 pub(crate) fn dual_weights(
     g: &DMatrix<f64>,
     w: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> (DMatrix<f64>, Option<DMatrix<f64>>) {
-    let gd = Dd::exact(g);
-    let weight = gd
-        .times(&Dd::exact(w), NEVER)
-        .and_then(|gw| gw.times(&gd.transpose(), NEVER))
-        .map(|gwg| gwg.rounded())
-        .unwrap_or_else(|_| g * w * g.transpose());
-    let mut weight = weight;
+    // G = I (the common case) needs no test: the products are exact.
+    let identity = g.is_identity(0.0);
+    let mut weight = g * w * g.transpose();
+    let g_norm = g.norm();
+    if !identity
+        && cancels(&weight, g_norm * g_norm * w.norm(), || {
+            g.abs() * w.abs() * g.abs().transpose()
+        })
+    {
+        let gd = Dd::exact(g);
+        if let Ok(gwg) = gd
+            .times(&Dd::exact(w), NEVER)
+            .and_then(|gw| gw.times(&gd.transpose(), NEVER))
+        {
+            weight = gwg.rounded();
+        }
+    }
     linalg::symmetrize(&mut weight);
     let cross = n.map(|n| {
-        gd.times(&Dd::exact(n), NEVER)
-            .map(|gn| gn.rounded())
-            .unwrap_or_else(|_| g * n)
+        let float = g * n;
+        if identity || !cancels(&float, g_norm * n.norm(), || g.abs() * n.abs()) {
+            return float;
+        }
+        let accurate = Dd::exact(g).times(&Dd::exact(n), NEVER);
+        accurate.map(|gn| gn.rounded()).unwrap_or(float)
     });
     (weight, cross)
+}
+
+/// Whether a float64 product cancels: the norm of the product of the factors' magnitudes
+/// (`magnitude`, computed only where `bound`, a bound of its norm, does not settle it) more than
+/// `tol::CANCELLATION` times the product's.
+fn cancels(product: &DMatrix<f64>, bound: f64, magnitude: impl FnOnce() -> DMatrix<f64>) -> bool {
+    let limit = tol::CANCELLATION * product.norm();
+    bound > limit && magnitude().norm() > limit
 }
 
 /// The filter gain M = P C' (C P C' + V)^-1 from double-double products and a refined solve,

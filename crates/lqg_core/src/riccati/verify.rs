@@ -167,10 +167,11 @@ pub(crate) fn verify(
     let polish_bound = tol::POLISH_FACTOR * n as f64 * f64::EPSILON;
     // The float64 residual is itself uncertain by about eps * condition (relative); where that
     // can reach the polish bound, the accurate residual decides.
-    let mut evaluation = None;
-    if condition * f64::EPSILON > polish_bound {
-        evaluation = evaluate(time, p, &mut s, cancel)?;
-    }
+    let evaluation = if condition * f64::EPSILON > polish_bound {
+        evaluate(time, p, &mut s, cancel)?
+    } else {
+        None
+    };
     let residual = s.info.relative_residual;
     let place = boundary(time, p, &s);
     if residual <= polish_bound && place == Boundary::Clear {
@@ -207,14 +208,9 @@ pub(crate) fn verify(
     }
     if residual > polish_bound {
         poll(cancel)?;
-        if evaluation.is_none() {
-            evaluation = evaluate(time, p, &mut s, cancel)?;
-        }
-        // Without an accurate residual (data beyond its range) the candidate stays as it is.
-        if let Some(known) = evaluation {
-            if let Some(polished) = polish::polish(time, p, &std, &s, known, cancel)? {
-                s = polished;
-            }
+        // In double-double where the residual was evaluated so, else in float64.
+        if let Some(polished) = polish::polish(time, p, &std, &s, evaluation, cancel)? {
+            s = polished;
         }
     }
     let residual = s.info.relative_residual;
