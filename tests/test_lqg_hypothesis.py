@@ -16,9 +16,10 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 from excavator import lqg
+from lqg_examples import DARE_EXAMPLES, DLQE_EXAMPLES, LQE_EXAMPLES, LQR_EXAMPLE
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
 
@@ -186,6 +187,8 @@ def test_solve_care(args):
 
 @SETTINGS
 @given(problem())
+@example(DARE_EXAMPLES[0])
+@example(DARE_EXAMPLES[1])
 def test_solve_dare(args):
     check_riccati(args, discrete=True)
 
@@ -198,6 +201,7 @@ def regulator(draw):
 
 @SETTINGS
 @given(regulator())
+@example(LQR_EXAMPLE)
 def test_lqr(args):
     A, B, Q, R, N = args
     out = timed(lambda: lqg.lqr(A, B, Q, R, N))
@@ -239,6 +243,8 @@ def estimator(draw):
 
 @SETTINGS
 @given(estimator())
+@example(LQE_EXAMPLES[0])
+@example(LQE_EXAMPLES[1])
 def test_lqe(args):
     A, G, C, W, V = args
     out = timed(lambda: lqg.lqe(A, G, C, W, V))
@@ -253,6 +259,8 @@ def test_lqe(args):
 @pytest.mark.parametrize("predictor", [False, True])
 @SETTINGS
 @given(args=estimator())
+@example(args=DLQE_EXAMPLES[0])
+@example(args=DLQE_EXAMPLES[1])
 def test_dlqe(predictor, args):
     A, G, C, W, V = args
     fn = lqg.dlqe_predictor if predictor else lqg.dlqe
