@@ -99,26 +99,52 @@ def realistic_table(result: study.StudyResult) -> str:
 MC_RUNS = 100
 
 
-def montecarlo_table(mc: studies.MonteCarloResult) -> str:
-    s = mc.summary()
-    e = s["levelling_error_m"]
+#: The controllers of the Monte Carlo table: the paper's design and the studies' default.
+MC_CONTROLLERS = (
+    ("paper's design, lqg-discrete", "lqg-discrete"),
+    ("lqi-discrete", "lqi-discrete"),
+)
+
+
+def montecarlo_table(runs: dict[str, studies.MonteCarloResult]) -> str:
+    """The percentiles of each controller's Monte Carlo (by label), over the runs that did the
+    pass; the runs that stalled or failed are counted on the controller's line."""
+    first = next(iter(runs.values())).summary()
     rows = [
-        f"| {s['runs']} runs (preset `realistic`, seed {s['seed']}, {s['controller']} at "
-        f"{s['controller_rate_hz']:g} Hz; {s['failures']} failed) | p50 | p95 | p99 | max |",
+        f"| {first['runs']} runs each (preset `realistic`, seed {first['seed']}, at "
+        f"{first['controller_rate_hz']:g} Hz), over the runs that did the pass "
+        "| p50 | p95 | p99 | max |",
         "|---|---|---|---|---|",
     ]
-    for key, label in (
-        ("x_max_abs", "max abs e_x"),
-        ("z_max_abs", "max abs e_z"),
-        ("x_rmse", "RMSE e_x"),
-        ("z_rmse", "RMSE e_z"),
-    ):
+    for label, mc in runs.items():
+        s = mc.summary()
+        done = s["runs"] - s["stalled"] - s["failures"]
         rows.append(
-            f"| {label} | "
-            + " | ".join(_cm(e[key][p]) for p in ("p50", "p95", "p99", "max"))
-            + " |"
+            f"| **{label}**: {done} did the pass, {s['stalled']} stalled, "
+            f"{s['failures']} failed | | | | |"
         )
+        e = s["levelling_error_m"]
+        for key, name in (
+            ("x_max_abs", "max abs e_x"),
+            ("z_max_abs", "max abs e_z"),
+            ("x_rmse", "RMSE e_x"),
+            ("z_rmse", "RMSE e_z"),
+        ):
+            rows.append(
+                f"| {name} | "
+                + " | ".join(_cm(e[key][p]) for p in ("p50", "p95", "p99", "max"))
+                + " |"
+            )
     return "\n".join(rows)
+
+
+def realistic_montecarlo_table() -> str:
+    return montecarlo_table(
+        {
+            label: studies.monte_carlo("realistic", MC_RUNS, controller=ctl)
+            for label, ctl in MC_CONTROLLERS
+        }
+    )
 
 
 def _delays(scale: float) -> dict:
@@ -200,7 +226,7 @@ def measure() -> dict[str, str]:
         "levelling": lambda: levelling_table(lqg, discrete),
         "realistic-levelling": lambda: realistic_table(realistic),
         "rod-loops": rod_loops_table,
-        "realistic-montecarlo": lambda: montecarlo_table(studies.monte_carlo("realistic", MC_RUNS)),
+        "realistic-montecarlo": realistic_montecarlo_table,
         "realistic-loop": realistic_loop_table,
     }
     return {name: make() for name, make in makers.items()}

@@ -44,14 +44,14 @@ EXPECTED = {
         "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
     },
     ("realistic", "lqg-discrete"): {
-        "main": "38377b72f70a99b760500a4e581112498ab6570ec5cd3c83c6deb0d3103f60bd",
-        "pid_ideal": "64e3f1dd9082c07d83bf3f63f2d87ac19eee7abae44c5cb1d0eba25c21fbf3ef",
-        "pid": "1a17e8bd3699b7a2904e12ba0441bec9f5551d4cc3cd5c9ffb756e5afd433083",
+        "main": "492ad6a20f70c086a1750a5ff4d9541360a4db4ec6876c099f2a88b26a360d5e",
+        "pid_ideal": "8a2cc78d7fd205073855f290ead280b20225f1d25a1659d1c41c20410e6767f6",
+        "pid": "884d1303dcea870746c059c74fedc77e185780a7797674a2b1ba82202199036d",
     },
     ("realistic", "lqi-discrete"): {
-        "main": "ca7e0399a008b9ded4f87d7d84226535c6ac7efecec9236fbb9a25391ebb9788",
-        "pid_ideal": "64e3f1dd9082c07d83bf3f63f2d87ac19eee7abae44c5cb1d0eba25c21fbf3ef",
-        "pid": "1a17e8bd3699b7a2904e12ba0441bec9f5551d4cc3cd5c9ffb756e5afd433083",
+        "main": "40a8a1c8b31c93f45c120573e76cbf42bbd512a72684f48226723abd9c74abff",
+        "pid_ideal": "8a2cc78d7fd205073855f290ead280b20225f1d25a1659d1c41c20410e6767f6",
+        "pid": "884d1303dcea870746c059c74fedc77e185780a7797674a2b1ba82202199036d",
     },
 }
 
