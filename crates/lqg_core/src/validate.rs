@@ -9,20 +9,16 @@ use crate::error::{LqgError, Result};
 const SYMMETRY_TOLERANCE: f64 = 100.0 * f64::EPSILON;
 
 pub fn finite(name: &'static str, m: &DMatrix<f64>) -> Result<()> {
-    for col in 0..m.ncols() {
-        for row in 0..m.nrows() {
-            let value = m[(row, col)];
-            if !value.is_finite() {
-                return Err(LqgError::NonFinite {
-                    name,
-                    row,
-                    col,
-                    value,
-                });
-            }
-        }
+    // Column-major storage: the first non-finite entry in the order of the columns.
+    match m.as_slice().iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(LqgError::NonFinite {
+            name,
+            row: index % m.nrows(),
+            col: index / m.nrows(),
+            value: m.as_slice()[index],
+        }),
     }
-    Ok(())
 }
 
 pub fn shape(name: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
@@ -82,11 +78,18 @@ pub fn with_cols(name: &'static str, m: &DMatrix<f64>, cols: usize) -> Result<us
 
 pub fn symmetric(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
     shape(name, m, n, n)?;
-    let norm = crate::linalg::norm1(m);
-    // ||M - M'||_1 without forming M - M'.
-    let asymmetry = (0..n)
-        .map(|j| (0..n).map(|i| (m[(i, j)] - m[(j, i)]).abs()).sum::<f64>())
-        .fold(0.0, f64::max);
+    // ||M||_1 and ||M - M'||_1 in one pass over the column-major storage, without forming M'.
+    let entries = m.as_slice();
+    let (mut norm, mut asymmetry) = (0.0_f64, 0.0_f64);
+    for (j, column) in entries.chunks_exact(n).enumerate() {
+        let (mut size, mut difference) = (0.0, 0.0);
+        for (i, v) in column.iter().enumerate() {
+            size += v.abs();
+            difference += (v - entries[i * n + j]).abs();
+        }
+        norm = norm.max(size);
+        asymmetry = asymmetry.max(difference);
+    }
     if asymmetry > SYMMETRY_TOLERANCE * norm {
         let (mut row, mut col, mut difference) = (0, 0, 0.0_f64);
         for j in 0..n {
