@@ -86,6 +86,66 @@ def test_the_lqi_gain_solves_the_dare_of_the_augmented_model_built_with_scipy():
     np.testing.assert_allclose(M, Mref, rtol=1e-6, atol=1e-10)
 
 
+def test_the_disturbance_filter_solves_the_dare_of_the_extended_model_built_with_scipy():
+    # The filter with an input-equivalent disturbance d: the augmented model extended by hand with
+    # d entering the plant states through the undelayed ZOH Gamma, d a random walk of variance
+    # Wd dt per sample; the regulator does not depend on it.
+    dt, n_in, n_out = 0.01, 0.013, 0.01
+    Ad, Bd, Cd, d, s = lqg.c2d_delayed(A, B, C, dt, n_in, n_out)
+    Q, Qi, R = np.diag([1e5, 1.0]), np.array([[1e5]]), np.array([[1.0]])
+    W, V, Wd = np.diag([0.0, 1e-2]), np.array([[1e-6]]), np.array([[1e-3]])
+    args = (A, B, C, dt, Q, Qi, R, W, V)
+    Kx, Ki, M, _ = lqg.dlqi_delayed(*args, input_delay=n_in, output_delay=n_out, Wd=Wd)
+    Kx0, Ki0, M0, _ = lqg.dlqi_delayed(*args, input_delay=n_in, output_delay=n_out)
+    np.testing.assert_array_equal(Kx, Kx0)
+    np.testing.assert_array_equal(Ki, Ki0)
+    na = Ad.shape[0]
+    _, Gamma = lqg.c2d(A, B, dt)
+    Ae = np.zeros((na + 1, na + 1))
+    Ae[:na, :na] = Ad
+    Ae[:2, na:] = Gamma
+    Ae[na, na] = 1.0
+    Ce = np.hstack([Cd, np.zeros((1, 1))])
+    Wn = linalg.block_diag(lqg.c2d_noise(A, W, dt), Wd * dt)
+    G = np.zeros((na + 1, 3))
+    G[:2, :2] = np.eye(2)
+    G[na, 2] = 1.0
+    P = linalg.solve_discrete_are(Ae.T, Ce.T, G @ Wn @ G.T, V)
+    Mref = P @ Ce.T @ np.linalg.inv(Ce @ P @ Ce.T + V)
+    assert M.shape == (na + 1, 1) and M0.shape == (na, 1)
+    np.testing.assert_allclose(M, Mref, rtol=1e-6, atol=1e-10)
+
+
+def test_the_loop_with_a_disturbance_estimate_is_the_controller_built_by_hand():
+    # u = -[Kx, 1] x[k|k] - Ki z on the extended filter, in series with the plant (python-control),
+    # against the loop the design returns, on the unit circle.
+    dt = 0.01
+    Q, Qi, R = np.diag([1e5, 1.0]), np.array([[1e5]]), np.array([[1.0]])
+    W, V, Wd = np.diag([0.0, 1e-2]), np.array([[1e-6]]), np.array([[1e-3]])
+    Kx, Ki, M, (AL, BL, CL) = lqg.dlqi_delayed(
+        A, B, C, dt, Q, Qi, R, W, V, input_delay=0.02, output_delay=0.01, Wd=Wd
+    )
+    Ad, Bd, Cd, _, _ = lqg.c2d_delayed(A, B, C, dt, 0.02, 0.01)
+    na = Ad.shape[0]
+    _, Gamma = lqg.c2d(A, B, dt)
+    Ae = np.block([[Ad, np.vstack([Gamma, np.zeros((na - 2, 1))])], [np.zeros((1, na)), 1.0]])
+    Be = np.vstack([Bd, [[0.0]]])
+    Ce = np.hstack([Cd, [[0.0]]])
+    K = np.hstack([Kx, [[1.0]]])
+    imc = np.eye(na + 1) - M @ Ce
+    # Controller from y to u, states [x_prior; z].
+    Ac = np.block([[Ae @ imc - Be @ K @ imc, -Be @ Ki], [np.zeros((1, na + 1)), np.eye(1)]])
+    Bc = np.vstack([Ae @ M - Be @ K @ M, -dt * np.eye(1)])
+    Cc = np.hstack([-K @ imc, -Ki])
+    Dc = -K @ M
+    ctrl = control.ss(Ac, Bc, Cc, Dc, dt)
+    plant = control.ss(Ad, Bd, Cd, 0, dt)
+    ref = -ctrl * plant
+    ours = control.ss(AL, BL, CL, 0, dt)
+    z = np.exp(1j * np.logspace(-1, np.log10(np.pi / dt) - 0.01, 60) * dt)
+    np.testing.assert_allclose(ours(z), ref(z), rtol=1e-8, atol=1e-12)
+
+
 def _loop_and_reference():
     dt = 0.01
     Kx, Ki, M, (AL, BL, CL) = lqg.dlqi_delayed(

@@ -140,6 +140,7 @@ def dlqi_delayed(
     r: _F,
     w: _F,
     v: _F,
+    w_d: _F | None = None,
 ) -> tuple[_F, _F, _F, _F, _F, _F]: ...
 def loop_margins(a: _F, b: _F, c: _F, dt: float) -> dict[str, float]: ...
 def lqi_design(

@@ -32,7 +32,8 @@ def plant_model(model: tuple[float, float, float], tau: float, sensor_delay: flo
 def broken_loop(plant, controller, dt: float):
     """``L = -K(z) P(z)`` as a state space. ``controller = (Ad, Bd, Cd, Kx, Ki, M)`` is a
     current-estimate filter on the model ``(Ad, Bd, Cd)`` with ``u = -Kx x[k|k] - Ki z``,
-    ``z[k+1] = z[k] - dt y`` (``Ki = None``: no integrator)."""
+    ``z[k+1] = z[k] - dt y`` (``Ki = None``: no integrator); the filter's model may extend the
+    plant's (a disturbance estimate), ``Kx`` then acting on all of its state."""
     Ap, Bp, Cp = plant
     Ad, Bd, Cd, Kx, Ki, M = controller
     na, p, nu = Ad.shape[0], Cd.shape[0], Bd.shape[1]
@@ -79,7 +80,10 @@ def lqi_loops(cfg: Config, models: dict, tau: dict, period: float) -> dict[str, 
     out = {}
     for j, d in zip(paper.JOINTS, designs, strict=True):
         plant = plant_model(models[j], tau[j], sensor, period)
-        ctl = (d["A"], d["B"], d["C"], d["K_x"], d["K_i"], d["M"])
+        # the filter runs on its own model (with the disturbance estimate, if any), the regulator
+        # on all of it
+        gain = np.hstack([d["K_x"], d["K_d"]])
+        ctl = (d["A_e"], d["B_e"], d["C_e"], gain, d["K_i"], d["M"])
         out[j] = _summary(*broken_loop(plant, ctl, period), period)
     return out
 

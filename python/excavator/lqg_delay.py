@@ -59,7 +59,7 @@ def c2d_delayed(A, B, C, dt, input_delay=0.0, output_delay=0.0):
     return m["A"], m["B"], m["C"], int(m["input_samples"]), int(m["output_samples"])
 
 
-def dlqi_delayed(A, B, C, dt, Q, Qi, R, W, V, *, input_delay=0.0, output_delay=0.0):
+def dlqi_delayed(A, B, C, dt, Q, Qi, R, W, V, *, input_delay=0.0, output_delay=0.0, Wd=None):
     """Delay-aware discrete LQI with its Kalman filter, on the model of :func:`c2d_delayed`.
 
     The integrators ``z[k+1] = z[k] + dt (r - y[k])`` act on the (delayed) measured outputs;
@@ -69,6 +69,11 @@ def dlqi_delayed(A, B, C, dt, Q, Qi, R, W, V, *, input_delay=0.0, output_delay=0
     model with the continuous process-noise intensity ``W`` on the plant states (discretised by
     Van Loan's method) and ``V`` the covariance of one measurement, so its estimate is of the
     present state.
+
+    With ``Wd`` the filter also estimates one input-equivalent disturbance per input, a random
+    walk of covariance ``Wd dt`` per sample entering the plant states by the plant's own ZOH input
+    matrix without the input delay (``x[k+1] = ... + Gamma d[k]``, ``d`` appended to the state);
+    the law cancels it, ``u = -K_x x_a - K_i z - d``: the disturbance-observer (offset-free) form.
 
     Parameters
     ----------
@@ -88,6 +93,9 @@ def dlqi_delayed(A, B, C, dt, Q, Qi, R, W, V, *, input_delay=0.0, output_delay=0
         Measurement-noise covariance per sample.
     input_delay, output_delay : float
         Delays (s).
+    Wd : (m, m) array_like, optional
+        Intensity of the input-equivalent disturbances' random walk (per second); ``None``: the
+        filter estimates none.
 
     Returns
     -------
@@ -96,7 +104,8 @@ def dlqi_delayed(A, B, C, dt, Q, Qi, R, W, V, *, input_delay=0.0, output_delay=0
     Ki : (m, p) ndarray
         Gain on the integrators.
     M : (n_a, p) ndarray
-        Filter gain: ``x[k|k] = x[k|k-1] + M (y - C_a x[k|k-1])``.
+        Filter gain: ``x[k|k] = x[k|k-1] + M (y - C_a x[k|k-1])`` (``(n_a + m, p)`` with ``Wd``:
+        the disturbance estimates last).
     loop : tuple of ndarray
         ``(A_L, B_L, C_L)``: the loop broken at the plant input (plant then controller, sign
         reversed: closing it is ``1 + L``), for :func:`loop_margins`.
@@ -126,6 +135,7 @@ def dlqi_delayed(A, B, C, dt, Q, Qi, R, W, V, *, input_delay=0.0, output_delay=0
         _matrix("R", R),
         _matrix("W", W),
         _matrix("V", V),
+        None if Wd is None else _matrix("Wd", Wd),
     )
     return Kx, Ki, M, (AL, BL, CL)
 

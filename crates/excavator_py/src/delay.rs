@@ -57,9 +57,10 @@ fn c2d_delayed<'py>(
 }
 
 /// The delay-aware discrete LQI on (A, B, C, dt, delays) given as the model dict's matrices: returns
-/// (K_x, K_i, M, A_L, B_L, C_L) with the loop broken at the plant input.
+/// (K_x, K_i, M, A_L, B_L, C_L) with the loop broken at the plant input; with `w_d` the filter also estimates the
+/// input-equivalent disturbances (M is then on the state extended by them).
 #[pyfunction]
-#[pyo3(signature = (a, b, c, dt, input_delay, output_delay, q, q_i, r, w, v))]
+#[pyo3(signature = (a, b, c, dt, input_delay, output_delay, q, q_i, r, w, v, w_d=None))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn dlqi_delayed<'py>(
     py: Python<'py>,
@@ -74,6 +75,7 @@ fn dlqi_delayed<'py>(
     r: Matrix<'py>,
     w: Matrix<'py>,
     v: Matrix<'py>,
+    w_d: Option<Matrix<'py>>,
 ) -> PyResult<(
     PyMatrix<'py>,
     PyMatrix<'py>,
@@ -96,6 +98,7 @@ fn dlqi_delayed<'py>(
         &ac,
         &matrix(&w),
         &matrix(&v),
+        w_d.as_ref().map(matrix).as_ref(),
     )
     .map_err(|e| e.to_py_err(py))?;
     let (al, bl, cl) = d.loop_at_input();

@@ -97,8 +97,10 @@ fn joint_models(models: Vec<(f64, f64, f64)>) -> PyResult<[JointModel; 3]> {
 }
 
 /// The delay-aware LQI of `lqi-discrete` (`excavator_sim::lqi`) from joint models, dead times tau (s) and the
-/// configuration's [timing] and [lqi], at `period` (s): one dict per joint with the augmented model, the gains, the
-/// loop broken at the plant input (A_L, B_L, C_L) and its margins.
+/// configuration's [timing] and [lqi], at `period` (s): one dict per joint with the augmented model, the filter's
+/// model (A_e, B_e, C_e: the augmented model, extended by the disturbance estimate if any), the gains (M on the
+/// filter's state, K_d on the disturbance estimate), the loop broken at the plant input (A_L, B_L, C_L) and its
+/// margins.
 #[pyfunction]
 fn lqi_design<'py>(
     py: Python<'py>,
@@ -117,6 +119,10 @@ fn lqi_design<'py>(
         let d = crate::delay::model_dict(py, &j.design.model)?;
         d.set_item("K_x", to_numpy(py, &j.design.k_x))?;
         d.set_item("K_i", to_numpy(py, &j.design.k_i))?;
+        d.set_item("K_d", to_numpy(py, &j.design.k_d))?;
+        d.set_item("A_e", to_numpy(py, &j.design.estimator.a))?;
+        d.set_item("B_e", to_numpy(py, &j.design.estimator.b))?;
+        d.set_item("C_e", to_numpy(py, &j.design.estimator.c))?;
         d.set_item("M", to_numpy(py, &j.design.filter_gain))?;
         let (al, bl, cl) = j.design.loop_at_input();
         d.set_item("A_L", to_numpy(py, &al))?;

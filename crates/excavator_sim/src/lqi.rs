@@ -4,12 +4,26 @@
 //! own lag) at the input, augments the ZOH model with both (`lqg_core::delay`), weights it by Bryson's rule from
 //! `[lqi]` and adds a Kalman filter on the same model, so the estimate is of the present state.
 //!
+//! With `input_disturbance_psd > 0` the filter also estimates an input-equivalent disturbance per joint (the
+//! command offset that would explain what the joint does: the soil's load through the valve loop's compliance,
+//! the valve's load-dependent flow gain, the model's static error) and the command cancels it. Why: on the valve
+//! machine the error is load, not noise. The soil force builds up to 13 kN within half a second as the bucket
+//! starts to cut, and the rod-position loop's pressure feedback lets each rod give way by millimetres until its
+//! high-pass forgets the load; an integrator alone must be slow to keep the delayed loop damped, while the
+//! filter's estimate follows the load at its own bandwidth (the disturbance-observer form of LQG).
+//!
 //! Per sample: the filter updates with the delayed measurement; the integrator adds the error of that measurement
-//! against the reference it measured (as old as the measurement); `u = u_ff - K_x (x_hat - x_ref) - K_i z` with
-//! the model feedforward `u_ff` of today's discrete LQG taken one input delay ahead along the reference. Anti-windup
-//! by clamping (conditional integration): a joint whose valve is at full stroke or whose relief valve is open does
-//! not integrate, because more integral cannot move it faster and would only be paid back as overshoot. Bumpless
-//! start: the integrator starts at the value that makes the first command equal the one the actuator holds.
+//! against the reference it measured (as old as the measurement); `u = u_ff - K_x (x_hat - x_ref) - K_i z - d_hat`
+//! with the model feedforward `u_ff` of today's discrete LQG taken one input delay ahead along the reference (the
+//! reference of the delay line's states is the past `u_ff`). The disturbance is cancelled as it is estimated, with
+//! gain one (`lqg_core::delay`): the LQR-optimal gain on a constant disturbance also makes up at once for the
+//! commands already in the delay line (about 1 + the sum of the delay line's gains, 4.6 on the boom), which on the
+//! identified models leaves a delay margin of 20-40 ms; the regulator then corrects what the delayed cancellation
+//! leaves, as it corrects any state. Anti-windup by clamping (conditional integration): a joint whose valve is at
+//! full stroke or whose relief valve is open neither integrates nor updates its disturbance estimate, because more
+//! command cannot move it faster and would only be paid back as overshoot. Bumpless start: the filter starts at
+//! rest with the command the actuator holds (the disturbance estimate takes up the model's static error there) and
+//! the integrator at the value that makes the first command equal the held one.
 
 use std::collections::VecDeque;
 
@@ -72,7 +86,9 @@ pub fn design(
         let r = DMatrix::from_element(1, 1, w.max_effort[i].powi(-2));
         let wc = DMatrix::from_diagonal(&DVector::from_column_slice(&[0.0, w.disturbance_psd[i]]));
         let v = DMatrix::from_element(1, 1, w.measurement_variance[i]);
-        let design = dlqi_delayed(&model, &q, &q_i, &r, &a, &wc, &v)?;
+        let w_d = DMatrix::from_element(1, 1, w.input_disturbance_psd[i]);
+        let w_d = (w.input_disturbance_psd[i] > 0.0).then_some(&w_d);
+        let design = dlqi_delayed(&model, &q, &q_i, &r, &a, &wc, &v, w_d)?;
         let (phi, gamma) = c2d(&a, &b, period)?;
         let gamma_pinv = gamma
             .clone()
@@ -106,6 +122,7 @@ pub fn margins(joints: &[JointLqi; 3]) -> Result<[Margins; 3]> {
 /// The running controller of one joint.
 #[derive(Debug, Clone)]
 struct JointState {
+    /// The filter's prior: augmented state, then the disturbance estimate (if any).
     x_prior: DVector<f64>,
     integral: f64,
     /// Past feedforward commands, newest first (the references of the delay line's states).
@@ -193,25 +210,43 @@ impl Controller for Lqi {
         self.held = *q0;
         self.state.clear();
         for i in 0..3 {
-            let model = &self.joints[i].design.model;
-            // At rest at q0 the model's input is c q0; the filter starts there.
+            let design = &self.joints[i].design;
+            let model = &design.model;
+            // At rest at q0 the model's input is c q0. Without a disturbance estimate the filter starts there; with
+            // one, the delay line holds the command the actuator holds and the estimate the difference (the
+            // model's static error at this pose), so the model is at rest on what the machine actually does.
             let u_rest = self.models[i].c * q0[i];
+            let (line, d0) = if design.estimator.disturbances > 0 {
+                (self.held[i], u_rest - self.held[i])
+            } else {
+                (u_rest, 0.0)
+            };
             let x0 = model.rest_state(
                 &DVector::from_column_slice(&[q0[i], 0.0]),
-                &DVector::from_element(1, u_rest),
+                &DVector::from_element(1, line),
                 &DVector::from_element(1, q0[i]),
             );
+            let mut x_prior = DVector::from_element(design.estimator.order(), d0);
+            x_prior.rows_mut(0, model.order()).copy_from(&x0);
             self.state.push(JointState {
-                x_prior: x0,
+                x_prior,
                 integral: 0.0,
                 u_ff: VecDeque::from(vec![u_rest; model.input_samples.max(1)]),
                 limited: false,
             });
         }
-        // Bumpless: the first command equals the held one (the integrator takes up the difference).
+        // Bumpless: the first command equals the held one (the integrator takes up the difference), up to the
+        // feedback on the first measurement's innovation. The delay line's deviation from its reference is known
+        // here (the held command against c q0: the disturbance estimate's start), the plant's is not yet.
         for i in 0..3 {
-            let ff = self.feedforward(reference, t0, i);
-            let k_i = self.joints[i].design.k_i[(0, 0)];
+            let j = &self.joints[i].design;
+            let s = &self.state[i];
+            let d = j.model.input_samples;
+            let line: f64 = (0..d)
+                .map(|k| j.k_x[(0, 2 + k)] * (s.x_prior[2 + k] - s.u_ff[k]))
+                .sum();
+            let ff = self.feedforward(reference, t0, i) - compensation(j, &s.x_prior) - line;
+            let k_i = j.k_i[(0, 0)];
             if k_i != 0.0 {
                 self.state[i].integral = (ff - self.held[i]) / k_i;
             }
@@ -231,22 +266,39 @@ impl Controller for Lqi {
             let x_ref = self.augmented_reference(reference, t, i);
             let ff = self.feedforward(reference, t, i);
             let j = &self.joints[i].design;
-            let m = &j.model;
+            let (m, e) = (&j.model, &j.estimator);
             let s = &mut self.state[i];
-            let innovation = y[i] - (&m.c * &s.x_prior)[0];
-            let x_post = &s.x_prior + &j.filter_gain * innovation;
+            let innovation = y[i] - (&e.c * &s.x_prior)[0];
+            let mut x_post = &s.x_prior + &j.filter_gain * innovation;
             let measured_ref = reference
                 .sample(t - m.output_samples as f64 * self.period)
                 .q[i];
-            if !s.limited {
+            if s.limited {
+                // Clamping: the disturbance estimate holds, as the integrator does.
+                let (na, nd) = (m.order(), e.disturbances);
+                x_post.rows_mut(na, nd).copy_from(&s.x_prior.rows(na, nd));
+            } else {
                 s.integral += self.period * (measured_ref - y[i]);
             }
-            let ui = ff - (&j.k_x * (&x_post - &x_ref))[0] - j.k_i[(0, 0)] * s.integral;
-            s.x_prior = &m.a * &x_post + &m.b * ui;
+            let x_hat = x_post.rows(0, m.order());
+            let ui = ff
+                - (&j.k_x * (x_hat - &x_ref))[0]
+                - j.k_i[(0, 0)] * s.integral
+                - compensation(j, &x_post);
+            s.x_prior = &e.a * &x_post + &e.b * ui;
             s.u_ff.push_front(ff);
             s.u_ff.truncate(m.input_samples.max(1));
             u[i] = ui;
         }
         u
     }
+}
+
+/// `K_d d_hat`: the command that cancels the disturbance estimate in the filter's state `x` (0 without one).
+fn compensation(design: &DelayedLqi, x: &DVector<f64>) -> f64 {
+    let (na, nd) = (design.model.order(), design.estimator.disturbances);
+    if nd == 0 {
+        return 0.0;
+    }
+    (&design.k_d * x.rows(na, nd))[0]
 }

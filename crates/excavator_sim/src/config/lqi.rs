@@ -24,13 +24,16 @@ pub struct Lqi {
     pub disturbance_psd: [f64; 3],
     #[serde(deserialize_with = "fixed")]
     pub measurement_variance: [f64; 3],
+    #[serde(deserialize_with = "fixed")]
+    pub input_disturbance_psd: [f64; 3],
     pub compensate_delay: bool,
 }
 
 impl Default for Lqi {
     /// Bryson's starting point for a levelling pass held to a centimetre: 2 mrad of joint angle (about 5 mm at the
     /// tip of a 4 m arm), 50 mrad/s of rate, 2 mrad s of accumulated error, 20 mrad of command beyond the
-    /// feedforward; the filter told of a rate disturbance of 1e-2 rad^2/s^3 and 1 mrad sensor noise.
+    /// feedforward; the filter told of a rate disturbance of 1e-2 rad^2/s^3 and 1 mrad sensor noise, and of no
+    /// input-equivalent disturbance (the plain LQI).
     fn default() -> Self {
         Lqi {
             max_angle_error: [2e-3; 3],
@@ -39,6 +42,7 @@ impl Default for Lqi {
             max_effort: [2e-2; 3],
             disturbance_psd: [1e-2; 3],
             measurement_variance: [1e-6; 3],
+            input_disturbance_psd: [0.0; 3],
             compensate_delay: true,
         }
     }
@@ -49,6 +53,8 @@ const ALLOWED: Bound = Bound::Positive(1e-6, 1.0);
 /// rad^2/s^3 and rad^2: strictly positive so that the filter's Riccati equation has a unique solution.
 const PSD: Bound = Bound::Positive(1e-12, 1e3);
 const VARIANCE: Bound = Bound::Positive(1e-14, 1.0);
+/// rad^2/s: 0 estimates no disturbance (the plain LQI); up to a load that wanders by a radian of command per second.
+const DISTURBANCE: Bound = Bound::Range(0.0, 1.0);
 
 #[rustfmt::skip]
 pub const LQI: Key = table(
@@ -61,6 +67,8 @@ pub const LQI: Key = table(
         number("max_effort", "rad", ALLOWED, "largest tolerable command beyond the feedforward (R = 1 / value^2)"),
         number("disturbance_psd", "rad^2/s^3", PSD, "Kalman filter: intensity of the disturbance on each joint's rate"),
         number("measurement_variance", "rad^2", VARIANCE, "Kalman filter: variance of one angle measurement"),
+        number("input_disturbance_psd", "rad^2/s", DISTURBANCE, "Kalman filter: intensity of the random walk of \
+            each joint's input-equivalent disturbance, estimated and cancelled (0: none, the plain LQI)"),
         flag("compensate_delay", "design on the model augmented with the loop's delays (false: the delays are \
             ignored by the design, for comparison)"),
     ],
