@@ -58,8 +58,10 @@ fn c2d_delayed<'py>(py: Python<'py>, plant: DelayedPlant<'py>) -> PyResult<Bound
 }
 
 /// The delay-aware discrete LQI on the plant (A, B, C, dt, input_delay, output_delay): returns
-/// (K_x, K_i, M, A_L, B_L, C_L) with the loop broken at the plant input.
+/// (K_x, K_i, M, A_L, B_L, C_L) with the loop broken at the plant input; with `w_d` the filter also estimates the
+/// input-equivalent disturbances (M is then on the state extended by them).
 #[pyfunction]
+#[pyo3(signature = (plant, q, q_i, r, w, v, w_d=None))]
 #[allow(clippy::type_complexity)]
 fn dlqi_delayed<'py>(
     py: Python<'py>,
@@ -69,6 +71,7 @@ fn dlqi_delayed<'py>(
     r: Matrix<'py>,
     w: Matrix<'py>,
     v: Matrix<'py>,
+    w_d: Option<Matrix<'py>>,
 ) -> PyResult<(
     PyMatrix<'py>,
     PyMatrix<'py>,
@@ -89,6 +92,7 @@ fn dlqi_delayed<'py>(
         &ac,
         &matrix(&w),
         &matrix(&v),
+        w_d.as_ref().map(matrix).as_ref(),
     )
     .map_err(|e| e.to_py_err(py))?;
     let (al, bl, cl) = d.loop_at_input();
