@@ -62,7 +62,7 @@ fn c2d_delayed<'py>(py: Python<'py>, plant: DelayedPlant<'py>) -> PyResult<Bound
 /// input-equivalent disturbances (M is then on the state extended by them).
 #[pyfunction]
 #[pyo3(signature = (plant, q, q_i, r, w, v, w_d=None))]
-#[allow(clippy::type_complexity)]
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
 fn dlqi_delayed<'py>(
     py: Python<'py>,
     plant: DelayedPlant<'py>,
