@@ -8,6 +8,9 @@ Conventions: the Riccati equations are SciPy's (``solve_continuous_are``,
 ``solve_discrete_are``); the gains return ``(K, S, E)`` as python-control's ``lqr`` does. Unlike
 python-control, :func:`dlqe` returns the *filter* gain ``M`` (current estimate); the predictor
 gain is :func:`dlqe_predictor`.
+
+Every Riccati solve and discretisation polls Python's signal handlers while it iterates, so
+Ctrl-C stops a long one with ``KeyboardInterrupt``.
 """
 
 from __future__ import annotations
