@@ -1,7 +1,7 @@
 """Design studies: a Monte Carlo run equals the levelling study's run of the same noise seed;
 tables are the same bit for bit on the local executor, a thread pool and a two-worker Dask
-LocalCluster, whatever the chunking; failed, diverged and stalled runs are rows; a sweep's rows are the
-Monte Carlo's of each grid point. Short passes (``levelling.duration``) keep it quick."""
+LocalCluster, whatever the chunking; failed, diverged and stalled runs are rows; a sweep's rows
+are the Monte Carlo's of each grid point. Short passes (``levelling.duration``) keep it quick."""
 
 from __future__ import annotations
 
