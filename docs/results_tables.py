@@ -176,7 +176,12 @@ def realistic_loop_table() -> str:
         m = study.levelling_study(cfg, controller=controller).metrics
         e, t = m["levelling_error_m"], m["timing"]
         margins = [v["delay_margin_s"] for v in m["margins"].values()]
-        dm = "none: abs L > 1 to Nyquist" if None in margins else f"{1000 * min(margins):.0f} ms"
+        if None in margins:
+            dm = "none: abs L > 1 to Nyquist"
+        elif np.isinf(min(margins)):
+            dm = "unbounded: abs L < 1 at every frequency"
+        else:
+            dm = f"{1000 * min(margins):.0f} ms"
         rows.append(
             f"| {label} | {1000 * t['sensor_delay']:.0f} / {1000 * t['actuator_delay']:.0f} ms | "
             f"{_cm(e['x_max_abs'])} | {_cm(e['z_max_abs'])} | {_cm(e['z_rmse'])} | "
