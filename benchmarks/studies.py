@@ -4,15 +4,16 @@ two-worker Dask LocalCluster against a one-worker one on the same study.
 
     python benchmarks/studies.py [--quick] [--parts single,montecarlo,cluster] [--no-json]
 
-1. ``single``: ``sim.run`` of the realistic preset's levelling pass, noise off, ``lqi-discrete``
-   at the preset's ``timing.controller_rate_hz`` (designed once, on the nominal machine), one
-   thread. The preset as shipped and its variants (arm backend, physics step) are timed in one
-   round-robin, the order rotated each round (medians over rounds). Accuracy: the largest
-   distance, over every controller sample, between the run's tooth tip and that of a run at
+1. ``single``: ``sim.run`` of the realistic preset's levelling pass, noise off, ``lqi-discrete`` at
+   the preset's ``timing.controller_rate_hz`` (designed once, on the nominal machine), one seed:
+   one thread of rayon's pool runs it (``RAYON_NUM_THREADS`` is left alone, part 2 needs every
+   thread of the pool). The preset as shipped and its variants (arm backend, physics step) are
+   timed in one round-robin, the order rotated each round (medians over rounds). Accuracy: the
+   largest distance, over every controller sample, between the run's tooth tip and that of a run at
    ``simulation.dt = 1e-5`` s on the rapier backend (the project's plant); a run at 1e-5 s on the
-   analytic backend is the second reference, which says how well the two agree. The process's
-   CPU time of each run is recorded beside its wall time (one Rust thread runs it): on a shared
-   machine it says what a core of one's own would give.
+   analytic backend is the second reference, which says how well the two agree. The process's CPU
+   time of each run is recorded beside its wall time (one Rust thread runs it): on a shared machine
+   it says what a core of one's own would give.
 2. ``montecarlo``: ``studies.monte_carlo("realistic", 1000)`` (``lqi-discrete``) on the local
    executor, both cores; the design is made (and cached) before the clock starts. Wall and CPU
    time of the process.
@@ -26,22 +27,18 @@ Writes JSON to ``benchmarks/results/studies.json``.
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import statistics
+import time
+from pathlib import Path
 
-# One-core measurements in part 1: rayon's pool size is read when it is first used.
-os.environ.setdefault("RAYON_NUM_THREADS", "1")
-
-import argparse  # noqa: E402
-import json  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import numpy as np  # noqa: E402
-from _common import ROOT, machine, package_versions, quartiles, rotated_rounds  # noqa: E402
-from excavator import _core, config, sim, studies, trajectory  # noqa: E402
-from excavator.studies._tasks import nominal_spec  # noqa: E402
-from excavator.study import at_controller_period  # noqa: E402
+import numpy as np
+from _common import ROOT, machine, package_versions, quartiles, rotated_rounds
+from excavator import _core, config, sim, studies, trajectory
+from excavator.studies._tasks import nominal_spec
+from excavator.study import at_controller_period
 
 QUICK = ["levelling.x_end=3.64", "levelling.duration=2.0"]
 REFERENCE_DT = 1e-5
