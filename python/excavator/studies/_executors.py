@@ -27,10 +27,12 @@ DASK_MISSING = (
 
 def _dask_executor(executor) -> Executor | None:
     """The ``concurrent.futures`` face of a ``dask.distributed.Client``, or ``None`` if
-    ``executor`` is not one."""
+    ``executor`` is not one. Its tasks are not pure: Dask would otherwise key a task by its
+    arguments, and a study identical to one whose results the cluster still holds would get
+    those back (with their ``wall_time_s``) instead of running."""
     module = type(executor).__module__ or ""
     if module.split(".")[0] == "distributed" and hasattr(executor, "get_executor"):
-        return executor.get_executor()
+        return executor.get_executor(pure=False)
     return None
 
 
