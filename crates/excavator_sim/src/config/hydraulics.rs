@@ -4,8 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::fixed;
-use super::schema::{section, table, Bound, Key};
+use super::schema::{plain_field, section, Bound};
 use crate::error::{Result, SimError};
 
 // Bounds: mobile hydraulics relieves at 20-35 MPa; the bounds are one to two orders wider than this machine's
@@ -23,6 +22,7 @@ const TANK: Bound = Bound::Range(0.0, 5e6);
 const BANDWIDTH: f64 = 1e4;
 
 section! {
+    /// The hydraulic supply and the actuator model that drives the joints.
     pub struct Hydraulics {
         /// relief (maximum) pressure of the supply
         pub relief_pressure: f64 = number("Pa", RELIEF),
@@ -36,20 +36,14 @@ section! {
         pub model: HydraulicsModel = text(&HydraulicsModel::NAMES),
         /// The idealised servo (required when model = "servo"): per joint, desired -> actual angle behaves as
         /// omega^2 / (s^2 + 2 zeta omega s + omega^2).
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub servo: Option<ServoParams> = table(ServoParams::KEYS),
         /// Valve-controlled cylinders (required when model = "valve"), per cylinder [boom, stick, bucket]:
         /// x_v = kp (y_d - y) - velocity_feedback dy/dt - pressure_feedback highpass(p_L), |x_v| <= 1.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub valve: Option<ValveParams> = table(ValveParams::KEYS),
     }
 }
-
-pub const HYDRAULICS: Key = table(
-    "hydraulics",
-    "The hydraulic supply and the actuator model that drives the joints.",
-    Hydraulics::KEYS,
-);
 
 /// Which actuator model drives the joints.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -66,14 +60,14 @@ impl HydraulicsModel {
     pub const NAMES: [&'static str; 2] = ["servo", "valve"];
 }
 
+plain_field!(HydraulicsModel);
+
 section! {
     /// The idealised servo: per joint, desired -> actual angle behaves as omega^2 / (s^2 + 2 zeta omega s + omega^2).
     pub struct ServoParams {
         /// natural frequency per joint (boom, stick, bucket)
-        #[serde(deserialize_with = "fixed")]
         pub omega_n: [f64; 3] = number("rad/s", Bound::Positive(0.1, BANDWIDTH)),
         /// damping ratio per joint
-        #[serde(deserialize_with = "fixed")]
         pub zeta: [f64; 3] = number("", Bound::Positive(1e-3, 10.0)),
         /// add the gravity load of the current pose to the servo force, so the static error is zero (DC gain c = 1)
         pub gravity_compensation: bool = flag(),
@@ -84,7 +78,6 @@ section! {
         /// servo estimates the external joint torque through a first-order lag of this bandwidth and adds it to its
         /// force; a pure stiffness (0) deflects by load / (inertia omega_n^2) instead
         #[serde(default)]
-        #[serde(deserialize_with = "fixed")]
         pub load_rejection: [f64; 3] = number("rad/s", Bound::Range(0.0, BANDWIDTH)),
     }
 }
@@ -93,21 +86,16 @@ section! {
     /// Valve-controlled cylinders (per cylinder arrays: boom, stick, bucket).
     pub struct ValveParams {
         /// flow through one metering edge at full spool stroke and valve_dp_nominal
-        #[serde(deserialize_with = "fixed")]
         pub valve_flow_nominal: [f64; 3] = number("m^3/s", FLOW),
         /// pressure drop at which valve_flow_nominal is rated
         pub valve_dp_nominal: f64 = number("Pa", Bound::Positive(1e4, 1e8)),
         /// normalised spool opening per metre of rod-length error (x_v = kp (y_d - y), saturated at +-1)
-        #[serde(deserialize_with = "fixed")]
         pub kp: [f64; 3] = number("1/m", Bound::Positive(1e-3, 1e6)),
         /// oil volume of each chamber at its end of stroke, hoses included
-        #[serde(deserialize_with = "fixed")]
         pub dead_volume: [f64; 3] = number("m^3", Bound::Positive(1e-6, 1.0)),
         /// viscous friction of each cylinder
-        #[serde(deserialize_with = "fixed")]
         pub viscous_friction: [f64; 3] = number("N s/m", Bound::Range(0.0, 1e7)),
         /// Coulomb friction of each cylinder
-        #[serde(deserialize_with = "fixed")]
         pub coulomb_friction: [f64; 3] = number("N", Bound::Range(0.0, 1e6)),
         /// internal leakage across the piston; 1e-8 leaks 60 L/min (this machine's whole pump) at 1 bar
         pub leakage: f64 = number("m^3/(s Pa)", Bound::Range(0.0, 1e-8)),
@@ -118,7 +106,6 @@ section! {
         /// dynamic (high-passed) load-pressure feedback into the spool command, x_v -= k (p_L - lowpass(p_L)); it
         /// damps the valve-cylinder resonance, which has almost no damping of its own, without a leak that would
         /// waste pump flow or let the load drift (Merritt ch. 7); 1e-5 moves the spool full stroke per bar
-        #[serde(deserialize_with = "fixed")]
         pub pressure_feedback: [f64; 3] = number("1/Pa", Bound::Range(0.0, 1e-5)),
         /// time constant of the high-pass of the pressure feedback (the static load passes unaffected)
         pub pressure_feedback_tau: f64 = number("s", Bound::Positive(1e-4, 100.0)),
@@ -126,7 +113,6 @@ section! {
         /// makes the inner loop a full state feedback (rod position, velocity, load pressure), which can place the
         /// loop's poles near or above the valve-cylinder resonance
         #[serde(default)]
-        #[serde(deserialize_with = "fixed")]
         pub velocity_feedback: [f64; 3] = number("s/m", Bound::Range(0.0, 1e3)),
         /// scale the annulus-side (B) metering edges by the area ratio A_B / A_A, as valves built for differential
         /// cylinders are, so that the rod moves at the same speed per spool opening both ways (default false)

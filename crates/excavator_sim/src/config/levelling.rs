@@ -2,13 +2,16 @@
 //! `x_start` to `x_end`, the bucket angle held), its schema, and the wording of the error when the configuration
 //! puts that path out of the arm's reach.
 
-use super::schema::{section, table, Bound, Key};
+use super::schema::{section, Bound};
 use crate::error::{Result, SimError};
 
 /// m: positions of the path, the same extent as the machine's pins.
 const POSITION: Bound = Bound::Range(-20.0, 20.0);
 
 section! {
+    /// The paper's levelling operation: the tooth tip moves along the horizontal line z = grade_z from x_start
+    /// to x_end with the bucket angle phi = theta1 + theta2 + theta3 held, on a quintic (minimum-jerk) time law
+    /// from rest to rest.
     pub struct Levelling {
         /// ground height before the cut
         pub ground_z: f64 = number("m", POSITION),
@@ -24,14 +27,6 @@ section! {
         pub duration: f64 = number("s", Bound::Positive(1e-3, 1e4)),
     }
 }
-
-pub const LEVELLING: Key = table(
-    "levelling",
-    "The paper's levelling operation: the tooth tip moves along the horizontal line z = grade_z from x_start \
-     to x_end with the bucket angle phi = theta1 + theta2 + theta3 held, on a quintic (minimum-jerk) time law \
-     from rest to rest.",
-    Levelling::KEYS,
-);
 
 /// The keys that place the levelling path, and those that bound what the arm reaches.
 const PATH_KEYS: &str = "levelling.x_start, levelling.x_end, levelling.grade_z, levelling.phi_deg";

@@ -1,8 +1,7 @@
 //! Owns the machine's geometry and masses: `[machine]`, `[links.*]`, `[joint_limits_deg]` and `[cylinders.*]`
 //! (the sections of the reference machine, `boreks2201.toml`), their schema and the checks between their fields.
 
-use super::fixed;
-use super::schema::{section, table, Bound, Key};
+use super::schema::{section, Bound};
 use crate::error::{Result, SimError};
 
 // Bounds. They catch slips of units and signs, not unusual machines: each is far outside the reference machine
@@ -29,6 +28,7 @@ const JOINT_RANGE: Bound = Bound::Interval(-360.0, 360.0);
 const COORDINATE: Bound = Bound::Range(-REACH, REACH);
 
 section! {
+    /// The machine as a whole.
     pub struct Machine {
         /// what the machine is called (reports only)
         pub name: String = text(&[]),
@@ -40,8 +40,6 @@ section! {
         pub boom_pin_height: f64 = number("m", Bound::Range(0.0, 10.0)),
     }
 }
-
-pub const MACHINE: Key = table("machine", "The machine as a whole.", Machine::KEYS);
 
 section! {
     /// The three rigid links. Each link's frame has its origin at the proximal pin and x towards the distal pin.
@@ -63,39 +61,23 @@ section! {
         /// mass of the link
         pub mass: f64 = number("kg", Bound::Positive(1e-3, MASS_MAX)),
         /// centre of mass (x, z) in the link frame
-        #[serde(deserialize_with = "fixed")]
         pub com: [f64; 2] = number("m", COORDINATE),
         /// moment of inertia about the centre of mass, axis normal to the plane
         pub inertia_com: f64 = number("kg m^2", INERTIA),
     }
 }
 
-pub const LINKS: Key = table(
-    "links",
-    "The three rigid links. Each link's frame has its origin at the proximal pin and x towards the distal pin.",
-    Links::KEYS,
-);
-
 section! {
     /// Joint stops, [min, max] in degrees.
     pub struct JointLimitsDeg {
         /// boom angle, absolute, from +x
-        #[serde(deserialize_with = "fixed")]
         pub theta1: [f64; 2] = number("deg", JOINT_RANGE),
         /// stick angle relative to the boom
-        #[serde(deserialize_with = "fixed")]
         pub theta2: [f64; 2] = number("deg", JOINT_RANGE),
         /// bucket angle relative to the stick
-        #[serde(deserialize_with = "fixed")]
         pub theta3: [f64; 2] = number("deg", JOINT_RANGE),
     }
 }
-
-pub const JOINT_LIMITS: Key = table(
-    "joint_limits_deg",
-    "Joint stops, [min, max] in degrees.",
-    JointLimitsDeg::KEYS,
-);
 
 section! {
     /// The cylinders, force elements along the line between their pins.
@@ -114,17 +96,14 @@ section! {
     /// A cylinder between two pins: `base` on the parent side, `rod` on the driven link.
     pub struct Cylinder {
         /// base pin, in the parent's frame (boom cylinder: the world)
-        #[serde(deserialize_with = "fixed")]
         pub base: [f64; 2] = number("m", COORDINATE),
         /// rod pin, in the driven link's frame
-        #[serde(deserialize_with = "fixed")]
         pub rod: [f64; 2] = number("m", COORDINATE),
         /// piston diameter
         pub bore: f64 = number("m", BORE),
         /// rod diameter, smaller than the bore
         pub rod_diameter: f64 = number("m", ROD),
         /// pin-to-pin length, [min, max]
-        #[serde(deserialize_with = "fixed")]
         pub length_range: [f64; 2] = number("m", STROKE),
     }
 }
@@ -133,33 +112,23 @@ section! {
     /// The bucket cylinder and its four-bar (G on the stick -> H; rocker J-H; link H-K to the bucket).
     pub struct BucketCylinder {
         /// cylinder base pin G, in the stick's frame
-        #[serde(deserialize_with = "fixed")]
         pub base: [f64; 2] = number("m", COORDINATE),
         /// rocker pivot J, in the stick's frame
-        #[serde(deserialize_with = "fixed")]
         pub rocker_pivot: [f64; 2] = number("m", COORDINATE),
         /// rocker |J-H|
         pub rocker_length: f64 = number("m", FOUR_BAR),
         /// link |H-K|
         pub link_length: f64 = number("m", FOUR_BAR),
         /// link pin K, in the bucket's frame
-        #[serde(deserialize_with = "fixed")]
         pub bucket_pin: [f64; 2] = number("m", COORDINATE),
         /// piston diameter
         pub bore: f64 = number("m", BORE),
         /// rod diameter, smaller than the bore
         pub rod_diameter: f64 = number("m", ROD),
         /// pin-to-pin length G-H, [min, max]
-        #[serde(deserialize_with = "fixed")]
         pub length_range: [f64; 2] = number("m", STROKE),
     }
 }
-
-pub const CYLINDERS: Key = table(
-    "cylinders",
-    "The cylinders, force elements along the line between their pins.",
-    Cylinders::KEYS,
-);
 
 impl Cylinders {
     /// A rod thinner than its bore (each is range-checked by the schema).

@@ -47,21 +47,20 @@ pub const PRESET_NAMES: [&str; 2] = ["paper", "realistic"];
 
 /// The schema of the whole document, section by section (each declared in its section's file).
 pub const SCHEMA: &[schema::Key] = &[
-    machine::MACHINE,
-    machine::LINKS,
-    machine::JOINT_LIMITS,
-    machine::CYLINDERS,
-    hydraulics::HYDRAULICS,
-    levelling::LEVELLING,
-    soil::SOIL,
-    paper::PAPER,
-    noise::NOISE,
-    simulation::SIMULATION,
-    uncertainty::UNCERTAINTY,
-    timing::TIMING,
+    Machine::key("machine"),
+    Links::key("links"),
+    JointLimitsDeg::key("joint_limits_deg"),
+    Cylinders::key("cylinders"),
+    Hydraulics::key("hydraulics"),
+    Levelling::key("levelling"),
+    Soil::key("soil"),
+    Paper::key("paper"),
+    Noise::key("noise"),
+    Simulation::key("simulation"),
+    Uncertainty::key("uncertainty"),
+    Timing::key("timing"),
     lqi::LQI,
 ];
-
 /// The shipped preset's TOML text as written (with its comments), by name.
 pub fn preset_text(name: &str) -> Result<&'static str> {
     match name {

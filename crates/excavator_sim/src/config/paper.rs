@@ -1,7 +1,7 @@
 //! Owns `[paper]`: the paper's identified model (Table 1), design weights and printed gains. Data for the
 //! controller design and the reports; the plant does not read it.
 
-use super::schema::{section, table, Bound, Key};
+use super::schema::{section, Bound};
 
 /// Coefficients of a joint model: positive (a model with a zero coefficient is not the paper's second-order
 /// joint), and up to 1e6, ten orders above Table 1's m of 1e-4.
@@ -10,7 +10,8 @@ const COEFFICIENT: Bound = Bound::Positive(1e-12, 1e6);
 const WEIGHT: Bound = Bound::Range(0.0, 1e12);
 
 section! {
-    /// The paper's identified model, design weights and printed gains (data for Python; the plant ignores it).
+    /// The paper's identified model, design weights and printed gains (optional; the controller design and the
+    /// reports read it, the plant does not).
     pub struct Paper {
         /// Table 1: each joint's identified model 1 / (m s^2 + b s + c), desired to actual angle.
         pub table1: Table1 = table(Table1::KEYS),
@@ -18,13 +19,6 @@ section! {
         pub design: Design = table(Design::KEYS),
     }
 }
-
-pub const PAPER: Key = table(
-    "paper",
-    "The paper's identified model, design weights and printed gains (optional; the controller design and the \
-     reports read it, the plant does not).",
-    Paper::KEYS,
-);
 
 section! {
     /// One joint's linear model 1 / (m s^2 + b s + c).

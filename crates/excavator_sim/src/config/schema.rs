@@ -45,10 +45,15 @@ pub enum Bound {
 /// Declares a table's struct and its schema from one list of fields, so that a key's name is written once and
 /// cannot lack its entry: each field carries its documentation (`///`, which is also the key's text in the schema),
 /// its serde attributes, and after `=` its kind, written as in [`kind`]. `Struct::KEYS` is the schema of the
-/// table, in the order of the fields (the order of the TOML output and of the reference).
+/// table, in the order of the fields (the order of the TOML output and of the reference), and `Struct::key(name)`
+/// the schema of a top-level table of it, whose documentation is the struct's doc comment. Every field is read by [`Field::read`], so that an
+/// array has exactly its length, and an `Option` field that is `None` is left out of the TOML; an optional key
+/// still says `#[serde(default)]`, which is what makes it optional.
 macro_rules! section {
     (
-        $(#[$attr:meta])*
+        $(#[doc = $sdoc:literal])*
+        $(#[derive($($derive:path),*)])?
+        $(#[allow($($allow:ident),*)])?
         pub struct $name:ident {
             $(
                 $(#[doc = $doc:literal])+
@@ -57,15 +62,31 @@ macro_rules! section {
             )*
         }
     ) => {
-        // The derive first, so that a section's own `#[serde(...)]` attributes (`default`) follow it.
-        #[derive(Debug, Clone, PartialEq, ::serde::Serialize, ::serde::Deserialize)]
-        $(#[$attr])*
+        $(#[doc = $sdoc])*
+        #[derive(Debug, Clone, PartialEq, ::serde::Serialize, ::serde::Deserialize $($(, $derive)*)?)]
+        $(#[allow($($allow),*)])?
         #[serde(deny_unknown_fields)]
         pub struct $name {
-            $($(#[doc = $doc])+ $(#[serde($($serde)*)])* pub $field: $ty,)*
+            $(
+                $(#[doc = $doc])+
+                $(#[serde($($serde)*)])*
+                #[serde(
+                    deserialize_with = "crate::config::schema::Field::read",
+                    skip_serializing_if = "crate::config::schema::Field::absent"
+                )]
+                pub $field: $ty,
+            )*
         }
 
         impl $name {
+            /// The schema of a top-level table `name` of this kind, documented by the struct's doc comment.
+            pub const fn key(name: &'static str) -> $crate::config::schema::Key {
+                $crate::config::schema::table(
+                    name,
+                    $crate::config::schema::doc(concat!($($sdoc,)* "")),
+                    Self::KEYS,
+                )
+            }
             /// The schema of this table's keys, in the order of the fields.
             pub const KEYS: &'static [$crate::config::schema::Key] = &[$(
                 $crate::config::schema::Key {
@@ -75,9 +96,77 @@ macro_rules! section {
                 },
             )*];
         }
+
+        impl $crate::config::schema::Field for $name {}
     };
 }
 pub(crate) use section;
+
+/// How a field of a `section!` is read from TOML and whether it is written back. By default as serde reads the
+/// type and always written; fixed-length arrays refuse a wrong length (through toml, serde's arrays would drop
+/// extra elements), and an absent `Option` is left out.
+pub trait Field: for<'de> serde::Deserialize<'de> {
+    fn read<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        Self::deserialize(d)
+    }
+
+    /// The field is left out of the serialised TOML.
+    fn absent(&self) -> bool {
+        false
+    }
+}
+
+impl Field for f64 {}
+impl Field for bool {}
+impl Field for String {}
+impl Field for Vec<String> {}
+
+impl<const N: usize> Field for [f64; N]
+where
+    [f64; N]: for<'de> serde::Deserialize<'de>,
+{
+    fn read<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        super::fixed(d)
+    }
+}
+
+impl<const N: usize, const M: usize> Field for [[f64; N]; M]
+where
+    [[f64; N]; M]: for<'de> serde::Deserialize<'de>,
+{
+    fn read<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let rows = <Vec<Vec<f64>> as serde::Deserialize>::deserialize(d)?;
+        let length = |n: usize, expected: usize, what: &str| {
+            serde::de::Error::invalid_length(n, &format!("an array of {expected} {what}").as_str())
+        };
+        let rows: Vec<[f64; N]> = rows
+            .iter()
+            .map(|row| {
+                <[f64; N]>::try_from(row.as_slice()).map_err(|_| length(row.len(), N, "numbers"))
+            })
+            .collect::<std::result::Result<_, D::Error>>()?;
+        <[[f64; N]; M]>::try_from(rows.as_slice()).map_err(|_| length(rows.len(), M, "rows"))
+    }
+}
+
+impl<T: Field> Field for Option<T> {
+    /// Read only when the key is present (the field is `#[serde(default)]`): TOML has no null.
+    fn read<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        T::read(d).map(Some)
+    }
+
+    fn absent(&self) -> bool {
+        self.is_none()
+    }
+}
+
+/// Implements [`Field`] for types serde reads whole (a section's enums).
+macro_rules! plain_field {
+    ($($ty:ty),* $(,)?) => {
+        $(impl $crate::config::schema::Field for $ty {})*
+    };
+}
+pub(crate) use plain_field;
 
 /// The kinds of the fields of a `section!`, by the names of the key constructors below (without name and doc).
 pub mod kind {

@@ -3,8 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::fixed;
-use super::schema::{section, table, Bound, Key};
+use super::schema::{plain_field, section, Bound};
 use crate::error::{Result, SimError};
 
 /// Which integrator steps the arm.
@@ -22,11 +21,14 @@ impl ArmBackend {
     pub const NAMES: [&'static str; 2] = ["rapier", "analytic"];
 }
 
+plain_field!(ArmBackend);
+
 /// s: physics steps from 1 us to 10 ms; beyond 10 ms the servo's 100 rad/s and the valve's resonance are no
 /// longer resolved (docs/design.md, "Physics step").
 const DT: Bound = Bound::Positive(1e-6, 1e-2);
 
 section! {
+    /// The integration.
     pub struct Simulation {
         /// physics step
         pub dt: f64 = number("s", DT),
@@ -36,14 +38,11 @@ section! {
         /// model of the same rigid-body equations, about 5x faster per step
         pub backend: ArmBackend = text(&ArmBackend::NAMES),
         /// viscous damping in each revolute joint (0 = frictionless)
-        #[serde(deserialize_with = "fixed")]
         pub joint_damping: [f64; 3] = number("N m s/rad", Bound::Range(0.0, 1e7)),
         /// a chamber pressure above this is reported as a divergence; at least hydraulics.relief_pressure
         pub max_pressure: f64 = number("Pa", Bound::Positive(1e5, 1e10)),
     }
 }
-
-pub const SIMULATION: Key = table("simulation", "The integration.", Simulation::KEYS);
 
 impl Simulation {
     /// The divergence threshold above the relief pressure, which a healthy run reaches.

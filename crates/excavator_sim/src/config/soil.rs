@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::schema::{section, table, Bound, Key};
+use super::schema::{plain_field, section, Bound};
 use crate::error::{Result, SimError};
 
 /// m: terrain coordinates; the arm reaches 5.35 m, the terrain grid may extend beyond it.
@@ -40,7 +40,10 @@ impl SoilModel {
     pub const NAMES: [&'static str; 4] = ["none", "paper", "swept", "fee"];
 }
 
+plain_field!(SoilModel);
+
 section! {
+    /// The soil-tool force at the tooth tip and the terrain it cuts.
     pub struct Soil {
         /// none; paper: F_t = k_c b h, F_n = psi F_t; swept: F_t = k_s b A with A the swept area; fee: the
         /// Fundamental Earthmoving Equation (Reece / McKyes)
@@ -53,20 +56,14 @@ section! {
         pub paper: SoilPaper = table(SoilPaper::KEYS),
         /// Swept-area variant (required when model = "swept"): F_t = k_s b A, A = integral of h dx, b A capped at
         /// the bucket capacity.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub swept: Option<SoilSwept> = table(SoilSwept::KEYS),
         /// Fundamental Earthmoving Equation (required when model = "fee"): `preset` picks a named soil, explicit
         /// values override it; without a preset all five soil values are required.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub fee: Option<SoilFee> = table(SoilFee::KEYS),
     }
 }
-
-pub const SOIL: Key = table(
-    "soil",
-    "The soil-tool force at the tooth tip and the terrain it cuts.",
-    Soil::KEYS,
-);
 
 section! {
     /// The terrain: a height profile z(x) on a uniform grid; the cut lowers it to the tooth path.
@@ -111,22 +108,22 @@ section! {
     /// values, if given, override it.
     pub struct SoilFee {
         /// a named soil
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub preset: Option<String> = text(&FEE_SOIL_NAMES),
         /// unit weight
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub gamma: Option<f64> = number("N/m^3", FEE_GAMMA),
         /// internal friction angle
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub phi_deg: Option<f64> = number("deg", FEE_FRICTION),
         /// cohesion
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub cohesion: Option<f64> = number("Pa", FEE_STRESS),
         /// soil-tool friction angle
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub delta_deg: Option<f64> = number("deg", FEE_FRICTION),
         /// soil-tool adhesion
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(default)]
         pub adhesion: Option<f64> = number("Pa", FEE_STRESS),
         /// surcharge on the soil surface
         pub surcharge: f64 = number("Pa", STRESS),

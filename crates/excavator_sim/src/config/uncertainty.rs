@@ -3,9 +3,7 @@
 //! absent key leaves its quantity at the configuration's nominal value, so an absent section varies only the noise
 //! seed. Ranges and their sources: docs/reference/timing-and-uncertainty.md.
 
-use serde::{Deserialize, Serialize};
-
-use super::schema::{number, table, text, Bound, Key};
+use super::schema::{section, Bound};
 use super::soil::FEE_SOIL_NAMES;
 use super::timing::MAX_DELAY;
 use crate::error::{Result, SimError};
@@ -34,192 +32,104 @@ const DELAY: Bound = Bound::Interval(0.0, MAX_DELAY);
 /// A probability per controller sample; at one half every other measurement would be late, a broken bus.
 const LATE: Bound = Bound::Range(0.0, 0.5);
 
-/// The spreads of a Monte Carlo study.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Uncertainty {
-    #[serde(default)]
-    pub soil: SoilSpread,
-    #[serde(default)]
-    pub machine: MachineSpread,
-    #[serde(default)]
-    pub timing: TimingSpread,
+section! {
+    /// Spreads of a Monte Carlo study (`excavator montecarlo`, `excavator.studies`): run i of a study of seed s
+    /// draws its soil, machine, loop timing and noise seed from (s, i) alone. Every key is optional; an absent key
+    /// keeps the nominal value, an absent section varies only the noise seed. Ranges and sources:
+    /// docs/reference/timing-and-uncertainty.md.
+    #[derive(Default)]
+    pub struct Uncertainty {
+        /// Soil, per run and along the path.
+        #[serde(default)]
+        pub soil: SoilSpread = table(SoilSpread::KEYS),
+        /// The machine.
+        #[serde(default)]
+        pub machine: MachineSpread = table(MachineSpread::KEYS),
+        /// The control loop's timing, per run and per controller sample. The controller is not told: it keeps
+        /// the nominal design.
+        #[serde(default)]
+        pub timing: TimingSpread = table(TimingSpread::KEYS),
+    }
 }
 
-/// Spreads of the soil: per run, and along the path.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SoilSpread {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub k_c_cov: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub psi: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub field_cov: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub correlation_length: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub stones_per_metre: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub stone_length: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub stone_factor: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fee_presets: Option<Vec<String>>,
+section! {
+    /// Spreads of the soil: per run, and along the path.
+    #[derive(Default)]
+    pub struct SoilSpread {
+        /// coefficient of variation of soil.paper.k_c, drawn log-normal with the nominal as its mean (Phoon and
+        /// Kulhawy 1999: 10-40 %)
+        #[serde(default)]
+        pub k_c_cov: Option<f64> = number("", COV),
+        /// [min, max] of soil.paper.psi, drawn uniform (typical 0.05-0.3)
+        #[serde(default)]
+        pub psi: Option<[f64; 2]> = number("", PSI),
+        /// coefficient of variation of a log-normal random field along x that multiplies the soil force of every
+        /// model (mean 1, exponential correlation; requires correlation_length)
+        #[serde(default)]
+        pub field_cov: Option<f64> = number("", COV),
+        /// correlation length of that field (metres to tens of metres, Phoon and Kulhawy 1999)
+        #[serde(default)]
+        pub correlation_length: Option<f64> = number("m", CORRELATION_LENGTH),
+        /// mean number of stones per metre of terrain (a Poisson process along x); requires stone_length and
+        /// stone_factor
+        #[serde(default)]
+        pub stones_per_metre: Option<f64> = number("1/m", STONE_RATE),
+        /// [min, max] of a stone's length along x, uniform (5-20 cm typical)
+        #[serde(default)]
+        pub stone_length: Option<[f64; 2]> = number("m", STONE_LENGTH),
+        /// [min, max] of the factor a stone multiplies the soil force by, uniform (several times, typical)
+        #[serde(default)]
+        pub stone_factor: Option<[f64; 2]> = number("", STONE_FACTOR),
+        /// named soils of the FEE drawn with equal probability as soil.fee.preset (an array; when soil.model =
+        /// "fee")
+        #[serde(default)]
+        pub fee_presets: Option<Vec<String>> = text(&FEE_SOIL_NAMES),
+    }
 }
 
-/// Spreads of the machine.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MachineSpread {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub payload: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub link_mass: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cylinder_friction: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub bulk_modulus: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub flow_gain: Option<f64>,
+section! {
+    /// Spreads of the machine.
+    #[derive(Default)]
+    pub struct MachineSpread {
+        /// [min, max] of the soil in the bucket, uniform, a point mass at the bucket's centre of mass (0 to a full
+        /// 0.25 m^3, about 450 kg)
+        #[serde(default)]
+        pub payload: Option<[f64; 2]> = number("kg", PAYLOAD),
+        /// relative half-width of each link's mass (and its inertia, in proportion), uniform (+-5 % typical)
+        #[serde(default)]
+        pub link_mass: Option<f64> = number("", RELATIVE),
+        /// relative half-width of each cylinder's viscous and Coulomb friction, uniform (+-30 % typical; valve
+        /// hydraulics)
+        #[serde(default)]
+        pub cylinder_friction: Option<f64> = number("", RELATIVE),
+        /// [min, max] of hydraulics.bulk_modulus, uniform (0.5-1.5 GPa, Gholizadeh et al. 2011)
+        #[serde(default)]
+        pub bulk_modulus: Option<[f64; 2]> = number("Pa", BULK_MODULUS),
+        /// relative half-width of each valve's flow gain (valve_flow_nominal), uniform (+-10 % typical)
+        #[serde(default)]
+        pub flow_gain: Option<f64> = number("", RELATIVE),
+    }
 }
 
-/// Spreads of the control loop's timing: per run, and per controller sample.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TimingSpread {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sensor_delay: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub actuator_delay: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sensor_late_probability: Option<f64>,
+section! {
+    /// Spreads of the control loop's timing: per run, and per controller sample.
+    #[derive(Default)]
+    pub struct TimingSpread {
+        /// [min, max] of timing.sensor_delay, uniform, rounded to a whole physics step (5-20 ms: one bus frame
+        /// plus filtering)
+        #[serde(default)]
+        pub sensor_delay: Option<[f64; 2]> = number("s", DELAY),
+        /// [min, max] of timing.actuator_delay, uniform, rounded to a whole physics step (10-50 ms of valve dead
+        /// time)
+        #[serde(default)]
+        pub actuator_delay: Option<[f64; 2]> = number("s", DELAY),
+        /// probability that a controller sample's measurement arrives one controller period late, independently
+        /// at every sample: at that sample the controller has the previous sample's measurement, a sensor delay
+        /// that varies by a sample
+        #[serde(default)]
+        pub sensor_late_probability: Option<f64> = number("", LATE),
+    }
 }
-
-#[rustfmt::skip]
-pub const UNCERTAINTY: Key = table(
-    "uncertainty",
-    "Spreads of a Monte Carlo study (`excavator montecarlo`, `excavator.studies`): run i of a study of seed s \
-     draws its soil, machine, loop timing and noise seed from (s, i) alone. Every key is optional; an absent key keeps the \
-     nominal value, an absent section varies only the noise seed. Ranges and sources: \
-     docs/reference/timing-and-uncertainty.md.",
-    &[
-        table(
-            "soil",
-            "Soil, per run and along the path.",
-            &[
-                number(
-                    "k_c_cov",
-                    "",
-                    COV,
-                    "coefficient of variation of soil.paper.k_c, drawn log-normal with the nominal as its mean \
-                     (Phoon and Kulhawy 1999: 10-40 %)",
-                ),
-                number("psi", "", PSI, "[min, max] of soil.paper.psi, drawn uniform (typical 0.05-0.3)"),
-                number(
-                    "field_cov",
-                    "",
-                    COV,
-                    "coefficient of variation of a log-normal random field along x that multiplies the soil \
-                     force of every model (mean 1, exponential correlation; requires correlation_length)",
-                ),
-                number(
-                    "correlation_length",
-                    "m",
-                    CORRELATION_LENGTH,
-                    "correlation length of that field (metres to tens of metres, Phoon and Kulhawy 1999)",
-                ),
-                number(
-                    "stones_per_metre",
-                    "1/m",
-                    STONE_RATE,
-                    "mean number of stones per metre of terrain (a Poisson process along x); requires \
-                     stone_length and stone_factor",
-                ),
-                number("stone_length", "m", STONE_LENGTH, "[min, max] of a stone's length along x, uniform (5-20 cm typical)"),
-                number(
-                    "stone_factor",
-                    "",
-                    STONE_FACTOR,
-                    "[min, max] of the factor a stone multiplies the soil force by, uniform (several times, typical)",
-                ),
-                text(
-                    "fee_presets",
-                    &FEE_SOIL_NAMES,
-                    "named soils of the FEE drawn with equal probability as soil.fee.preset (an array; when \
-                     soil.model = \"fee\")",
-                ),
-            ],
-        ),
-        table(
-            "machine",
-            "The machine.",
-            &[
-                number(
-                    "payload",
-                    "kg",
-                    PAYLOAD,
-                    "[min, max] of the soil in the bucket, uniform, a point mass at the bucket's centre of mass \
-                     (0 to a full 0.25 m^3, about 450 kg)",
-                ),
-                number(
-                    "link_mass",
-                    "",
-                    RELATIVE,
-                    "relative half-width of each link's mass (and its inertia, in proportion), uniform (+-5 % typical)",
-                ),
-                number(
-                    "cylinder_friction",
-                    "",
-                    RELATIVE,
-                    "relative half-width of each cylinder's viscous and Coulomb friction, uniform (+-30 % typical; \
-                     valve hydraulics)",
-                ),
-                number(
-                    "bulk_modulus",
-                    "Pa",
-                    BULK_MODULUS,
-                    "[min, max] of hydraulics.bulk_modulus, uniform (0.5-1.5 GPa, Gholizadeh et al. 2011)",
-                ),
-                number(
-                    "flow_gain",
-                    "",
-                    RELATIVE,
-                    "relative half-width of each valve's flow gain (valve_flow_nominal), uniform (+-10 % typical)",
-                ),
-            ],
-        ),
-        table(
-            "timing",
-            "The control loop's timing, per run and per controller sample. The controller is not told: it keeps \
-             the nominal design.",
-            &[
-                number(
-                    "sensor_delay",
-                    "s",
-                    DELAY,
-                    "[min, max] of timing.sensor_delay, uniform, rounded to a whole physics step (5-20 ms: one bus \
-                     frame plus filtering)",
-                ),
-                number(
-                    "actuator_delay",
-                    "s",
-                    DELAY,
-                    "[min, max] of timing.actuator_delay, uniform, rounded to a whole physics step (10-50 ms of \
-                     valve dead time)",
-                ),
-                number(
-                    "sensor_late_probability",
-                    "",
-                    LATE,
-                    "probability that a controller sample's measurement arrives one controller period late, \
-                     independently at every sample: at that sample the controller has the previous sample's \
-                     measurement, a sensor delay that varies by a sample",
-                ),
-            ],
-        ),
-    ],
-);
 
 impl Uncertainty {
     /// The keys that only make sense together are given together.
