@@ -79,17 +79,29 @@ def paper_lqg_design(
     period: float | None = None,
 ) -> dict[str, object]: ...
 def pid_defaults() -> dict[str, object]: ...
+
+# A reference trajectory as its arrays (t, q, qd, qdd): (n,), then (n, 3) each.
+_Reference = tuple[_F, _F, _F, _F]
+
 def run_closed_loop(
     config: Config,
-    t: _F,
-    q: _F,
-    qd: _F,
-    qdd: _F,
+    reference: _Reference,
     controller: dict[str, object],
     seeds: list[int],
     q0: list[float] | None = None,
     passive: bool = False,
 ) -> list[dict[str, object]]: ...
+def uncertainty_draw(config: Config, seed: int, index: int) -> dict[str, object]: ...
+def run_study(
+    config: Config,
+    reference: _Reference,
+    controller: dict[str, object],
+    seed: int,
+    indices: list[int],
+    threads: int = 0,
+) -> list[dict[str, object]]: ...
+
+MAX_STEPS: int
 
 class Simulator:
     def __init__(self, config: Config, seed: int = 0, passive: bool = False) -> None: ...

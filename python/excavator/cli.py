@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 import warnings
@@ -36,6 +35,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from . import __version__, paper
+from ._json import json_text, print_json
 from .cli_config import add_config_command, add_set_argument, with_sets
 from .cli_design import run_design
 from .cli_logs import add_excite_parser, add_identify_arguments, run_identify_log
@@ -162,8 +162,7 @@ def _levelling(args: argparse.Namespace) -> int:
         sys.stderr.write(f"excavator: note: {w.message}\n")
     m = result.metrics
     if args.json:
-        print(json.dumps(m, indent=2))
-        return 0
+        return print_json(m)
     e = m["levelling_error_m"]
     pe = m["paper"]["levelling_error_m"]
     print(
@@ -245,7 +244,7 @@ def _identify(args: argparse.Namespace) -> int:
     table1 = cfg["paper"]["table1"] if "paper" in cfg else None
     out = {j: {**f.summary(), **({"table1": table1[j]} if table1 else {})} for j, f in fits.items()}
     if directory is not None:
-        (directory / "identification.json").write_text(json.dumps(out, indent=2) + "\n")
+        (directory / "identification.json").write_text(json_text(out))
         figure = plotting.identification_figure(
             fits,
             subtitle=plotting.provenance(_config_of(args)),
@@ -253,8 +252,7 @@ def _identify(args: argparse.Namespace) -> int:
         )
         plotting.save(figure, directory / "fig2_identification.png")
     if args.json:
-        print(json.dumps(out, indent=2))
-        return 0
+        return print_json(out)
     print(f"{'joint':<8}{'m':>12}{'b':>11}{'c':>8}{'ident. fit %':>14}   Table 1 (m, b, c)")
     for j, f in fits.items():
         ref = (
@@ -282,8 +280,7 @@ def _rod_loops(args: argparse.Namespace) -> int:
                     advance(f"{name} {step * 1e3:+.0f} mm")
     if args.json:
         # SI units: steps in m, frequencies in rad/s, the rest fractions of the step.
-        print(json.dumps(rows, indent=2))
-        return 0
+        return print_json(rows)
     print(
         "pass  cylinder  step mm  bandwidth  1/t63  overshoot  peak |H|  final  omega_n  zeta"
         "  fit %"
@@ -323,8 +320,7 @@ def _tune_rod_loop(args: argparse.Namespace) -> int:
             "poses": tuning.poses.tolist(),
             "loops": [{**dataclasses.asdict(r), "cylinder": args.cylinder} for r in tuning.loops],
         }
-        print(json.dumps(out, indent=2))
-        return 0
+        return print_json(out)
     print(
         f"{args.cylinder}: {tuning.evaluations} evaluations, smallest bandwidth "
         f"{tuning.bandwidth:.1f} rad/s"

@@ -9,7 +9,6 @@ excitation is a warning line on stderr and does not change the exit status.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import warnings
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import paper
+from ._json import json_text, print_json
 from .subspace import DEFAULT_HORIZON
 
 HELP_DATA = (
@@ -188,12 +188,11 @@ def run_identify_log(args: argparse.Namespace) -> int:
     if coupled is not None:
         out["coupled"] = coupled.summary()
     if directory is not None:
-        (directory / "identification.json").write_text(json.dumps(out, indent=2) + "\n")
+        (directory / "identification.json").write_text(json_text(out))
         figure = _figure(fits, Path(args.data).name, coupled)
         plotting.save(figure, directory / "fig_identification_log.png")
     if args.json:
-        print(json.dumps(out, indent=2))
-        return 0
+        return print_json(out)
     print(
         f"{'joint':<8}{'m':>11}{'b':>10}{'c':>8}{'tau ms':>8}{'fit %':>8}{'held-out %':>12}"
         "   standard errors (m, b, c, tau ms)"

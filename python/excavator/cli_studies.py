@@ -20,6 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from . import studies
+from ._json import json_text, print_json
 
 
 def _common(parser: argparse.ArgumentParser, out: str) -> None:
@@ -69,8 +70,7 @@ def _montecarlo(args, config_of: Callable, progress: Callable, writable: Callabl
         mc.write(out)
     summary = mc.summary()
     if args.json:
-        print(json.dumps(summary, indent=2))
-        return 0
+        return print_json(summary)
     e = summary["levelling_error_m"]
     print(
         f"Monte Carlo: {summary['config']}, controller {summary['controller']}, "
@@ -149,10 +149,9 @@ def _sweep(args, config_of: Callable, progress: Callable, writable: Callable) ->
         "points": points_out,
         "wall_time_s": time.perf_counter() - started,
     }
-    (Path(out) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (Path(out) / "summary.json").write_text(json_text(summary))
     if args.json:
-        print(json.dumps(summary, indent=2))
-        return 0
+        return print_json(summary)
     print(
         f"{'point':<50}{'runs':>5}{'stalled':>8}{'failed':>7}{'x max p95':>11}{'z max p95':>11}"
         "  (mm)"

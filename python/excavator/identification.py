@@ -71,6 +71,18 @@ class ModelFit:
         """zeta = b / (2 sqrt(m c))."""
         return float(self.b / (2.0 * np.sqrt(self.m * self.c)))
 
+    def summary(self) -> dict[str, float]:
+        """The model and its fit as JSON values; a kind of fit adds its own statistics."""
+        return {
+            "m": self.m,
+            "b": self.b,
+            "c": self.c,
+            "tau": self.tau,
+            "fit_percent": self.fit_percent,
+            "natural_frequency_rad_s": self.natural_frequency,
+            "damping_ratio": self.damping_ratio,
+        }
+
 
 @dataclass(frozen=True, kw_only=True)
 class JointFit(ModelFit):
@@ -81,18 +93,7 @@ class JointFit(ModelFit):
     c_se: float
 
     def summary(self) -> dict[str, float]:
-        return {
-            "m": self.m,
-            "b": self.b,
-            "c": self.c,
-            "tau": self.tau,
-            "m_se": self.m_se,
-            "b_se": self.b_se,
-            "c_se": self.c_se,
-            "fit_percent": self.fit_percent,
-            "natural_frequency_rad_s": self.natural_frequency,
-            "damping_ratio": self.damping_ratio,
-        }
+        return {**super().summary(), "m_se": self.m_se, "b_se": self.b_se, "c_se": self.c_se}
 
 
 def simulate_joint_model(

@@ -59,15 +59,9 @@ class LogFit(ModelFit):
     def summary(self) -> dict[str, Any]:
         """The JSON of ``excavator identify --data``, per joint."""
         return {
-            "m": self.m,
-            "b": self.b,
-            "c": self.c,
-            "tau": self.tau,
-            "fit_percent": self.fit_percent,
+            **super().summary(),
             "validation_fit_percent": self.validation_fit_percent,
             "std_err": dict(self.std_err),
-            "natural_frequency_rad_s": self.natural_frequency,
-            "damping_ratio": self.damping_ratio,
             "u_offset": self.u_offset,
             "y_offset": self.y_offset,
             "initial_state": list(self.initial_state),

@@ -3,7 +3,6 @@ the animation (``docs/outputs.md`` documents each)."""
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -11,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import animation, plotting, trajectory
+from ._json import json_text
 from .config import Config
 
 if TYPE_CHECKING:
@@ -52,7 +52,7 @@ def write_outputs(
     out.mkdir(parents=True, exist_ok=True)
     cfg = result.config
     written = [out / "metrics.json"]
-    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
+    (out / "metrics.json").write_text(json_text(result.metrics))
     subtitle = plotting.study_provenance(result.metrics)
     written.append(
         plotting.save(

@@ -112,14 +112,11 @@ def frequency_response(t: ArrayLike, y: ArrayLike, w: ArrayLike) -> NDArray[np.c
 
 
 def measure(
-    cfg: _config.Config | str,
-    cylinder: int,
-    step: float,
-    q: ArrayLike | None = None,
-    duration: float = _DURATION,
+    cfg: _config.Config | str, cylinder: int, step: float, q: ArrayLike | None = None, **options
 ) -> RodLoop:
-    """All figures of one step (see the module docstring)."""
-    t, y = step_response(cfg, cylinder, step, q, duration)
+    """All figures of one step (see the module docstring), of the response
+    :func:`step_response` gives for the same arguments (``options``: its ``duration``)."""
+    t, y = step_response(cfg, cylinder, step, q, **options)
     return _figures(cylinder, step, t, y, fit=True)
 
 

@@ -52,6 +52,26 @@ def _three(name: str, value: ArrayLike) -> list[float]:
     return [float(v) for v in array]
 
 
+#: Most physics steps one :meth:`Simulator.step` may take (``excavator_py``'s ``MAX_STEPS``).
+MAX_STEPS: int = _core.MAX_STEPS
+
+
+def _plant_attribute(name: str, doc: str) -> property:
+    """A read-only attribute of :class:`Simulator`: the compiled plant's ``name``."""
+    return property(lambda self: getattr(self._plant, name), doc=doc)
+
+
+def _plant_method(name: str, doc: str):
+    """A method of :class:`Simulator` without arguments: the compiled plant's ``name()``."""
+
+    def method(self):
+        return getattr(self._plant, name)()
+
+    method.__name__ = method.__qualname__ = name
+    method.__doc__ = doc
+    return method
+
+
 class Simulator:
     """The nonlinear backhoe: multibody arm, hydraulic cylinders, soil, noise.
 
@@ -63,31 +83,23 @@ class Simulator:
         Seed of the noise generators.
     passive : bool
         The cylinders exert no force and there is no soil: the free arm under gravity.
+
+    Notes
+    -----
+    One simulator may be shared by threads: its calls take turns (a call waits, without the GIL,
+    while another thread steps), so that each sees the plant between whole calls. A long
+    :meth:`step` looks at Python's signals every few thousand physics steps: Ctrl-C or an alarm
+    stops it there with the handler's exception (``KeyboardInterrupt``), the plant at that step.
     """
 
     def __init__(self, config: Config | str = "paper", *, seed: int = 0, passive: bool = False):
         self.config = load(config)
         self._plant = _core.Simulator(self.config._rust, _seed(seed), bool(passive))
 
-    @property
-    def dt(self) -> float:
-        """Physics step (s)."""
-        return self._plant.dt
-
-    @property
-    def t(self) -> float:
-        """Simulated time (s)."""
-        return self._plant.t
-
-    @property
-    def q(self) -> Array:
-        """True joint angles (rad): boom (absolute), stick and bucket (relative)."""
-        return self._plant.q
-
-    @property
-    def qd(self) -> Array:
-        """True joint rates (rad/s)."""
-        return self._plant.qd
+    dt = _plant_attribute("dt", "Physics step (s).")
+    t = _plant_attribute("t", "Simulated time (s).")
+    q = _plant_attribute("q", "True joint angles (rad): boom (absolute), stick, bucket (relative).")
+    qd = _plant_attribute("qd", "True joint rates (rad/s).")
 
     def reset(self, q: ArrayLike, qd: ArrayLike | None = None) -> None:
         """Put the arm at ``q`` (rad) with rates ``qd`` (default rest); the hydraulic pressures are
@@ -97,41 +109,21 @@ class Simulator:
     def step(self, u: ArrayLike | None = None, n: int = 1) -> None:
         """Advance ``n`` physics steps with the desired cylinder lengths ``u`` (m) held (``None``
         keeps the last command)."""
-        if not isinstance(n, numbers.Integral) or isinstance(n, bool) or n < 1:
-            raise ValueError(f"n must be a positive whole number of steps, got {n!r}")
+        if not isinstance(n, numbers.Integral) or isinstance(n, bool) or not 1 <= n <= MAX_STEPS:
+            raise ValueError(f"n must be a whole number of steps in [1, {MAX_STEPS}], got {n!r}")
         self._plant.step(None if u is None else _three("u", u), int(n))
 
     def set_joint_command(self, q_desired: ArrayLike) -> None:
         """Command the cylinder lengths that correspond to the desired joint angles (rad)."""
         self._plant.set_joint_command(_three("q_desired", q_desired))
 
-    def measure(self) -> Array:
-        """Noisy joint angles (rad), from the seeded sensor-noise generator."""
-        return self._plant.measure()
-
-    def tip(self) -> Array:
-        """Tooth tip (x, z) in m."""
-        return self._plant.tip()
-
-    def cylinder_lengths(self) -> Array:
-        """Cylinder pin-to-pin lengths (m)."""
-        return self._plant.cylinder_lengths()
-
-    def pressures(self) -> Array:
-        """Chamber pressures (3, 2): (p_A, p_B) per cylinder, Pa."""
-        return self._plant.pressures()
-
-    def rod_forces(self) -> Array:
-        """Cylinder forces along the rods (N)."""
-        return self._plant.rod_forces()
-
-    def soil_force(self) -> Array:
-        """Soil force on the tooth tip (x, z) in N."""
-        return self._plant.soil_force()
-
-    def energy(self) -> float:
-        """Kinetic plus potential energy of the arm (J)."""
-        return self._plant.energy()
+    measure = _plant_method("measure", "Noisy joint angles (rad), from the seeded sensor noise.")
+    tip = _plant_method("tip", "Tooth tip (x, z) in m.")
+    cylinder_lengths = _plant_method("cylinder_lengths", "Cylinder pin-to-pin lengths (m).")
+    pressures = _plant_method("pressures", "Chamber pressures (3, 2): (p_A, p_B) per cylinder, Pa.")
+    rod_forces = _plant_method("rod_forces", "Cylinder forces along the rods (N).")
+    soil_force = _plant_method("soil_force", "Soil force on the tooth tip (x, z) in N.")
+    energy = _plant_method("energy", "Kinetic plus potential energy of the arm (J).")
 
     def inverse_kinematics(self, x: float, z: float, phi: float) -> Array:
         """Joint angles (rad) putting the tooth tip at (x, z) m with bucket angle ``phi`` (rad)."""
@@ -286,10 +278,7 @@ def run(
     cfg = load(config)
     raw = _core.run_closed_loop(
         cfg._rust,
-        np.ascontiguousarray(reference.t, dtype=float),
-        np.ascontiguousarray(reference.q, dtype=float),
-        np.ascontiguousarray(reference.qd, dtype=float),
-        np.ascontiguousarray(reference.qdd, dtype=float),
+        reference.arrays(),
         controller,
         [_seed(s) for s in seeds],
         None if q0 is None else _three("q0", q0),

@@ -35,6 +35,11 @@ class Trajectory:
     def dt(self) -> float:
         return float(self.t[1] - self.t[0])
 
+    def arrays(self) -> tuple[Array, Array, Array, Array]:
+        """``(t, q, qd, qdd)`` as contiguous float64 arrays: the closed-loop bindings' reference."""
+        arrays = (self.t, self.q, self.qd, self.qdd)
+        return tuple(np.ascontiguousarray(a, dtype=float) for a in arrays)
+
 
 def levelling(config: Config | str = "paper", dt: float = 1e-3) -> Trajectory:
     """The levelling pass of the configuration's ``[levelling]`` section, sampled every ``dt`` s."""

@@ -1,12 +1,16 @@
-//! Bindings of `excavator_sim`: the `Simulator` (the plant stepped from Python) and the closed-loop runner (whole
-//! manoeuvres and seeded batches in Rust, with the GIL released), each built from a validated
-//! `excavator._core.Config` (`config.rs`). Conversion and error mapping only: configuration problems ->
+//! Bindings of `excavator_sim`: the `Simulator` (the plant stepped from Python; one plant behind a lock, so that
+//! threads sharing it take turns, and long steps in chunks that look at Python's signals in between) and the
+//! closed-loop runner (whole manoeuvres and seeded batches in Rust, with the GIL released), each built from a
+//! validated `excavator._core.Config` (`config.rs`). Conversion and error mapping only: configuration problems ->
 //! `excavator.errors.ConfigError`, divergence -> `excavator.errors.SimulationError`, malformed input ->
 //! `ValueError`.
 
+use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
+
 use excavator_sim as core;
-use excavator_sim::config::JointModel;
+use excavator_sim::config::{Config, JointModel};
 use excavator_sim::controller::{ControllerSpec, LqgKind, PidGains, PID_DEFAULTS};
+use excavator_sim::kinematics::Kinematics;
 use excavator_sim::runner::{RunOptions, RunResult, SIGNALS};
 use excavator_sim::trajectory::Reference;
 use excavator_sim::{Plant, SimError};
@@ -21,10 +25,45 @@ use crate::config::PyConfig;
 use crate::convert::{joint_models, matrix, rows, rows3, three};
 use crate::errors::{IntoPyResult, ToPyErr};
 
-/// The nonlinear backhoe, stepped from Python.
-#[pyclass(name = "Simulator", module = "excavator._core")]
+/// Most physics steps one `step` call may ask for: 1e9 is a day of machine time at the 0.1 ms step, hours of
+/// computing; a larger `n` is a slip (a time in place of a count), not a run.
+pub const MAX_STEPS: u64 = 1_000_000_000;
+/// Physics steps between two looks at Python's signals during a long `step` (milliseconds of computing), so that
+/// Ctrl-C and `signal.alarm` stop it.
+const SIGNAL_CHECK_STEPS: u64 = 4096;
+
+/// The nonlinear backhoe, stepped from Python. Threads that share one take turns: a call waits, without the
+/// GIL, until the plant is free.
+#[pyclass(name = "Simulator", module = "excavator._core", frozen)]
 pub struct Simulator {
-    plant: Plant,
+    plant: Mutex<Plant>,
+}
+
+impl Simulator {
+    /// The plant, once no other thread uses it. The wait releases the GIL, which the thread holding the plant
+    /// may need to finish.
+    fn plant(&self, py: Python<'_>) -> MutexGuard<'_, Plant> {
+        loop {
+            match self.plant.try_lock() {
+                Ok(plant) => return plant,
+                // A call that panicked leaves the plant as it was at the panic; later calls see that state.
+                Err(TryLockError::Poisoned(poisoned)) => return poisoned.into_inner(),
+                Err(TryLockError::WouldBlock) => py.detach(|| drop(self.plant.lock())),
+            }
+        }
+    }
+
+    /// Three values (one per joint or cylinder) through the plant's kinematics.
+    fn through_kinematics(
+        &self,
+        py: Python<'_>,
+        values: &[f64],
+        name: &str,
+        map: impl Fn(&Kinematics, &[f64; 3]) -> core::Result<[f64; 3]>,
+    ) -> PyResult<Vec<f64>> {
+        let v = three(values, name)?;
+        Ok(map(self.plant(py).kinematics(), &v).py_result(py)?.to_vec())
+    }
 }
 
 #[pymethods]
@@ -38,96 +77,111 @@ impl Simulator {
         passive: bool,
     ) -> PyResult<Self> {
         let plant = Plant::new(&config.get().inner, seed, passive).py_result(py)?;
-        Ok(Simulator { plant })
+        Ok(Simulator {
+            plant: Mutex::new(plant),
+        })
     }
 
     #[getter]
-    fn dt(&self) -> f64 {
-        self.plant.dt()
+    fn dt(&self, py: Python<'_>) -> f64 {
+        self.plant(py).dt()
     }
     #[getter]
-    fn t(&self) -> f64 {
-        self.plant.t()
+    fn t(&self, py: Python<'_>) -> f64 {
+        self.plant(py).t()
     }
     #[getter]
-    fn passive(&self) -> bool {
-        self.plant.passive()
+    fn passive(&self, py: Python<'_>) -> bool {
+        self.plant(py).passive()
     }
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant.q().to_vec().into_pyarray(py)
+        self.plant(py).q().to_vec().into_pyarray(py)
     }
     #[getter]
     fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant.qd().to_vec().into_pyarray(py)
+        self.plant(py).qd().to_vec().into_pyarray(py)
     }
 
     /// Put the arm at q (rad), rates qd (default zero); pressures hold the pose; fresh terrain; t = 0.
     #[pyo3(signature = (q, qd=None))]
-    fn reset(&mut self, py: Python<'_>, q: Vec<f64>, qd: Option<Vec<f64>>) -> PyResult<()> {
+    fn reset(&self, py: Python<'_>, q: Vec<f64>, qd: Option<Vec<f64>>) -> PyResult<()> {
         let q = three(&q, "q")?;
         let qd = qd.map(|v| three(&v, "qd")).transpose()?;
-        self.plant.reset(&q, qd.as_ref()).py_result(py)
+        self.plant(py).reset(&q, qd.as_ref()).py_result(py)
     }
 
-    /// Advance n physics steps holding u (desired cylinder lengths, m; default: the last command). The GIL is
-    /// released while stepping.
+    /// Advance n physics steps (1 to `MAX_STEPS`) holding u (desired cylinder lengths, m; default: the last
+    /// command). The GIL is released while stepping; every `SIGNAL_CHECK_STEPS` steps Python's signal handlers
+    /// run, and an exception they raise (KeyboardInterrupt) stops the call there, the plant at that step.
     #[pyo3(signature = (u=None, n=1))]
-    fn step(&mut self, py: Python<'_>, u: Option<Vec<f64>>, n: usize) -> PyResult<()> {
-        let u = u.map(|v| three(&v, "u")).transpose()?;
-        let plant = &mut self.plant;
-        let r = py.detach(|| plant.step(u.as_ref(), n));
-        r.py_result(py)
+    fn step(&self, py: Python<'_>, u: Option<Vec<f64>>, n: u64) -> PyResult<()> {
+        if !(1..=MAX_STEPS).contains(&n) {
+            return Err(PyValueError::new_err(format!(
+                "n must be a whole number of steps in [1, {MAX_STEPS}], got {n}"
+            )));
+        }
+        let mut u = u.map(|v| three(&v, "u")).transpose()?;
+        let mut plant = self.plant(py);
+        let mut left = n;
+        while left > 0 {
+            let chunk = left.min(SIGNAL_CHECK_STEPS);
+            let (plant, command) = (&mut *plant, u.take());
+            // Later chunks hold the command the first one applied, as one call of `n` steps would.
+            py.detach(|| plant.step(command.as_ref(), chunk as usize))
+                .py_result(py)?;
+            left -= chunk;
+            if left > 0 {
+                py.check_signals()?;
+            }
+        }
+        Ok(())
     }
 
     /// Desired joint angles (rad) -> desired rod lengths through the kinematics, applied from the next step.
-    fn set_joint_command(&mut self, py: Python<'_>, q_des: Vec<f64>) -> PyResult<()> {
+    fn set_joint_command(&self, py: Python<'_>, q_des: Vec<f64>) -> PyResult<()> {
         let q = three(&q_des, "q_des")?;
-        self.plant.set_joint_command(&q).py_result(py)
+        self.plant(py).set_joint_command(&q).py_result(py)
     }
 
     /// Noisy joint angles (one sensor sample).
-    fn measure<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant.measure().to_vec().into_pyarray(py)
+    fn measure<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.plant(py).measure().to_vec().into_pyarray(py)
     }
 
     /// Tooth tip (x, z), m.
     fn tip<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant.tip().to_vec().into_pyarray(py)
+        self.plant(py).tip().to_vec().into_pyarray(py)
     }
 
     fn cylinder_lengths<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(self
-            .plant
-            .cylinder_lengths()
-            .py_result(py)?
-            .to_vec()
-            .into_pyarray(py))
+        let lengths = self.plant(py).cylinder_lengths().py_result(py)?;
+        Ok(lengths.to_vec().into_pyarray(py))
     }
 
     /// The applied desired rod lengths, m.
     fn command<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant.command().to_vec().into_pyarray(py)
+        self.plant(py).command().to_vec().into_pyarray(py)
     }
 
     /// (p_A, p_B) of boom, stick, bucket, Pa, as a (3, 2) array.
     fn pressures<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let p = self.plant.pressures();
+        let p = self.plant(py).pressures();
         rows(py, &[[p[0], p[1]], [p[2], p[3]], [p[4], p[5]]])
     }
 
     fn rod_forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant.rod_forces().to_vec().into_pyarray(py)
+        self.plant(py).rod_forces().to_vec().into_pyarray(py)
     }
 
     /// Soil force on the tooth tip (x, z), N.
     fn soil_force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant.soil_force().to_vec().into_pyarray(py)
+        self.plant(py).soil_force().to_vec().into_pyarray(py)
     }
 
     /// Kinetic plus potential energy of the arm, J.
-    fn energy(&self) -> f64 {
-        self.plant.energy()
+    fn energy(&self, py: Python<'_>) -> f64 {
+        self.plant(py).energy()
     }
 
     /// Tip (x, z) and bucket angle -> joint angles (elbow-down branch), checked against the limits.
@@ -138,35 +192,29 @@ impl Simulator {
         z: f64,
         phi: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = self.plant.kinematics().inverse([x, z], phi).py_result(py)?;
+        let q = self
+            .plant(py)
+            .kinematics()
+            .inverse([x, z], phi)
+            .py_result(py)?;
         Ok(q.to_vec().into_pyarray(py))
     }
 
     /// Joint angles -> cylinder lengths.
     fn lengths_of(&self, py: Python<'_>, q: Vec<f64>) -> PyResult<Vec<f64>> {
-        let q = three(&q, "q")?;
-        Ok(self
-            .plant
-            .kinematics()
-            .cylinder_lengths(&q)
-            .py_result(py)?
-            .to_vec())
+        self.through_kinematics(py, &q, "q", Kinematics::cylinder_lengths)
     }
 
     /// Cylinder lengths -> joint angles.
     fn angles_of(&self, py: Python<'_>, lengths: Vec<f64>) -> PyResult<Vec<f64>> {
-        let l = three(&lengths, "lengths")?;
-        Ok(self
-            .plant
-            .kinematics()
-            .joint_angles_from_lengths(&l)
-            .py_result(py)?
-            .to_vec())
+        self.through_kinematics(py, &lengths, "lengths", |k, l| {
+            k.joint_angles_from_lengths(l)
+        })
     }
 
     /// The arm as URDF text.
-    fn to_urdf(&self) -> String {
-        self.plant.to_urdf()
+    fn to_urdf(&self, py: Python<'_>) -> String {
+        self.plant(py).to_urdf()
     }
 }
 
@@ -270,21 +318,33 @@ pub(crate) fn controller_spec(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult
     })
 }
 
-/// A reference trajectory from its arrays: times t (n,), angles q, rates qd and accelerations qdd (n, 3).
-pub(crate) fn reference(
+/// A reference trajectory as the tuple of its arrays `(t, q, qd, qdd)`: times (n,), angles, rates and
+/// accelerations (n, 3).
+#[derive(FromPyObject)]
+pub(crate) struct ReferenceArrays<'py>(
+    PyReadonlyArray1<'py, f64>,
+    PyReadonlyArray2<'py, f64>,
+    PyReadonlyArray2<'py, f64>,
+    PyReadonlyArray2<'py, f64>,
+);
+
+/// What every closed-loop binding starts from: the validated configuration, the reference and the controller.
+pub(crate) fn closed_loop(
     py: Python<'_>,
-    t: &PyReadonlyArray1<'_, f64>,
-    q: &PyReadonlyArray2<'_, f64>,
-    qd: &PyReadonlyArray2<'_, f64>,
-    qdd: &PyReadonlyArray2<'_, f64>,
-) -> PyResult<Reference> {
-    Reference::new(
+    config: &Bound<'_, PyConfig>,
+    reference: ReferenceArrays<'_>,
+    controller: &Bound<'_, PyDict>,
+) -> PyResult<(Arc<Config>, Reference, ControllerSpec)> {
+    let ReferenceArrays(t, q, qd, qdd) = reference;
+    let reference = Reference::new(
         t.as_array().to_vec(),
-        rows3(q, "q")?,
-        rows3(qd, "qd")?,
-        rows3(qdd, "qdd")?,
+        rows3(&q, "q")?,
+        rows3(&qd, "qd")?,
+        rows3(&qdd, "qdd")?,
     )
-    .py_result(py)
+    .py_result(py)?;
+    let spec = controller_spec(py, controller)?;
+    Ok((Arc::clone(&config.get().inner), reference, spec))
 }
 
 /// One run's series as a dict of numpy arrays, one per entry of the runner's signal table (the buffers move into
@@ -312,27 +372,21 @@ fn signals() -> Vec<(&'static str, usize, &'static str)> {
     SIGNALS.iter().map(|s| (s.name, s.columns, s.doc)).collect()
 }
 
-/// Closed-loop runs over a reference (t, q, qd, qdd: (n,) and (n, 3) arrays), one per seed, in parallel with the
-/// GIL released. Returns one dict of numpy arrays per seed; a diverged run raises SimulationError (naming its
-/// seed, time and state).
+/// Closed-loop runs over a reference (the tuple `(t, q, qd, qdd)`), one per seed, in parallel with the GIL
+/// released. Returns one dict of numpy arrays per seed; a diverged run raises SimulationError (naming its seed,
+/// time and state).
 #[pyfunction]
-#[pyo3(signature = (config, t, q, qd, qdd, controller, seeds, q0=None, passive=false))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (config, reference, controller, seeds, q0=None, passive=false))]
 fn run_closed_loop<'py>(
     py: Python<'py>,
     config: &Bound<'py, PyConfig>,
-    t: PyReadonlyArray1<'py, f64>,
-    q: PyReadonlyArray2<'py, f64>,
-    qd: PyReadonlyArray2<'py, f64>,
-    qdd: PyReadonlyArray2<'py, f64>,
+    reference: ReferenceArrays<'py>,
     controller: &Bound<'py, PyDict>,
     seeds: Vec<u64>,
     q0: Option<Vec<f64>>,
     passive: bool,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let cfg = std::sync::Arc::clone(&config.get().inner);
-    let reference = reference(py, &t, &q, &qd, &qdd)?;
-    let spec = controller_spec(py, controller)?;
+    let (cfg, reference, spec) = closed_loop(py, config, reference, controller)?;
     let opts = RunOptions {
         seed: 0,
         q0: q0.map(|v| three(&v, "q0")).transpose()?,
@@ -438,6 +492,7 @@ fn levelling_reference<'py>(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Simulator>()?;
+    m.add("MAX_STEPS", MAX_STEPS)?;
     m.add_function(wrap_pyfunction!(run_closed_loop, m)?)?;
     m.add_function(wrap_pyfunction!(signals, m)?)?;
     m.add_function(wrap_pyfunction!(levelling_reference, m)?)?;

@@ -3,13 +3,13 @@
 //! error mapping only.
 
 use excavator_sim::uncertainty::{self, Value};
-use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::config::PyConfig;
 use crate::errors::{status_of, IntoPyResult};
-use crate::sim::{controller_spec, reference, result_dict};
+use crate::sim::{closed_loop, result_dict, ReferenceArrays};
 
 fn values_dict<'py>(py: Python<'py>, values: Vec<(String, Value)>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -40,28 +40,23 @@ fn uncertainty_draw<'py>(
     Ok(out)
 }
 
-/// The runs `indices` of the study of seed `seed` over a reference (t, q, qd, qdd), in parallel on `threads`
-/// threads (0: all cores) with the GIL released. One dict per run, in order: `index`, `noise_seed`, `values`,
-/// `status` (`ok`, `stalled`: finished, but the machine could not follow the reference, `diverged`, `failed`),
-/// `error` (None if ok; what stalled, or the error) and `run` (the time series, None unless the run finished).
+/// The runs `indices` of the study of seed `seed` over a reference (the tuple `(t, q, qd, qdd)`), in parallel on
+/// `threads` threads (0: all cores) with the GIL released. One dict per run, in order: `index`, `noise_seed`,
+/// `values`, `status` (`ok`, `stalled`: finished, but the machine could not follow the reference, `diverged`,
+/// `failed`), `error` (None if ok; what stalled, or the error) and `run` (the time series, None unless the run
+/// finished).
 #[pyfunction]
-#[pyo3(signature = (config, t, q, qd, qdd, controller, seed, indices, threads=0))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (config, reference, controller, seed, indices, threads=0))]
 fn run_study<'py>(
     py: Python<'py>,
     config: &Bound<'py, PyConfig>,
-    t: PyReadonlyArray1<'py, f64>,
-    q: PyReadonlyArray2<'py, f64>,
-    qd: PyReadonlyArray2<'py, f64>,
-    qdd: PyReadonlyArray2<'py, f64>,
+    reference: ReferenceArrays<'py>,
     controller: &Bound<'py, PyDict>,
     seed: u64,
     indices: Vec<u64>,
     threads: usize,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let cfg = std::sync::Arc::clone(&config.get().inner);
-    let reference = reference(py, &t, &q, &qd, &qdd)?;
-    let spec = controller_spec(py, controller)?;
+    let (cfg, reference, spec) = closed_loop(py, config, reference, controller)?;
     let runs = py
         .detach(|| uncertainty::run_study(&cfg, &reference, &spec, seed, &indices, threads))
         .py_result(py)?;

@@ -29,10 +29,11 @@ import numpy as np
 import pandas as pd
 
 from .. import sim, study
+from .._json import json_text
 from ..config import Config, load, presets
 from . import _executors
 from ._executors import DASK_MISSING, connect
-from ._tasks import ERRORS, FITS, make_task, nominal_spec, sampled
+from ._tasks import ERRORS, FITS, make_tasks, nominal_spec, sampled
 
 __all__ = [
     "CONTROLLERS",
@@ -172,7 +173,7 @@ class MonteCarloResult:
         directory.mkdir(parents=True, exist_ok=True)
         written = [write_table(self.table, directory / "runs")]
         summary = directory / "summary.json"
-        summary.write_text(json.dumps(self.summary(), indent=2) + "\n")
+        summary.write_text(json_text(self.summary()))
         return [*written, summary, *self.plot(directory)]
 
 
@@ -280,19 +281,9 @@ def monte_carlo(
     rate = _check(controller, rate, base)
     spec = None if redesign else _spec(base, controller, rate)
     cfg = sampled(base, rate)
-    size = chunk_size or _executors.default_chunk(executor)
-    tasks = [
-        make_task(
-            cfg,
-            controller=controller,
-            rate=rate,
-            spec=spec,
-            seed=seed,
-            indices=chunk,
-            keep_series=keep_series,
-        )
-        for chunk in _executors.chunks(list(range(runs)), _count("chunk_size", size))
-    ]
+    size = _count("chunk_size", chunk_size or _executors.default_chunk(executor))
+    job = {"controller": controller, "rate": rate, "spec": spec, "seed": seed}
+    tasks = make_tasks(cfg, range(runs), size, **job, keep_series=keep_series)
     rows, envelopes, series = _gather(tasks, executor, progress)
     table = _table(rows, ["index"])
     ok = [i for i in table["index"][table["status"] == "ok"] if i in envelopes]
@@ -384,7 +375,7 @@ def sweep(
         raise ValueError("seeds must hold at least one run index")
     sim._seed(seed)
     base = load(config)
-    size = chunk_size or _executors.default_chunk(executor)
+    size = _count("chunk_size", chunk_size or _executors.default_chunk(executor))
     tasks = []
     for point, combo in enumerate(itertools.product(*values.values())):
         columns = dict(zip(values, combo, strict=True))
@@ -393,21 +384,11 @@ def sweep(
         cfg = base.set(*sets)
         hz = _check(ctl, columns.get("rate", rate), cfg)
         spec = _spec(cfg if redesign else base, ctl, hz)
-        for chunk in _executors.chunks(indices, _count("chunk_size", size)):
-            task = make_task(
-                sampled(cfg, hz),
-                controller=ctl,
-                rate=hz,
-                spec=spec,
-                seed=seed,
-                indices=chunk,
-                keep_series=False,
-                columns={
-                    "_point": point,
-                    **{k: v for k, v in columns.items() if k != "controller"},
-                },
-            )
-            tasks.append(task)
+        job = {"controller": ctl, "rate": hz, "spec": spec, "seed": seed}
+        grid_point = {k: v for k, v in columns.items() if k != "controller"}
+        tasks += make_tasks(
+            sampled(cfg, hz), indices, size, **job, columns={"_point": point, **grid_point}
+        )
     rows, _, _ = _gather(tasks, executor, progress)
     table = _table(rows, ["_point", "index"])
     grid_columns = [k for k in values if k != "controller"]

@@ -17,6 +17,7 @@ from ..design import design
 from ..identification import identify
 from ..metrics import fit_percent, levelling_error
 from ..study import at_controller_period, controller_spec
+from ._executors import chunks
 
 #: Samples of the levelling error kept per run for the percentile envelope (the metrics use every
 #: sample; the envelope is a picture).
@@ -46,29 +47,35 @@ def sampled(cfg: Config, rate: float) -> Config:
     return at_controller_period(cfg, 1.0 / rate)
 
 
-def make_task(
+def make_tasks(
     cfg: Config,
+    indices: list[int],
+    chunk_size: int,
     *,
     controller: str,
     rate: float,
     spec: dict | None,
     seed: int,
-    indices: list[int],
-    keep_series: bool,
+    keep_series: bool = False,
     columns: dict | None = None,
-) -> dict:
-    return {
-        "config": cfg.toml,
-        "source": cfg.source,
-        "controller": controller,
-        "rate": float(rate),
-        "spec": spec,
-        "seed": int(seed),
-        "indices": [int(i) for i in indices],
-        "keep_series": bool(keep_series),
-        "columns": dict(columns or {}),
-        "threads": 0,
-    }
+) -> list[dict]:
+    """One task per ``chunk_size`` runs of ``indices``, all of the same controller, specification,
+    study seed and extra ``columns``."""
+    return [
+        {
+            "config": cfg.toml,
+            "source": cfg.source,
+            "controller": controller,
+            "rate": float(rate),
+            "spec": spec,
+            "seed": int(seed),
+            "indices": [int(i) for i in chunk],
+            "keep_series": bool(keep_series),
+            "columns": dict(columns or {}),
+            "threads": 0,
+        }
+        for chunk in chunks(list(indices), chunk_size)
+    ]
 
 
 def _envelope_index(n: int) -> np.ndarray:
@@ -113,11 +120,7 @@ def run_task(task: dict) -> dict:
     """Do a task: ``{"rows": [...], "envelopes": {index: (n, 3) t, e_x, e_z}, "series": {...}}``.
     A run that fails or diverges is a row with its ``status`` and ``error``."""
     cfg = Config(task["config"], task["source"])
-    reference = trajectory.levelling(cfg, dt=1.0 / task["rate"])
-    arrays = [
-        np.ascontiguousarray(a, dtype=float)
-        for a in (reference.t, reference.q, reference.qd, reference.qdd)
-    ]
+    reference = trajectory.levelling(cfg, dt=1.0 / task["rate"]).arrays()
     batches: list[tuple[dict, list[int]]] = []
     if task["spec"] is not None:
         batches.append((task["spec"], task["indices"]))
@@ -126,7 +129,7 @@ def run_task(task: dict) -> dict:
     rows, envelopes, series = [], {}, {}
     for spec, indices in batches:
         raws = _core.run_study(
-            cfg._rust, *arrays, spec, task["seed"], indices, threads=task["threads"]
+            cfg._rust, reference, spec, task["seed"], indices, threads=task["threads"]
         )
         for raw in raws:
             row, envelope, run = _row(task, raw)
@@ -138,4 +141,4 @@ def run_task(task: dict) -> dict:
     return {"rows": rows, "envelopes": envelopes, "series": series}
 
 
-__all__ = ["ERRORS", "FITS", "make_task", "nominal_spec", "run_task", "sampled"]
+__all__ = ["ERRORS", "FITS", "make_tasks", "nominal_spec", "run_task", "sampled"]

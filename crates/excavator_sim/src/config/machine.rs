@@ -1,7 +1,9 @@
 //! Owns the machine's geometry and masses: `[machine]`, `[links.*]`, `[joint_limits_deg]` and `[cylinders.*]`
 //! (the sections of the reference machine, `boreks2201.toml`), their schema and the checks between their fields.
 
-use super::schema::{section, Bound};
+use serde::{Deserialize, Serialize};
+
+use super::schema::{section, table, Bound, Field, Key};
 use crate::error::{Result, SimError};
 
 // Bounds. They catch slips of units and signs, not unusual machines: each is far outside the reference machine
@@ -41,17 +43,53 @@ section! {
     }
 }
 
-section! {
-    /// The three rigid links. Each link's frame has its origin at the proximal pin and x towards the distal pin.
-    pub struct Links {
-        /// The boom: foot pin O to stick pin A.
-        pub boom: Link = table(Link::KEYS),
-        /// The stick: pin A to bucket pin L.
-        pub stick: Link = table(Link::KEYS),
-        /// The bucket: pin L to tooth tip M.
-        pub bucket: Link = table(Link::KEYS),
-    }
+/// One value per joint of the arm, by the joint's name; the bucket's may be of its own kind (its cylinder drives a
+/// four-bar). The links, the cylinders and the paper's Table 1 are such tables.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Joints<T, B = T> {
+    pub boom: T,
+    pub stick: T,
+    pub bucket: B,
 }
+
+impl<T: Field, B: Field> Field for Joints<T, B> {}
+
+/// The schema of a [`Joints`] table: `boom`, `stick` and `bucket` documented by `docs`, the first two with the keys
+/// `keys`, the bucket with `bucket`.
+pub(super) const fn joint_keys(
+    docs: [&'static str; 3],
+    keys: &'static [Key],
+    bucket: &'static [Key],
+) -> [Key; 3] {
+    [
+        table("boom", docs[0], keys),
+        table("stick", docs[1], keys),
+        table("bucket", docs[2], bucket),
+    ]
+}
+
+/// The three rigid links.
+pub type Links = Joints<Link>;
+
+impl Links {
+    pub const KEYS: &'static [Key] = &joint_keys(
+        [
+            "The boom: foot pin O to stick pin A.",
+            "The stick: pin A to bucket pin L.",
+            "The bucket: pin L to tooth tip M.",
+        ],
+        Link::KEYS,
+        Link::KEYS,
+    );
+}
+
+/// The schema of `[links]`.
+pub(super) const LINKS: Key = table(
+    "links",
+    "The three rigid links. Each link's frame has its origin at the proximal pin and x towards the distal pin.",
+    Links::KEYS,
+);
 
 section! {
     /// One rigid link; its frame has the origin at the proximal pin and x towards the distal pin.
@@ -79,18 +117,28 @@ section! {
     }
 }
 
-section! {
-    /// The cylinders, force elements along the line between their pins.
-    pub struct Cylinders {
-        /// Boom cylinder: slew frame to boom.
-        pub boom: Cylinder = table(Cylinder::KEYS),
-        /// Stick cylinder: boom to stick.
-        pub stick: Cylinder = table(Cylinder::KEYS),
-        /// Bucket cylinder and its four-bar: G on the stick -> H; rocker J-H pivots on the stick at J; link H-K
-        /// joins H to the bucket at K.
-        pub bucket: BucketCylinder = table(BucketCylinder::KEYS),
-    }
+/// The cylinders: boom and stick, and the bucket's with its four-bar.
+pub type Cylinders = Joints<Cylinder, BucketCylinder>;
+
+impl Cylinders {
+    pub const KEYS: &'static [Key] = &joint_keys(
+        [
+            "Boom cylinder: slew frame to boom.",
+            "Stick cylinder: boom to stick.",
+            "Bucket cylinder and its four-bar: G on the stick -> H; rocker J-H pivots on the stick at J; link H-K \
+             joins H to the bucket at K.",
+        ],
+        Cylinder::KEYS,
+        BucketCylinder::KEYS,
+    );
 }
+
+/// The schema of `[cylinders]`.
+pub(super) const CYLINDERS: Key = table(
+    "cylinders",
+    "The cylinders, force elements along the line between their pins.",
+    Cylinders::KEYS,
+);
 
 section! {
     /// A cylinder between two pins: `base` on the parent side, `rod` on the driven link.

@@ -26,7 +26,9 @@ pub use hydraulics::{Hydraulics, HydraulicsModel, ServoParams, ValveParams};
 pub use layers::Set;
 pub use levelling::Levelling;
 pub use lqi::Lqi;
-pub use machine::{BucketCylinder, Cylinder, Cylinders, JointLimitsDeg, Link, Links, Machine};
+pub use machine::{
+    BucketCylinder, Cylinder, Cylinders, JointLimitsDeg, Joints, Link, Links, Machine,
+};
 pub use noise::Noise;
 pub use paper::{Design, JointModel, Paper, Table1};
 pub use render::reference_markdown;
@@ -48,9 +50,9 @@ pub const PRESET_NAMES: [&str; 2] = ["paper", "realistic"];
 /// The schema of the whole document, section by section (each declared in its section's file).
 pub const SCHEMA: &[schema::Key] = &[
     Machine::key("machine"),
-    Links::key("links"),
+    machine::LINKS,
     JointLimitsDeg::key("joint_limits_deg"),
-    Cylinders::key("cylinders"),
+    machine::CYLINDERS,
     Hydraulics::key("hydraulics"),
     Levelling::key("levelling"),
     Soil::key("soil"),

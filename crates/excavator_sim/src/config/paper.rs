@@ -1,7 +1,8 @@
 //! Owns `[paper]`: the paper's identified model (Table 1), design weights and printed gains. Data for the
 //! controller design and the reports; the plant does not read it.
 
-use super::schema::{section, Bound};
+use super::machine::{joint_keys, Joints};
+use super::schema::{section, Bound, Key};
 
 /// Coefficients of a joint model: positive (a model with a zero coefficient is not the paper's second-order
 /// joint), and up to 1e6, ten orders above Table 1's m of 1e-4.
@@ -33,16 +34,15 @@ section! {
     }
 }
 
-section! {
-    /// Table 1 of the paper, one model per joint.
-    pub struct Table1 {
-        /// The boom joint.
-        pub boom: JointModel = table(JointModel::KEYS),
-        /// The stick joint.
-        pub stick: JointModel = table(JointModel::KEYS),
-        /// The bucket joint.
-        pub bucket: JointModel = table(JointModel::KEYS),
-    }
+/// Table 1 of the paper, one model per joint.
+pub type Table1 = Joints<JointModel>;
+
+impl Table1 {
+    pub const KEYS: &'static [Key] = &joint_keys(
+        ["The boom joint.", "The stick joint.", "The bucket joint."],
+        JointModel::KEYS,
+        JointModel::KEYS,
+    );
 }
 
 section! {

@@ -47,13 +47,15 @@ pub enum Bound {
 /// its serde attributes, and after `=` its kind, written as in [`kind`]. `Struct::KEYS` is the schema of the
 /// table, in the order of the fields (the order of the TOML output and of the reference), and `Struct::key(name)`
 /// the schema of a top-level table of it, whose documentation is the struct's doc comment. Every field is read by [`Field::read`], so that an
-/// array has exactly its length, and an `Option` field that is `None` is left out of the TOML; an optional key
-/// still says `#[serde(default)]`, which is what makes it optional.
+/// array has exactly its length, and an `Option` field that is `None` is left out of the TOML. What makes a key
+/// optional is `#[serde(default)]`: on the field, or on the struct (after its `#[derive(Default)]`) when every key
+/// of the table is.
 macro_rules! section {
     (
         $(#[doc = $sdoc:literal])*
         $(#[derive($($derive:path),*)])?
         $(#[allow($($allow:ident),*)])?
+        $(#[serde($($sserde:tt)*)])?
         pub struct $name:ident {
             $(
                 $(#[doc = $doc:literal])+
@@ -65,6 +67,7 @@ macro_rules! section {
         $(#[doc = $sdoc])*
         #[derive(Debug, Clone, PartialEq, ::serde::Serialize, ::serde::Deserialize $($(, $derive)*)?)]
         $(#[allow($($allow),*)])?
+        $(#[serde($($sserde)*)])?
         #[serde(deny_unknown_fields)]
         pub struct $name {
             $(

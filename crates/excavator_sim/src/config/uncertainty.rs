@@ -38,16 +38,14 @@ section! {
     /// keeps the nominal value, an absent section varies only the noise seed. Ranges and sources:
     /// docs/reference/timing-and-uncertainty.md.
     #[derive(Default)]
+    #[serde(default)]
     pub struct Uncertainty {
         /// Soil, per run and along the path.
-        #[serde(default)]
         pub soil: SoilSpread = table(SoilSpread::KEYS),
         /// The machine.
-        #[serde(default)]
         pub machine: MachineSpread = table(MachineSpread::KEYS),
         /// The control loop's timing, per run and per controller sample. The controller is not told: it keeps
         /// the nominal design.
-        #[serde(default)]
         pub timing: TimingSpread = table(TimingSpread::KEYS),
     }
 }
@@ -55,34 +53,27 @@ section! {
 section! {
     /// Spreads of the soil: per run, and along the path.
     #[derive(Default)]
+    #[serde(default)]
     pub struct SoilSpread {
         /// coefficient of variation of soil.paper.k_c, drawn log-normal with the nominal as its mean (Phoon and
         /// Kulhawy 1999: 10-40 %)
-        #[serde(default)]
         pub k_c_cov: Option<f64> = number("", COV),
         /// [min, max] of soil.paper.psi, drawn uniform (typical 0.05-0.3)
-        #[serde(default)]
         pub psi: Option<[f64; 2]> = number("", PSI),
         /// coefficient of variation of a log-normal random field along x that multiplies the soil force of every
         /// model (mean 1, exponential correlation; requires correlation_length)
-        #[serde(default)]
         pub field_cov: Option<f64> = number("", COV),
         /// correlation length of that field (metres to tens of metres, Phoon and Kulhawy 1999)
-        #[serde(default)]
         pub correlation_length: Option<f64> = number("m", CORRELATION_LENGTH),
         /// mean number of stones per metre of terrain (a Poisson process along x); requires stone_length and
         /// stone_factor
-        #[serde(default)]
         pub stones_per_metre: Option<f64> = number("1/m", STONE_RATE),
         /// [min, max] of a stone's length along x, uniform (5-20 cm typical)
-        #[serde(default)]
         pub stone_length: Option<[f64; 2]> = number("m", STONE_LENGTH),
         /// [min, max] of the factor a stone multiplies the soil force by, uniform (several times, typical)
-        #[serde(default)]
         pub stone_factor: Option<[f64; 2]> = number("", STONE_FACTOR),
         /// named soils of the FEE drawn with equal probability as soil.fee.preset (an array; when soil.model =
         /// "fee")
-        #[serde(default)]
         pub fee_presets: Option<Vec<String>> = text(&FEE_SOIL_NAMES),
     }
 }
@@ -90,23 +81,19 @@ section! {
 section! {
     /// Spreads of the machine.
     #[derive(Default)]
+    #[serde(default)]
     pub struct MachineSpread {
         /// [min, max] of the soil in the bucket, uniform, a point mass at the bucket's centre of mass (0 to a full
         /// 0.25 m^3, about 450 kg)
-        #[serde(default)]
         pub payload: Option<[f64; 2]> = number("kg", PAYLOAD),
         /// relative half-width of each link's mass (and its inertia, in proportion), uniform (+-5 % typical)
-        #[serde(default)]
         pub link_mass: Option<f64> = number("", RELATIVE),
         /// relative half-width of each cylinder's viscous and Coulomb friction, uniform (+-30 % typical; valve
         /// hydraulics)
-        #[serde(default)]
         pub cylinder_friction: Option<f64> = number("", RELATIVE),
         /// [min, max] of hydraulics.bulk_modulus, uniform (0.5-1.5 GPa, Gholizadeh et al. 2011)
-        #[serde(default)]
         pub bulk_modulus: Option<[f64; 2]> = number("Pa", BULK_MODULUS),
         /// relative half-width of each valve's flow gain (valve_flow_nominal), uniform (+-10 % typical)
-        #[serde(default)]
         pub flow_gain: Option<f64> = number("", RELATIVE),
     }
 }
@@ -114,19 +101,17 @@ section! {
 section! {
     /// Spreads of the control loop's timing: per run, and per controller sample.
     #[derive(Default)]
+    #[serde(default)]
     pub struct TimingSpread {
         /// [min, max] of timing.sensor_delay, uniform, rounded to a whole physics step (5-20 ms: one bus frame
         /// plus filtering)
-        #[serde(default)]
         pub sensor_delay: Option<[f64; 2]> = number("s", DELAY),
         /// [min, max] of timing.actuator_delay, uniform, rounded to a whole physics step (10-50 ms of valve dead
         /// time)
-        #[serde(default)]
         pub actuator_delay: Option<[f64; 2]> = number("s", DELAY),
         /// probability that a controller sample's measurement arrives one controller period late, independently
         /// at every sample: at that sample the controller has the previous sample's measurement, a sensor delay
         /// that varies by a sample
-        #[serde(default)]
         pub sensor_late_probability: Option<f64> = number("", LATE),
     }
 }
