@@ -3,6 +3,7 @@
 use pyo3::prelude::*;
 
 mod config;
+mod controller;
 mod convert;
 mod delay;
 mod design;

@@ -217,3 +217,34 @@ fn a_levelling_path_out_of_reach_names_the_keys() {
         }
     }
 }
+
+#[test]
+fn an_array_has_exactly_its_length() {
+    // Through toml, serde reads a fixed-length array's first elements and drops the rest: refused, in every
+    // section and at every depth.
+    for (assignment, key) in [
+        ("paper.design.Q_diag=[1, 1, 1, 1, 1, 1, 1]", "Q_diag"),
+        (
+            "paper.design.K_printed=[[1, 1, 1, 1, 1, 1, 1], [1, 1, 1, 1, 1, 1], [1, 1, 1, 1, 1, 1]]",
+            "K_printed",
+        ),
+        (
+            "paper.design.K_printed=[[1, 1, 1, 1, 1, 1], [1, 1, 1, 1, 1, 1], [1, 1, 1, 1, 1, 1], [1, 1, 1, 1, 1, 1]]",
+            "K_printed",
+        ),
+        ("uncertainty.soil.psi=[0.05, 0.2, 0.3]", "psi"),
+        ("links.boom.com=[0.1, 0.2, 0.3]", "com"),
+    ] {
+        let e = Config::load_with("paper", &sets(&[assignment])).unwrap_err();
+        let message = e.to_string();
+        assert!(
+            message.contains(key) && message.contains("invalid length"),
+            "{assignment}: {message}"
+        );
+    }
+    // The right lengths load, and an absent optional key stays absent in the TOML.
+    let cfg = Config::load_with("paper", &sets(&["uncertainty.soil.psi=[0.05, 0.2]"])).unwrap();
+    let spread = &cfg.uncertainty.as_ref().unwrap().soil;
+    assert_eq!(spread.psi, Some([0.05, 0.2]));
+    assert!(!cfg.to_toml_string().unwrap().contains("k_c_cov"));
+}
