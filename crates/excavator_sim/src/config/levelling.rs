@@ -7,6 +7,10 @@ use crate::error::{Result, SimError};
 
 /// m: positions of the path, the same extent as the machine's pins.
 const POSITION: Bound = Bound::Range(-20.0, 20.0);
+/// deg: the bucket angle, a full turn either way, as the joint limits.
+const BUCKET_ANGLE: Bound = Bound::Range(-360.0, 360.0);
+/// s: a pass from a millisecond to nearly three hours (the paper's 10 s).
+const DURATION: Bound = Bound::Positive(1e-3, 1e4);
 
 section! {
     /// The paper's levelling operation: the tooth tip moves along the horizontal line z = grade_z from x_start
@@ -22,9 +26,9 @@ section! {
         /// tip position at the end of the pass
         pub x_end: f64 = number("m", POSITION),
         /// bucket angle held along the pass
-        pub phi_deg: f64 = number("deg", Bound::Range(-360.0, 360.0)),
+        pub phi_deg: f64 = number("deg", BUCKET_ANGLE),
         /// duration of the pass
-        pub duration: f64 = number("s", Bound::Positive(1e-3, 1e4)),
+        pub duration: f64 = number("s", DURATION),
     }
 }
 

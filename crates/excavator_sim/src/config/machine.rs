@@ -27,7 +27,18 @@ const STROKE: Bound = Bound::Interval(1e-3, REACH);
 const FOUR_BAR: Bound = Bound::Positive(1e-3, 10.0);
 /// deg: joint limits; a full turn either way.
 const JOINT_RANGE: Bound = Bound::Interval(-360.0, 360.0);
+/// m: pin and centre-of-mass coordinates, within the reach.
 const COORDINATE: Bound = Bound::Range(-REACH, REACH);
+/// m: a 5 m cutting edge, nearly seven times this bucket's 0.75 m (the widest ditching buckets are about 3 m).
+const BUCKET_WIDTH: Bound = Bound::Positive(SHORT, 5.0);
+/// m^3: from a litre to 10 m^3, forty times this bucket's 0.25 m^3 (mining shovels' buckets are of that order).
+const BUCKET_CAPACITY: Bound = Bound::Positive(1e-3, 10.0);
+/// m: the foot pin at most 10 m above the ground, nine times this machine's 1.10 m.
+const PIN_HEIGHT: Bound = Bound::Range(0.0, 10.0);
+/// m: a link from the shortest that is still one to the reach.
+const LENGTH: Bound = Bound::Positive(SHORT, REACH);
+/// kg: a link from a gram to a 100 t link.
+const MASS: Bound = Bound::Positive(1e-3, MASS_MAX);
 
 section! {
     /// The machine as a whole.
@@ -35,11 +46,11 @@ section! {
         /// what the machine is called (reports only)
         pub name: String = text(&[]),
         /// width of the bucket's cutting edge
-        pub bucket_width: f64 = number("m", Bound::Positive(SHORT, 5.0)),
+        pub bucket_width: f64 = number("m", BUCKET_WIDTH),
         /// heaped bucket capacity
-        pub bucket_capacity: f64 = number("m^3", Bound::Positive(1e-3, 10.0)),
+        pub bucket_capacity: f64 = number("m^3", BUCKET_CAPACITY),
         /// height of the boom foot pin above the ground
-        pub boom_pin_height: f64 = number("m", Bound::Range(0.0, 10.0)),
+        pub boom_pin_height: f64 = number("m", PIN_HEIGHT),
     }
 }
 
@@ -95,9 +106,9 @@ section! {
     /// One rigid link; its frame has the origin at the proximal pin and x towards the distal pin.
     pub struct Link {
         /// proximal pin to distal pin (bucket: pin to tooth tip)
-        pub length: f64 = number("m", Bound::Positive(SHORT, REACH)),
+        pub length: f64 = number("m", LENGTH),
         /// mass of the link
-        pub mass: f64 = number("kg", Bound::Positive(1e-3, MASS_MAX)),
+        pub mass: f64 = number("kg", MASS),
         /// centre of mass (x, z) in the link frame
         pub com: [f64; 2] = number("m", COORDINATE),
         /// moment of inertia about the centre of mass, axis normal to the plane

@@ -9,6 +9,8 @@ use super::schema::{section, Bound, Key};
 const COEFFICIENT: Bound = Bound::Positive(1e-12, 1e6);
 /// Diagonal weights and covariances: non-negative (the Riccati solvers check definiteness), up to 1e12.
 const WEIGHT: Bound = Bound::Range(0.0, 1e12);
+/// The gains as printed: data for comparison, any finite number.
+const PRINTED: Bound = Bound::Finite;
 
 section! {
     /// The paper's identified model, design weights and printed gains (optional; the controller design and the
@@ -58,8 +60,8 @@ section! {
         /// measurement noise covariance of the Kalman design
         pub V_diag: [f64; 3] = number("", WEIGHT),
         /// the regulator gain as printed (3 x 6)
-        pub K_printed: [[f64; 6]; 3] = number("", Bound::Finite),
+        pub K_printed: [[f64; 6]; 3] = number("", PRINTED),
         /// the nonzero entries of each column of the printed Kalman gain (angle row, rate row)
-        pub L_printed_column_entries: [[f64; 2]; 3] = number("", Bound::Finite),
+        pub L_printed_column_entries: [[f64; 2]; 3] = number("", PRINTED),
     }
 }

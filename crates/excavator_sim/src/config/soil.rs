@@ -20,6 +20,23 @@ const STRESS: Bound = Bound::Range(0.0, 1e7);
 pub(crate) const FEE_GAMMA: Bound = Bound::Range(0.0, 1e5);
 pub(crate) const FEE_FRICTION: Bound = FRICTION_DEG;
 pub(crate) const FEE_STRESS: Bound = STRESS;
+/// m/s: the smoothing of the velocity's sign, from 1 um/s (a step) to 10 m/s (beyond any tip speed, no sign
+/// left); this model's 0.01 m/s.
+const SMOOTHING: Bound = Bound::Positive(1e-6, 10.0);
+/// m: the ground's height, within the pins' coordinates.
+const GROUND: Bound = Bound::Range(-20.0, 20.0);
+/// m: the terrain grid's spacing, 0.1 mm to 1 m (this model's 5 mm; a metre no longer resolves a bucket).
+const RESOLUTION: Bound = Bound::Positive(1e-4, 1.0);
+/// N/m^2: the specific cutting resistance, up to 100 MPa (rock; the paper's soil 181 kPa).
+const CUTTING_RESISTANCE: Bound = Bound::Range(0.0, 1e8);
+/// m: the cut's width, 1 mm to 10 m (the paper's 0.75 m).
+const CUT_WIDTH: Bound = Bound::Positive(1e-3, 10.0);
+/// m: the nominal cut thickness, up to 5 m (the paper's 0.1 m; deeper than the arm reaches).
+const CUT_THICKNESS: Bound = Bound::Range(0.0, 5.0);
+/// N/m^3: resistance per unit swept volume, up to 1e10 (five orders above the realistic preset's 1e5).
+const SWEPT_RESISTANCE: Bound = Bound::Range(0.0, 1e10);
+/// deg: the rake offset, a right angle either way (beyond it the tooth would face backwards).
+const RAKE_OFFSET: Bound = Bound::Range(-90.0, 90.0);
 
 /// Which soil-tool force model acts at the tooth tip.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -49,7 +66,7 @@ section! {
         /// Fundamental Earthmoving Equation (Reece / McKyes)
         pub model: SoilModel = text(&SoilModel::NAMES),
         /// the sign of the tip velocity is smoothed as tanh(v / velocity_smoothing)
-        pub velocity_smoothing: f64 = number("m/s", Bound::Positive(1e-6, 10.0)),
+        pub velocity_smoothing: f64 = number("m/s", SMOOTHING),
         /// The terrain: a height profile z(x) on a uniform grid; the cut lowers it to the tooth path.
         pub terrain: Terrain = table(Terrain::KEYS),
         /// The paper's soil constants (section 5): F_t = k_c b h, F_n = psi F_t.
@@ -69,13 +86,13 @@ section! {
     /// The terrain: a height profile z(x) on a uniform grid; the cut lowers it to the tooth path.
     pub struct Terrain {
         /// flat initial surface height
-        pub ground_z: f64 = number("m", Bound::Range(-20.0, 20.0)),
+        pub ground_z: f64 = number("m", GROUND),
         /// start of the grid
         pub x_min: f64 = number("m", TERRAIN_EXTENT),
         /// end of the grid, beyond x_min
         pub x_max: f64 = number("m", TERRAIN_EXTENT),
         /// grid spacing; at most 1e6 cells between x_min and x_max
-        pub resolution: f64 = number("m", Bound::Positive(1e-4, 1.0)),
+        pub resolution: f64 = number("m", RESOLUTION),
     }
 }
 
@@ -83,11 +100,11 @@ section! {
     /// The paper's soil model F_t = k_c b h, F_n = psi F_t.
     pub struct SoilPaper {
         /// specific cutting resistance
-        pub k_c: f64 = number("N/m^2", Bound::Range(0.0, 1e8)),
+        pub k_c: f64 = number("N/m^2", CUTTING_RESISTANCE),
         /// cut width
-        pub b: f64 = number("m", Bound::Positive(1e-3, 10.0)),
+        pub b: f64 = number("m", CUT_WIDTH),
         /// the paper's nominal cut thickness (the plant uses the actual depth of the tip)
-        pub h: f64 = number("m", Bound::Range(0.0, 5.0)),
+        pub h: f64 = number("m", CUT_THICKNESS),
         /// normal to tangential force ratio
         pub psi: f64 = number("", PSI),
     }
@@ -97,7 +114,7 @@ section! {
     /// The swept-area variant F_t = k_s b A.
     pub struct SoilSwept {
         /// resistance per unit of swept soil volume
-        pub k_s: f64 = number("N/m^3", Bound::Range(0.0, 1e10)),
+        pub k_s: f64 = number("N/m^3", SWEPT_RESISTANCE),
         /// normal to tangential force ratio
         pub psi: f64 = number("", PSI),
     }
@@ -128,7 +145,7 @@ section! {
         /// surcharge on the soil surface
         pub surcharge: f64 = number("Pa", STRESS),
         /// added to the rake angle read off the bucket's L->M line (the tooth face is not that line exactly)
-        pub rake_offset_deg: f64 = number("deg", Bound::Range(-90.0, 90.0)),
+        pub rake_offset_deg: f64 = number("deg", RAKE_OFFSET),
     }
 }
 
