@@ -45,10 +45,6 @@ def connect(address: str):
     return Client(address)
 
 
-def chunks(indices: list[int], size: int) -> list[list[int]]:
-    return [indices[i : i + size] for i in range(0, len(indices), size)]
-
-
 def execute(
     tasks: list[dict], executor, on_done: Callable[[int], None] | None = None
 ) -> Iterator[dict]:

@@ -17,7 +17,6 @@ from ..design import design
 from ..identification import identify
 from ..metrics import fit_percent, levelling_error
 from ..study import at_controller_period, controller_spec
-from ._executors import chunks
 
 #: Samples of the levelling error kept per run for the percentile envelope (the metrics use every
 #: sample; the envelope is a picture).
@@ -74,8 +73,12 @@ def make_tasks(
             "columns": dict(columns or {}),
             "threads": 0,
         }
-        for chunk in chunks(list(indices), chunk_size)
+        for chunk in _chunks(list(indices), chunk_size)
     ]
+
+
+def _chunks(indices: list[int], size: int) -> list[list[int]]:
+    return [indices[i : i + size] for i in range(0, len(indices), size)]
 
 
 def _envelope_index(n: int) -> np.ndarray:
