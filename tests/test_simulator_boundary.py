@@ -54,6 +54,25 @@ def test_a_long_step_stops_at_a_signal(analytic):
     assert round(analytic.t / analytic.dt) == steps + 3
 
 
+@pytest.mark.skipif(not hasattr(signal, "setitimer"), reason="needs POSIX interval timers")
+def test_a_signal_handler_that_uses_the_stepping_simulator_gets_an_error(analytic):
+    # The handler runs on the thread that holds the plant: waiting for it would never end.
+    def handler(signum, frame):
+        analytic.tip()
+
+    previous = signal.signal(signal.SIGALRM, handler)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.3)
+        with pytest.raises(RuntimeError, match="in a step on this thread"):
+            analytic.step(n=sim.MAX_STEPS)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    # Once the step has returned, the same thread uses the simulator as before.
+    assert analytic.tip().shape == (2,)
+    analytic.step(n=2)
+
+
 def test_chunked_steps_equal_single_steps(paper):
     # A long step runs in chunks between looks at the signals: the same states as step by step.
     cfg = paper.replace({"simulation": {"backend": "analytic"}})

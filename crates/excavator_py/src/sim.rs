@@ -5,6 +5,7 @@
 //! `excavator.errors.ConfigError`, divergence -> `excavator.errors.SimulationError`, malformed input ->
 //! `ValueError`.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
 use excavator_sim as core;
@@ -15,7 +16,7 @@ use excavator_sim::runner::{RunOptions, RunResult, SIGNALS};
 use excavator_sim::trajectory::Reference;
 use excavator_sim::{Plant, SimError};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -36,17 +37,48 @@ const SIGNAL_CHECK_STEPS: u64 = 4096;
 #[pyclass(name = "Simulator", module = "excavator._core", frozen)]
 pub struct Simulator {
     plant: Mutex<Plant>,
+    /// The thread inside `step` ([`thread_token`]; 0: none). A signal handler that the step runs on that thread
+    /// and that calls the simulator would wait for itself; it gets an error instead.
+    stepping: AtomicUsize,
+}
+
+/// A number that tells the live threads apart: the address of a thread-local.
+fn thread_token() -> usize {
+    thread_local!(static TOKEN: u8 = const { 0 });
+    TOKEN.with(|t| t as *const u8 as usize)
+}
+
+/// Marks the calling thread as inside `step` for as long as it lives.
+struct Stepping<'a>(&'a AtomicUsize);
+
+impl<'a> Stepping<'a> {
+    fn enter(flag: &'a AtomicUsize) -> Self {
+        flag.store(thread_token(), Ordering::Release);
+        Stepping(flag)
+    }
+}
+
+impl Drop for Stepping<'_> {
+    fn drop(&mut self) {
+        self.0.store(0, Ordering::Release);
+    }
 }
 
 impl Simulator {
     /// The plant, once no other thread uses it. The wait releases the GIL, which the thread holding the plant
     /// may need to finish.
-    fn plant(&self, py: Python<'_>) -> MutexGuard<'_, Plant> {
+    fn plant(&self, py: Python<'_>) -> PyResult<MutexGuard<'_, Plant>> {
+        if self.stepping.load(Ordering::Acquire) == thread_token() {
+            return Err(PyRuntimeError::new_err(
+                "the simulator is in a step on this thread: a signal handler cannot use it until the step \
+                 returns or raises",
+            ));
+        }
         loop {
             match self.plant.try_lock() {
-                Ok(plant) => return plant,
+                Ok(plant) => return Ok(plant),
                 // A call that panicked leaves the plant as it was at the panic; later calls see that state.
-                Err(TryLockError::Poisoned(poisoned)) => return poisoned.into_inner(),
+                Err(TryLockError::Poisoned(poisoned)) => return Ok(poisoned.into_inner()),
                 Err(TryLockError::WouldBlock) => py.detach(|| drop(self.plant.lock())),
             }
         }
@@ -61,7 +93,9 @@ impl Simulator {
         map: impl Fn(&Kinematics, &[f64; 3]) -> core::Result<[f64; 3]>,
     ) -> PyResult<Vec<f64>> {
         let v = three(values, name)?;
-        Ok(map(self.plant(py).kinematics(), &v).py_result(py)?.to_vec())
+        Ok(map(self.plant(py)?.kinematics(), &v)
+            .py_result(py)?
+            .to_vec())
     }
 }
 
@@ -78,28 +112,29 @@ impl Simulator {
         let plant = Plant::new(&config.get().inner, seed, passive).py_result(py)?;
         Ok(Simulator {
             plant: Mutex::new(plant),
+            stepping: AtomicUsize::new(0),
         })
     }
 
     #[getter]
-    fn dt(&self, py: Python<'_>) -> f64 {
-        self.plant(py).dt()
+    fn dt(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.plant(py)?.dt())
     }
     #[getter]
-    fn t(&self, py: Python<'_>) -> f64 {
-        self.plant(py).t()
+    fn t(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.plant(py)?.t())
     }
     #[getter]
-    fn passive(&self, py: Python<'_>) -> bool {
-        self.plant(py).passive()
+    fn passive(&self, py: Python<'_>) -> PyResult<bool> {
+        Ok(self.plant(py)?.passive())
     }
     #[getter]
-    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant(py).q().to_vec().into_pyarray(py)
+    fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self.plant(py)?.q().to_vec().into_pyarray(py))
     }
     #[getter]
-    fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant(py).qd().to_vec().into_pyarray(py)
+    fn qd<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self.plant(py)?.qd().to_vec().into_pyarray(py))
     }
 
     /// Put the arm at q (rad), rates qd (default zero); pressures hold the pose; fresh terrain; t = 0.
@@ -107,7 +142,7 @@ impl Simulator {
     fn reset(&self, py: Python<'_>, q: Vec<f64>, qd: Option<Vec<f64>>) -> PyResult<()> {
         let q = three(&q, "q")?;
         let qd = qd.map(|v| three(&v, "qd")).transpose()?;
-        self.plant(py).reset(&q, qd.as_ref()).py_result(py)
+        self.plant(py)?.reset(&q, qd.as_ref()).py_result(py)
     }
 
     /// Advance n physics steps (1 to `MAX_STEPS`) holding u (desired cylinder lengths, m; default: the last
@@ -121,7 +156,8 @@ impl Simulator {
             )));
         }
         let mut u = u.map(|v| three(&v, "u")).transpose()?;
-        let mut plant = self.plant(py);
+        let mut plant = self.plant(py)?;
+        let _stepping = Stepping::enter(&self.stepping);
         let mut left = n;
         while left > 0 {
             let chunk = left.min(SIGNAL_CHECK_STEPS);
@@ -140,47 +176,47 @@ impl Simulator {
     /// Desired joint angles (rad) -> desired rod lengths through the kinematics, applied from the next step.
     fn set_joint_command(&self, py: Python<'_>, q_des: Vec<f64>) -> PyResult<()> {
         let q = three(&q_des, "q_des")?;
-        self.plant(py).set_joint_command(&q).py_result(py)
+        self.plant(py)?.set_joint_command(&q).py_result(py)
     }
 
     /// Noisy joint angles (one sensor sample).
-    fn measure<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant(py).measure().to_vec().into_pyarray(py)
+    fn measure<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self.plant(py)?.measure().to_vec().into_pyarray(py))
     }
 
     /// Tooth tip (x, z), m.
-    fn tip<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant(py).tip().to_vec().into_pyarray(py)
+    fn tip<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self.plant(py)?.tip().to_vec().into_pyarray(py))
     }
 
     fn cylinder_lengths<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let lengths = self.plant(py).cylinder_lengths().py_result(py)?;
+        let lengths = self.plant(py)?.cylinder_lengths().py_result(py)?;
         Ok(lengths.to_vec().into_pyarray(py))
     }
 
     /// The applied desired rod lengths, m.
-    fn command<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant(py).command().to_vec().into_pyarray(py)
+    fn command<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self.plant(py)?.command().to_vec().into_pyarray(py))
     }
 
     /// (p_A, p_B) of boom, stick, bucket, Pa, as a (3, 2) array.
-    fn pressures<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let p = self.plant(py).pressures();
-        rows(py, &[[p[0], p[1]], [p[2], p[3]], [p[4], p[5]]])
+    fn pressures<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let p = self.plant(py)?.pressures();
+        Ok(rows(py, &[[p[0], p[1]], [p[2], p[3]], [p[4], p[5]]]))
     }
 
-    fn rod_forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant(py).rod_forces().to_vec().into_pyarray(py)
+    fn rod_forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self.plant(py)?.rod_forces().to_vec().into_pyarray(py))
     }
 
     /// Soil force on the tooth tip (x, z), N.
-    fn soil_force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.plant(py).soil_force().to_vec().into_pyarray(py)
+    fn soil_force<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self.plant(py)?.soil_force().to_vec().into_pyarray(py))
     }
 
     /// Kinetic plus potential energy of the arm, J.
-    fn energy(&self, py: Python<'_>) -> f64 {
-        self.plant(py).energy()
+    fn energy(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.plant(py)?.energy())
     }
 
     /// Tip (x, z) and bucket angle -> joint angles (elbow-down branch), checked against the limits.
@@ -192,7 +228,7 @@ impl Simulator {
         phi: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = self
-            .plant(py)
+            .plant(py)?
             .kinematics()
             .inverse([x, z], phi)
             .py_result(py)?;
@@ -212,8 +248,8 @@ impl Simulator {
     }
 
     /// The arm as URDF text.
-    fn to_urdf(&self, py: Python<'_>) -> String {
-        self.plant(py).to_urdf()
+    fn to_urdf(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(self.plant(py)?.to_urdf())
     }
 }
 

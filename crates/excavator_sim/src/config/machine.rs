@@ -1,5 +1,6 @@
 //! Owns the machine's geometry and masses: `[machine]`, `[links.*]`, `[joint_limits_deg]` and `[cylinders.*]`
-//! (the sections of the reference machine, `boreks2201.toml`), their schema and the checks between their fields.
+//! (the sections of the reference machine, `boreks2201.toml`), their schema and the checks between their fields,
+//! and `Joints`, the table of one value per joint that the links, the cylinders and the paper's Table 1 are.
 
 use serde::{Deserialize, Serialize};
 

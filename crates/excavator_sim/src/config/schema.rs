@@ -3,8 +3,9 @@
 //! (`check`: the bounds; `check_shape`: a table is a table), the annotated listing and the reference in
 //! `docs/configuration.md` (`render.rs`), so that a bound or a unit is written once. A section declares a table's
 //! struct and its schema together with `section!` (each field with its doc comment, serde attributes and kind),
-//! so that a key's name is written once; a table declared with the key constructors ([`number`], [`table`], ...)
-//! is written one key per line (`#[rustfmt::skip]`), so that it reads as one.
+//! so that a key's name is written once, and reads every field through [`Field`] (arrays at exactly their length).
+//! The key constructors ([`number`], [`table`], ...) build the schema of a table that is not a `section!` (the
+//! per-joint tables, `[lqi]`).
 
 use crate::error::{Result, SimError};
 
