@@ -26,7 +26,9 @@ pub use hydraulics::{Hydraulics, HydraulicsModel, ServoParams, ValveParams};
 pub use layers::Set;
 pub use levelling::Levelling;
 pub use lqi::Lqi;
-pub use machine::{BucketCylinder, Cylinder, Cylinders, JointLimitsDeg, Link, Links, Machine};
+pub use machine::{
+    BucketCylinder, Cylinder, Cylinders, JointLimitsDeg, Joints, Link, Links, Machine,
+};
 pub use noise::Noise;
 pub use paper::{Design, JointModel, Paper, Table1};
 pub use render::reference_markdown;
@@ -47,21 +49,20 @@ pub const PRESET_NAMES: [&str; 2] = ["paper", "realistic"];
 
 /// The schema of the whole document, section by section (each declared in its section's file).
 pub const SCHEMA: &[schema::Key] = &[
-    machine::MACHINE,
+    Machine::key("machine"),
     machine::LINKS,
-    machine::JOINT_LIMITS,
+    JointLimitsDeg::key("joint_limits_deg"),
     machine::CYLINDERS,
-    hydraulics::HYDRAULICS,
-    levelling::LEVELLING,
-    soil::SOIL,
-    paper::PAPER,
-    noise::NOISE,
-    simulation::SIMULATION,
-    uncertainty::UNCERTAINTY,
-    timing::TIMING,
+    Hydraulics::key("hydraulics"),
+    Levelling::key("levelling"),
+    Soil::key("soil"),
+    Paper::key("paper"),
+    Noise::key("noise"),
+    Simulation::key("simulation"),
+    Uncertainty::key("uncertainty"),
+    Timing::key("timing"),
     lqi::LQI,
 ];
-
 /// The shipped preset's TOML text as written (with its comments), by name.
 pub fn preset_text(name: &str) -> Result<&'static str> {
     match name {

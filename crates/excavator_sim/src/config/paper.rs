@@ -1,16 +1,20 @@
 //! Owns `[paper]`: the paper's identified model (Table 1), design weights and printed gains. Data for the
 //! controller design and the reports; the plant does not read it.
 
-use super::schema::{section, table, Bound, Key};
+use super::machine::{joint_keys, Joints};
+use super::schema::{section, Bound, Key};
 
 /// Coefficients of a joint model: positive (a model with a zero coefficient is not the paper's second-order
 /// joint), and up to 1e6, ten orders above Table 1's m of 1e-4.
 const COEFFICIENT: Bound = Bound::Positive(1e-12, 1e6);
 /// Diagonal weights and covariances: non-negative (the Riccati solvers check definiteness), up to 1e12.
 const WEIGHT: Bound = Bound::Range(0.0, 1e12);
+/// The gains as printed: data for comparison, any finite number.
+const PRINTED: Bound = Bound::Finite;
 
 section! {
-    /// The paper's identified model, design weights and printed gains (data for Python; the plant ignores it).
+    /// The paper's identified model, design weights and printed gains (optional; the controller design and the
+    /// reports read it, the plant does not).
     pub struct Paper {
         /// Table 1: each joint's identified model 1 / (m s^2 + b s + c), desired to actual angle.
         pub table1: Table1 = table(Table1::KEYS),
@@ -18,13 +22,6 @@ section! {
         pub design: Design = table(Design::KEYS),
     }
 }
-
-pub const PAPER: Key = table(
-    "paper",
-    "The paper's identified model, design weights and printed gains (optional; the controller design and the \
-     reports read it, the plant does not).",
-    Paper::KEYS,
-);
 
 section! {
     /// One joint's linear model 1 / (m s^2 + b s + c).
@@ -39,16 +36,15 @@ section! {
     }
 }
 
-section! {
-    /// Table 1 of the paper, one model per joint.
-    pub struct Table1 {
-        /// The boom joint.
-        pub boom: JointModel = table(JointModel::KEYS),
-        /// The stick joint.
-        pub stick: JointModel = table(JointModel::KEYS),
-        /// The bucket joint.
-        pub bucket: JointModel = table(JointModel::KEYS),
-    }
+/// Table 1 of the paper, one model per joint.
+pub type Table1 = Joints<JointModel>;
+
+impl Table1 {
+    pub const KEYS: &'static [Key] = &joint_keys(
+        ["The boom joint.", "The stick joint.", "The bucket joint."],
+        JointModel::KEYS,
+        JointModel::KEYS,
+    );
 }
 
 section! {
@@ -64,8 +60,8 @@ section! {
         /// measurement noise covariance of the Kalman design
         pub V_diag: [f64; 3] = number("", WEIGHT),
         /// the regulator gain as printed (3 x 6)
-        pub K_printed: [[f64; 6]; 3] = number("", Bound::Finite),
+        pub K_printed: [[f64; 6]; 3] = number("", PRINTED),
         /// the nonzero entries of each column of the printed Kalman gain (angle row, rate row)
-        pub L_printed_column_entries: [[f64; 2]; 3] = number("", Bound::Finite),
+        pub L_printed_column_entries: [[f64; 2]; 3] = number("", PRINTED),
     }
 }
