@@ -15,7 +15,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::LqgError;
-use crate::validate;
+use crate::lqg::{controller_shapes, Tracking};
 
 /// The `format` field of a controller file.
 pub const FORMAT: &str = "excavator-controller";
@@ -53,36 +53,29 @@ pub struct JointModel {
     pub tau: f64,
 }
 
-/// The continuous design (for reference and for a controller that integrates its estimator).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Continuous {
-    #[serde(rename = "A")]
-    pub a: Vec<Vec<f64>>,
-    #[serde(rename = "B")]
-    pub b: Vec<Vec<f64>>,
-    #[serde(rename = "C")]
-    pub c: Vec<Vec<f64>>,
-    #[serde(rename = "K")]
-    pub k: Vec<Vec<f64>>,
-    #[serde(rename = "L")]
-    pub l: Vec<Vec<f64>>,
+/// A design section: matrices as lists of rows, each under its name in the file.
+macro_rules! matrix_section {
+    ($(#[$doc:meta])* $name:ident { $($field:ident: $key:literal),+ }) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            $(
+                #[serde(rename = $key)]
+                pub $field: Vec<Vec<f64>>,
+            )+
+        }
+    };
 }
 
-/// The discrete design at `rate_hz`: ZOH model, regulator gain, filter gain.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Discrete {
-    #[serde(rename = "Ad")]
-    pub ad: Vec<Vec<f64>>,
-    #[serde(rename = "Bd")]
-    pub bd: Vec<Vec<f64>>,
-    #[serde(rename = "C")]
-    pub c: Vec<Vec<f64>>,
-    #[serde(rename = "K")]
-    pub k: Vec<Vec<f64>>,
-    #[serde(rename = "M")]
-    pub m: Vec<Vec<f64>>,
+matrix_section! {
+    /// The continuous design (for reference and for a controller that integrates its estimator).
+    Continuous { a: "A", b: "B", c: "C", k: "K", l: "L" }
+}
+
+matrix_section! {
+    /// The discrete design at `rate_hz`: ZOH model, regulator gain, filter gain.
+    Discrete { ad: "Ad", bd: "Bd", c: "C", k: "K", m: "M" }
 }
 
 /// A controller file (version 1).
@@ -155,11 +148,8 @@ impl ControllerFile {
             matrix("C", &d.c)?,
         );
         let (k, m) = (matrix("K", &d.k)?, matrix("M", &d.m)?);
-        let n = validate::square("Ad", &ad)?;
-        let inputs = validate::with_rows("Bd", &bd, n)?;
-        let outputs = validate::with_cols("C", &c, n)?;
-        validate::shape("K", &k, inputs, n)?;
-        validate::shape("M", &m, n, outputs)?;
+        let (n, inputs, outputs) =
+            controller_shapes(["Ad", "Bd", "M"], [&ad, &bd, &c], &k, &m, self.period_s)?;
         if inputs != self.joints.len() || outputs != self.joints.len() || n != 2 * outputs {
             return Err(ControllerFileError::Format(format!(
                 "{} joints (angle and rate each) but Ad has {n} states, Bd {inputs} inputs and \
@@ -167,16 +157,10 @@ impl ControllerFile {
                 self.joints.len()
             )));
         }
-        let bd_pinv = bd
-            .clone()
-            .pseudo_inverse(1e-12 * bd.norm().max(f64::MIN_POSITIVE))
-            .map_err(|_| LqgError::Singular { name: "Bd" })?;
         Ok(FileController {
-            ad,
+            tracking: Tracking::new(&ad, ("Bd", &bd), &k, self.period_s)?,
             bd,
-            bd_pinv,
             c,
-            k,
             m,
             u_op: DVector::from_column_slice(&self.operating_point.u),
             y_op: DVector::from_column_slice(&self.operating_point.y),
@@ -194,11 +178,10 @@ impl ControllerFile {
 /// does not touch the heap.
 #[derive(Debug, Clone)]
 pub struct FileController {
-    ad: DMatrix<f64>,
+    /// Ad, Bd^+, K and the sample period.
+    tracking: Tracking,
     bd: DMatrix<f64>,
-    bd_pinv: DMatrix<f64>,
     c: DMatrix<f64>,
-    k: DMatrix<f64>,
     m: DMatrix<f64>,
     u_op: DVector<f64>,
     y_op: DVector<f64>,
@@ -241,12 +224,13 @@ impl FileController {
             self.error[i] = x_ref[i] - op;
             self.scratch[i] = x_ref_next[i] - op;
         }
-        self.scratch.gemv(-1.0, &self.ad, &self.error, 1.0);
-        self.u.gemv(1.0, &self.bd_pinv, &self.scratch, 0.0);
+        let law = &self.tracking;
+        self.scratch.gemv(-1.0, &law.a, &self.error, 1.0);
+        self.u.gemv(1.0, &law.b_pinv, &self.scratch, 0.0);
         self.error.axpy(1.0, &self.x_post, -1.0);
-        self.u.gemv(-1.0, &self.k, &self.error, 1.0);
+        self.u.gemv(-1.0, &law.k, &self.error, 1.0);
         // x_prior = Ad x_post + Bd u (deviations)
-        self.x_prior.gemv(1.0, &self.ad, &self.x_post, 0.0);
+        self.x_prior.gemv(1.0, &law.a, &self.x_post, 0.0);
         self.x_prior.gemv(1.0, &self.bd, &self.u, 1.0);
         for (i, value) in u.iter_mut().enumerate() {
             *value = self.u[i] + self.u_op[i];

@@ -32,80 +32,66 @@ impl From<RiccatiSolution> for Gain {
     }
 }
 
-fn regulator_problem<'a>(
+/// Defines the gain function `$plain` and its form `$cancellable` with one more argument
+/// `$cancel: Cancel`, polled in every iteration of the Riccati solver, from the one body (`$plain`
+/// is `$cancellable` never cancelled).
+macro_rules! gain_function {
+    (
+        $(#[$doc:meta])*
+        $plain:ident, $cancellable:ident ($($arg:ident: $ty:ty),+; $cancel:ident) -> $out:ty $body:block
+    ) => {
+        $(#[$doc])*
+        pub fn $plain($($arg: $ty),+) -> Result<$out> {
+            $cancellable($($arg),+, NEVER)
+        }
+
+        #[doc = concat!("`", stringify!($plain), "`, polling `cancel` in every iteration of the Riccati solver.")]
+        #[allow(clippy::too_many_arguments)]
+        pub fn $cancellable($($arg: $ty),+, $cancel: Cancel) -> Result<$out> $body
+    };
+}
+
+/// A regulator `$plain(A, B, Q, R, N)` by the Riccati solver `$solve`, which checks everything
+/// else `solve_care` / `solve_dare` check (R positive definite included).
+macro_rules! regulator {
+    ($(#[$doc:meta])* $plain:ident, $cancellable:ident, $solve:path) => {
+        gain_function! {
+            $(#[$doc])*
+            $plain, $cancellable(
+                a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>,
+                n: Option<&DMatrix<f64>>; cancel
+            ) -> Gain {
+                let (order, inputs) = validate::state_input(["A", "B"], a, b)?;
+                validate::positive_semidefinite("Q", q, order)?;
+                validate::positive_definite("R", r, inputs)?;
+                if let Some(n) = n {
+                    validate::shape("N", n, order, inputs)?;
+                }
+                let p = Problem { a, b, q, r, s: n, e: None };
+                Ok($solve(&p, &Roles::REGULATOR, &SolveOptions::default(), cancel)?.into())
+            }
+        }
+    };
+}
+
+regulator!(
+    /// Continuous LQR: minimises integral of x'Qx + u'Ru + 2x'Nu for dx/dt = Ax + Bu; u = -Kx.
+    lqr, lqr_cancellable, riccati::solve_care_validated
+);
+regulator!(
+    /// Discrete LQR: minimises sum of x'Qx + u'Ru + 2x'Nu for x+ = Ax + Bu; u = -Kx.
+    dlqr, dlqr_cancellable, riccati::solve_dare_validated
+);
+
+/// The estimators' model: dx/dt = Ax + Bu + Gw (or x+ = ...), y = Cx + v, E[ww'] = W, E[vv'] = V,
+/// E[wv'] = N.
+struct NoiseModel<'a> {
     a: &'a DMatrix<f64>,
-    b: &'a DMatrix<f64>,
-    q: &'a DMatrix<f64>,
-    r: &'a DMatrix<f64>,
+    g: &'a DMatrix<f64>,
+    c: &'a DMatrix<f64>,
+    w: &'a DMatrix<f64>,
+    v: &'a DMatrix<f64>,
     n: Option<&'a DMatrix<f64>>,
-) -> Result<Problem<'a>> {
-    let order = validate::square("A", a)?;
-    let inputs = validate::with_rows("B", b, order)?;
-    validate::positive_semidefinite("Q", q, order)?;
-    validate::positive_definite("R", r, inputs)?;
-    if let Some(n) = n {
-        validate::shape("N", n, order, inputs)?;
-    }
-    Ok(Problem {
-        a,
-        b,
-        q,
-        r,
-        s: n,
-        e: None,
-    })
-}
-
-/// Continuous LQR: minimises integral of x'Qx + u'Ru + 2x'Nu for dx/dt = Ax + Bu; u = -Kx.
-pub fn lqr(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-) -> Result<Gain> {
-    lqr_cancellable(a, b, q, r, n, NEVER)
-}
-
-/// `lqr`, polling `cancel` in every iteration of the Riccati solver.
-pub fn lqr_cancellable(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-    cancel: Cancel,
-) -> Result<Gain> {
-    let p = regulator_problem(a, b, q, r, n)?;
-    // Everything `solve_care` checks is checked (R positive definite included).
-    let options = SolveOptions::default();
-    Ok(riccati::solve_care_validated(&p, &Roles::REGULATOR, &options, cancel)?.into())
-}
-
-/// Discrete LQR: minimises sum of x'Qx + u'Ru + 2x'Nu for x+ = Ax + Bu; u = -Kx.
-pub fn dlqr(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-) -> Result<Gain> {
-    dlqr_cancellable(a, b, q, r, n, NEVER)
-}
-
-/// `dlqr`, polling `cancel` in every iteration of the Riccati solver.
-pub fn dlqr_cancellable(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-    cancel: Cancel,
-) -> Result<Gain> {
-    let p = regulator_problem(a, b, q, r, n)?;
-    // Everything `solve_dare` checks is checked, and R is positive definite.
-    let options = SolveOptions::default();
-    Ok(riccati::solve_dare_validated(&p, &Roles::REGULATOR, &options, cancel)?.into())
 }
 
 /// The dual (filter) problem's data: A', C', G W G', V, G N.
@@ -126,18 +112,9 @@ const DUAL_ROLES: Roles = Roles {
     e: "E",
 };
 
-fn dual_problem(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    w: &DMatrix<f64>,
-    v: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-) -> Result<Dual> {
-    let order = validate::square("A", a)?;
-    let disturbances = validate::with_rows("G", g, order)?;
-    validate::with_cols("C", c, order)?;
-    let outputs = c.nrows();
+fn dual_problem(model: &NoiseModel) -> Result<Dual> {
+    let NoiseModel { a, g, c, w, v, n } = *model;
+    let (_, disturbances, outputs) = validate::model(["A", "G", "C"], a, g, c)?;
     validate::positive_semidefinite("W", w, disturbances)?;
     validate::positive_definite("V", v, outputs)?;
     if let Some(n) = n {
@@ -201,31 +178,27 @@ fn dual_solution(solve: Solver, dual: Result<Dual>, cancel: Cancel) -> Result<Ri
     solve(&dual?.problem(), &DUAL_ROLES, &options, cancel).map_err(estimator_error)
 }
 
-/// Continuous Kalman(-Bucy) gain for dx/dt = Ax + Bu + Gw, y = Cx + v, E[ww'] = W, E[vv'] = V,
-/// E[wv'] = N: L = (P C' + G N) V^-1 with P the steady-state error covariance.
-pub fn lqe(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    w: &DMatrix<f64>,
-    v: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-) -> Result<Gain> {
-    lqe_cancellable(a, g, c, w, v, n, NEVER)
+/// An estimator `$plain(A, G, C, W, V, N)`: the dual (filter) Riccati equation solved by `$solve`,
+/// its failures restated in the estimator's terms, and the gains made from its solution by
+/// `$gains(solution, &model)`.
+macro_rules! estimator {
+    ($(#[$doc:meta])* $plain:ident, $cancellable:ident -> $out:ty, $solve:path, $gains:path) => {
+        gain_function! {
+            $(#[$doc])*
+            $plain, $cancellable(
+                a: &DMatrix<f64>, g: &DMatrix<f64>, c: &DMatrix<f64>, w: &DMatrix<f64>,
+                v: &DMatrix<f64>, n: Option<&DMatrix<f64>>; cancel
+            ) -> $out {
+                let model = NoiseModel { a, g, c, w, v, n };
+                let s = dual_solution($solve, dual_problem(&model), cancel)?;
+                $gains(s, &model)
+            }
+        }
+    };
 }
 
-/// `lqe`, polling `cancel` in every iteration of the Riccati solver.
-pub fn lqe_cancellable(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    w: &DMatrix<f64>,
-    v: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-    cancel: Cancel,
-) -> Result<Gain> {
-    let dual = dual_problem(a, g, c, w, v, n);
-    let s = dual_solution(riccati::solve_care_cancellable, dual, cancel)?;
+/// The Kalman-Bucy gain and covariance from the dual regulator's solution.
+fn kalman_bucy(s: RiccatiSolution, _: &NoiseModel) -> Result<Gain> {
     Ok(Gain {
         gain: s.gain.transpose(),
         solution: s.x,
@@ -233,6 +206,12 @@ pub fn lqe_cancellable(
         info: s.info,
     })
 }
+
+estimator!(
+    /// Continuous Kalman(-Bucy) gain for dx/dt = Ax + Bu + Gw, y = Cx + v, E[ww'] = W, E[vv'] = V,
+    /// E[wv'] = N: L = (P C' + G N) V^-1 with P the steady-state error covariance.
+    lqe, lqe_cancellable -> Gain, riccati::solve_care_cancellable, kalman_bucy
+);
 
 /// The discrete Kalman filter's steady state for x+ = Ax + Bu + Gw, y = Cx + v.
 #[derive(Debug, Clone)]
@@ -251,29 +230,9 @@ pub struct DiscreteEstimator {
     pub info: SolveInfo,
 }
 
-pub fn dlqe(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    w: &DMatrix<f64>,
-    v: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-) -> Result<DiscreteEstimator> {
-    dlqe_cancellable(a, g, c, w, v, n, NEVER)
-}
-
-/// `dlqe`, polling `cancel` in every iteration of the Riccati solver.
-pub fn dlqe_cancellable(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    w: &DMatrix<f64>,
-    v: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-    cancel: Cancel,
-) -> Result<DiscreteEstimator> {
-    let dual = dual_problem(a, g, c, w, v, n);
-    let s = dual_solution(riccati::solve_dare_cancellable, dual, cancel)?;
+/// The discrete filter's gains and covariances from the dual regulator's solution.
+fn discrete_filter(s: RiccatiSolution, model: &NoiseModel) -> Result<DiscreteEstimator> {
+    let NoiseModel { a, c, v, n, .. } = *model;
     let p = s.x;
     let mut innovation = c * &p * c.transpose() + v;
     crate::linalg::symmetrize(&mut innovation);
@@ -318,54 +277,35 @@ pub fn dlqe_cancellable(
     })
 }
 
-/// The state augmented with the integral of the tracking error of the outputs C x:
-/// dz/dt = r - C x (continuous) or z[k+1] = z[k] + dt (r - C x[k]) (discrete, `dt = Some`).
-/// Returns the gain on [x; z] (u = -K [x; z]) for the weight Q on the augmented state.
-pub fn lqi(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-    dt: Option<f64>,
-) -> Result<Gain> {
-    lqi_cancellable(a, b, c, q, r, n, dt, NEVER)
-}
+estimator!(dlqe, dlqe_cancellable -> DiscreteEstimator, riccati::solve_dare_cancellable, discrete_filter);
 
-/// `lqi`, polling `cancel` in every iteration of the Riccati solver.
-#[allow(clippy::too_many_arguments)]
-pub fn lqi_cancellable(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    n: Option<&DMatrix<f64>>,
-    dt: Option<f64>,
-    cancel: Cancel,
-) -> Result<Gain> {
-    let order = validate::square("A", a)?;
-    let inputs = validate::with_rows("B", b, order)?;
-    validate::with_cols("C", c, order)?;
-    let outputs = c.nrows();
-    let total = order + outputs;
-    let mut aa = DMatrix::zeros(total, total);
-    aa.view_mut((0, 0), (order, order)).copy_from(a);
-    let mut ba = DMatrix::zeros(total, inputs);
-    ba.view_mut((0, 0), (order, inputs)).copy_from(b);
-    match dt {
-        None => {
-            aa.view_mut((order, 0), (outputs, order)).copy_from(&(-c));
-            lqr_cancellable(&aa, &ba, q, r, n, cancel)
-        }
-        Some(dt) => {
-            validate::positive_scalar("dt", dt)?;
-            aa.view_mut((order, 0), (outputs, order))
-                .copy_from(&(-c * dt));
-            aa.view_mut((order, order), (outputs, outputs))
-                .fill_with_identity();
-            dlqr_cancellable(&aa, &ba, q, r, n, cancel)
+gain_function! {
+    /// The state augmented with the integral of the tracking error of the outputs C x:
+    /// dz/dt = r - C x (continuous) or z[k+1] = z[k] + dt (r - C x[k]) (discrete, `dt = Some`).
+    /// Returns the gain on [x; z] (u = -K [x; z]) for the weight Q on the augmented state.
+    lqi, lqi_cancellable(
+        a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>,
+        n: Option<&DMatrix<f64>>, dt: Option<f64>; cancel
+    ) -> Gain {
+        let (order, inputs, outputs) = validate::model(["A", "B", "C"], a, b, c)?;
+        let total = order + outputs;
+        let mut aa = DMatrix::zeros(total, total);
+        aa.view_mut((0, 0), (order, order)).copy_from(a);
+        let mut ba = DMatrix::zeros(total, inputs);
+        ba.view_mut((0, 0), (order, inputs)).copy_from(b);
+        match dt {
+            None => {
+                aa.view_mut((order, 0), (outputs, order)).copy_from(&(-c));
+                lqr_cancellable(&aa, &ba, q, r, n, cancel)
+            }
+            Some(dt) => {
+                validate::positive_scalar("dt", dt)?;
+                aa.view_mut((order, 0), (outputs, order))
+                    .copy_from(&(-c * dt));
+                aa.view_mut((order, order), (outputs, outputs))
+                    .fill_with_identity();
+                dlqr_cancellable(&aa, &ba, q, r, n, cancel)
+            }
         }
     }
 }

@@ -9,20 +9,18 @@ use crate::error::{LqgError, Result};
 use crate::linalg::symmetrize;
 use crate::validate;
 
-/// The checked model shared by the filters: returns (n, m, p).
+/// The checked model shared by the filters: returns the state order n.
 fn validate_model(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     c: &DMatrix<f64>,
     w: &DMatrix<f64>,
     v: &DMatrix<f64>,
-) -> Result<(usize, usize, usize)> {
-    let n = validate::square("A", a)?;
-    let m = validate::with_rows("B", b, n)?;
-    validate::with_cols("C", c, n)?;
+) -> Result<usize> {
+    let (n, _, p) = validate::model(["A", "B", "C"], a, b, c)?;
     validate::positive_semidefinite("W", w, n)?;
-    validate::positive_definite("V", v, c.nrows())?;
-    Ok((n, m, c.nrows()))
+    validate::positive_definite("V", v, p)?;
+    Ok(n)
 }
 
 pub(crate) fn vector(name: &'static str, x: &DVector<f64>, len: usize) -> Result<()> {
@@ -63,15 +61,53 @@ fn finite_step(step: &'static str, x: &DVector<f64>, p: Option<&DMatrix<f64>>) -
     Ok(())
 }
 
-/// Time-varying discrete Kalman filter.
+/// What both dynamic filters hold: the model's A, B, C and the estimate x.
 #[derive(Debug, Clone)]
-pub struct KalmanFilter {
+struct Estimate {
     a: DMatrix<f64>,
     b: DMatrix<f64>,
     c: DMatrix<f64>,
+    x: DVector<f64>,
+}
+
+impl Estimate {
+    /// The model with the estimate `x0` (zero by default) of its `n` states.
+    fn new(
+        a: DMatrix<f64>,
+        b: DMatrix<f64>,
+        c: DMatrix<f64>,
+        n: usize,
+        x0: Option<DVector<f64>>,
+    ) -> Result<Self> {
+        let x = match x0 {
+            Some(x0) => {
+                vector("x0", &x0, n)?;
+                x0
+            }
+            None => DVector::zeros(n),
+        };
+        Ok(Estimate { a, b, c, x })
+    }
+
+    /// A x + B u, for an input `u` of the model's width.
+    fn predicted(&self, u: &DVector<f64>) -> Result<DVector<f64>> {
+        vector("u", u, self.b.ncols())?;
+        Ok(&self.a * &self.x + &self.b * u)
+    }
+
+    /// The innovation y - C x, for a measurement `y` of the model's height.
+    fn innovation(&self, y: &DVector<f64>) -> Result<DVector<f64>> {
+        vector("y", y, self.c.nrows())?;
+        Ok(y - &self.c * &self.x)
+    }
+}
+
+/// Time-varying discrete Kalman filter.
+#[derive(Debug, Clone)]
+pub struct KalmanFilter {
+    estimate: Estimate,
     w: DMatrix<f64>,
     v: DMatrix<f64>,
-    x: DVector<f64>,
     p: DMatrix<f64>,
 }
 
@@ -87,14 +123,8 @@ impl KalmanFilter {
         x0: Option<DVector<f64>>,
         p0: Option<DMatrix<f64>>,
     ) -> Result<Self> {
-        let (n, _, _) = validate_model(&a, &b, &c, &w, &v)?;
-        let x = match x0 {
-            Some(x0) => {
-                vector("x0", &x0, n)?;
-                x0
-            }
-            None => DVector::zeros(n),
-        };
+        let n = validate_model(&a, &b, &c, &w, &v)?;
+        let estimate = Estimate::new(a, b, c, n, x0)?;
         let p = match p0 {
             Some(p0) => {
                 validate::positive_semidefinite("P0", &p0, n)?;
@@ -102,22 +132,15 @@ impl KalmanFilter {
             }
             None => {
                 let identity = DMatrix::identity(n, n);
-                crate::gains::dlqe(&a, &identity, &c, &w, &v, None)?.prior_covariance
+                let e = &estimate;
+                crate::gains::dlqe(&e.a, &identity, &e.c, &w, &v, None)?.prior_covariance
             }
         };
-        Ok(KalmanFilter {
-            a,
-            b,
-            c,
-            w,
-            v,
-            x,
-            p,
-        })
+        Ok(KalmanFilter { estimate, w, v, p })
     }
 
     pub fn x(&self) -> &DVector<f64> {
-        &self.x
+        &self.estimate.x
     }
 
     pub fn p(&self) -> &DMatrix<f64> {
@@ -127,9 +150,9 @@ impl KalmanFilter {
     /// Time update: x <- A x + B u, P <- A P A' + W. A step whose state or covariance would not
     /// be finite is an error and leaves the filter as it was.
     pub fn predict(&mut self, u: &DVector<f64>) -> Result<()> {
-        vector("u", u, self.b.ncols())?;
-        let x = &self.a * &self.x + &self.b * u;
-        let mut p = &self.a * &self.p * self.a.transpose() + &self.w;
+        let x = self.estimate.predicted(u)?;
+        let a = &self.estimate.a;
+        let mut p = a * &self.p * a.transpose() + &self.w;
         symmetrize(&mut p);
         self.commit("predict", x, p)
     }
@@ -137,24 +160,24 @@ impl KalmanFilter {
     /// Take the step's state and covariance if both are finite.
     fn commit(&mut self, step: &'static str, x: DVector<f64>, p: DMatrix<f64>) -> Result<()> {
         finite_step(step, &x, Some(&p))?;
-        self.x = x;
+        self.estimate.x = x;
         self.p = p;
         Ok(())
     }
 
     /// Measurement update with Joseph's form; returns the innovation y - C x (before the update).
     pub fn update(&mut self, y: &DVector<f64>) -> Result<DVector<f64>> {
-        vector("y", y, self.c.nrows())?;
-        let innovation = y - &self.c * &self.x;
-        let mut s = &self.c * &self.p * self.c.transpose() + &self.v;
+        let innovation = self.estimate.innovation(y)?;
+        let c = &self.estimate.c;
+        let mut s = c * &self.p * c.transpose() + &self.v;
         symmetrize(&mut s);
         let chol = s
             .cholesky()
             .ok_or(LqgError::NotPositiveDefinite { name: "C P C' + V" })?;
-        let k = chol.solve(&(&self.c * &self.p)).transpose();
-        let x = &self.x + &k * &innovation;
-        let n = self.x.len();
-        let i_kc = DMatrix::identity(n, n) - &k * &self.c;
+        let k = chol.solve(&(c * &self.p)).transpose();
+        let x = &self.estimate.x + &k * &innovation;
+        let n = x.len();
+        let i_kc = DMatrix::identity(n, n) - &k * c;
         let mut p = &i_kc * &self.p * i_kc.transpose() + &k * &self.v * k.transpose();
         symmetrize(&mut p);
         finite_step("update", &innovation, None)?;
@@ -327,11 +350,8 @@ fn spd_inverse<const P: usize>(s: &SMatrix<f64, P, P>) -> Option<SMatrix<f64, P,
 /// The steady-state filter: fixed gain M from `dlqe`, x[k|k] = x[k|k-1] + M (y - C x[k|k-1]).
 #[derive(Debug, Clone)]
 pub struct SteadyStateKalmanFilter {
-    a: DMatrix<f64>,
-    b: DMatrix<f64>,
-    c: DMatrix<f64>,
+    estimate: Estimate,
     filter_gain: DMatrix<f64>,
-    x: DVector<f64>,
 }
 
 impl SteadyStateKalmanFilter {
@@ -343,27 +363,18 @@ impl SteadyStateKalmanFilter {
         v: DMatrix<f64>,
         x0: Option<DVector<f64>>,
     ) -> Result<Self> {
-        let (n, _, _) = validate_model(&a, &b, &c, &w, &v)?;
+        let n = validate_model(&a, &b, &c, &w, &v)?;
         let identity = DMatrix::identity(n, n);
         let filter_gain = crate::gains::dlqe(&a, &identity, &c, &w, &v, None)?.filter_gain;
-        let x = match x0 {
-            Some(x0) => {
-                vector("x0", &x0, n)?;
-                x0
-            }
-            None => DVector::zeros(n),
-        };
+        let estimate = Estimate::new(a, b, c, n, x0)?;
         Ok(SteadyStateKalmanFilter {
-            a,
-            b,
-            c,
+            estimate,
             filter_gain,
-            x,
         })
     }
 
     pub fn x(&self) -> &DVector<f64> {
-        &self.x
+        &self.estimate.x
     }
 
     pub fn filter_gain(&self) -> &DMatrix<f64> {
@@ -371,20 +382,18 @@ impl SteadyStateKalmanFilter {
     }
 
     pub fn predict(&mut self, u: &DVector<f64>) -> Result<()> {
-        vector("u", u, self.b.ncols())?;
-        let x = &self.a * &self.x + &self.b * u;
+        let x = self.estimate.predicted(u)?;
         finite_step("predict", &x, None)?;
-        self.x = x;
+        self.estimate.x = x;
         Ok(())
     }
 
     pub fn update(&mut self, y: &DVector<f64>) -> Result<DVector<f64>> {
-        vector("y", y, self.c.nrows())?;
-        let innovation = y - &self.c * &self.x;
-        let x = &self.x + &self.filter_gain * &innovation;
+        let innovation = self.estimate.innovation(y)?;
+        let x = &self.estimate.x + &self.filter_gain * &innovation;
         finite_step("update", &innovation, None)?;
         finite_step("update", &x, None)?;
-        self.x = x;
+        self.estimate.x = x;
         Ok(innovation)
     }
 }

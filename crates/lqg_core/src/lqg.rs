@@ -19,107 +19,166 @@ use nalgebra::{Complex, DMatrix, DVector};
 
 use crate::discretize::{c2d, c2d_noise};
 use crate::error::{LqgError, Result};
-use crate::gains::{dlqe, dlqr, lqe, lqr};
+use crate::gains::{dlqe, dlqr, lqe, lqr, Gain};
 use crate::kalman::vector as check_vector;
 use crate::validate;
 
-/// Least-squares left inverse of B (B^+ = pseudo-inverse).
-fn left_inverse(b: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-    b.clone()
-        .pseudo_inverse(1e-12 * b.norm().max(f64::MIN_POSITIVE))
-        .map_err(|_| LqgError::Singular { name: "B" })
+/// The regulator both controllers apply to their estimate: `u = u_ff - K (x_hat - x_ref)` with
+/// the feedforward `u_ff = B^+ (target - A x_ref)` (target dx_ref/dt, or x_ref[k+1] for a
+/// discrete model), B^+ the least-squares left inverse (pseudo-inverse) of B.
+#[derive(Debug, Clone)]
+pub(crate) struct Tracking {
+    pub a: DMatrix<f64>,
+    pub b_pinv: DMatrix<f64>,
+    pub k: DMatrix<f64>,
+    pub dt: f64,
+}
+
+impl Tracking {
+    /// `b_name` is the caller's name of B, for the error when it has no left inverse.
+    pub fn new(
+        a: &DMatrix<f64>,
+        (b_name, b): (&'static str, &DMatrix<f64>),
+        k: &DMatrix<f64>,
+        dt: f64,
+    ) -> Result<Self> {
+        let b_pinv = b
+            .clone()
+            .pseudo_inverse(1e-12 * b.norm().max(f64::MIN_POSITIVE))
+            .map_err(|_| LqgError::Singular { name: b_name })?;
+        Ok(Tracking {
+            a: a.clone(),
+            b_pinv,
+            k: k.clone(),
+            dt,
+        })
+    }
+
+    pub fn feedforward(&self, x_ref: &DVector<f64>, target: &DVector<f64>) -> DVector<f64> {
+        &self.b_pinv * (target - &self.a * x_ref)
+    }
+
+    pub fn control(
+        &self,
+        x_hat: &DVector<f64>,
+        x_ref: &DVector<f64>,
+        u_ff: &DVector<f64>,
+    ) -> DVector<f64> {
+        u_ff - &self.k * (x_hat - x_ref)
+    }
 }
 
 /// The checks both controllers share: model (A, B, C), regulator gain K (m x n), estimator gain
 /// (n x p) and step; `names` are the caller's names of A, B and the estimator gain.
-fn controller_shapes(
+pub(crate) fn controller_shapes(
     names: [&'static str; 3],
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    c: &DMatrix<f64>,
+    [a, b, c]: [&DMatrix<f64>; 3],
     k: &DMatrix<f64>,
     estimator_gain: &DMatrix<f64>,
     dt: f64,
 ) -> Result<(usize, usize, usize)> {
-    let n = validate::square(names[0], a)?;
-    let m = validate::with_rows(names[1], b, n)?;
-    let p = validate::with_cols("C", c, n)?;
+    let (n, m, p) = validate::model([names[0], names[1], "C"], a, b, c)?;
     validate::shape("K", k, m, n)?;
     validate::shape(names[2], estimator_gain, n, p)?;
     validate::positive_scalar("dt", dt)?;
     Ok((n, m, p))
 }
 
+/// The continuous design's gains with their closed-loop eigenvalues: K = lqr(A, B, Q, R)
+/// (eigenvalues of A - B K) and L = lqe(A, I, C, W, V) (eigenvalues of A - L C).
+pub fn continuous_gains(
+    [a, b, c]: [&DMatrix<f64>; 3],
+    [q, r, w, v]: [&DMatrix<f64>; 4],
+) -> Result<(Gain, Gain)> {
+    let regulator = lqr(a, b, q, r, None)?;
+    let identity = DMatrix::identity(a.nrows(), a.nrows());
+    Ok((regulator, lqe(a, &identity, c, w, v, None)?))
+}
+
+/// The two constructors both controllers have, each signature written once: `new` from a model
+/// and gains, `design` from the continuous model (A, B, C), the weights Q, R, the noise W, V and
+/// the step or sample period.
+macro_rules! constructor {
+    ($(#[$doc:meta])* new($a:ident, $b:ident, $c:ident, $k:ident, $gain:ident, $dt:ident) $body:block) => {
+        $(#[$doc])*
+        pub fn new(
+            $a: &DMatrix<f64>,
+            $b: &DMatrix<f64>,
+            $c: &DMatrix<f64>,
+            $k: &DMatrix<f64>,
+            $gain: &DMatrix<f64>,
+            $dt: f64,
+        ) -> Result<Self> $body
+    };
+    (
+        $(#[$doc:meta])*
+        design($a:ident, $b:ident, $c:ident, $q:ident, $r:ident, $w:ident, $v:ident, $dt:ident)
+        -> $out:ty $body:block
+    ) => {
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        pub fn design(
+            $a: &DMatrix<f64>,
+            $b: &DMatrix<f64>,
+            $c: &DMatrix<f64>,
+            $q: &DMatrix<f64>,
+            $r: &DMatrix<f64>,
+            $w: &DMatrix<f64>,
+            $v: &DMatrix<f64>,
+            $dt: f64,
+        ) -> Result<$out> $body
+    };
+}
+
 /// The paper's continuous-time LQG controller.
 #[derive(Debug, Clone)]
 pub struct ContinuousLqg {
-    a: DMatrix<f64>,
-    b_pinv: DMatrix<f64>,
-    k: DMatrix<f64>,
+    tracking: Tracking,
     l: DMatrix<f64>,
     /// Exact step of the estimator: x_hat <- phi x_hat + gamma_u u + gamma_y y.
     phi: DMatrix<f64>,
     gamma_u: DMatrix<f64>,
     gamma_y: DMatrix<f64>,
-    dt: f64,
     x_hat: DVector<f64>,
 }
 
 impl ContinuousLqg {
-    /// From given gains K (m x n) and L (n x p); `dt` is the step at which `advance` is called.
-    pub fn new(
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
-        c: &DMatrix<f64>,
-        k: &DMatrix<f64>,
-        l: &DMatrix<f64>,
-        dt: f64,
-    ) -> Result<Self> {
-        let (n, m, p) = controller_shapes(["A", "B", "L"], a, b, c, k, l, dt)?;
-        let estimator = a - l * c;
-        let mut inputs = DMatrix::zeros(n, m + p);
-        inputs.view_mut((0, 0), (n, m)).copy_from(b);
-        inputs.view_mut((0, m), (n, p)).copy_from(l);
-        let (phi, gamma) = c2d(&estimator, &inputs, dt)?;
-        Ok(ContinuousLqg {
-            a: a.clone(),
-            b_pinv: left_inverse(b)?,
-            k: k.clone(),
-            l: l.clone(),
-            phi,
-            gamma_u: gamma.columns(0, m).into_owned(),
-            gamma_y: gamma.columns(m, p).into_owned(),
-            dt,
-            x_hat: DVector::zeros(n),
-        })
+    constructor! {
+        /// From given gains K (m x n) and L (n x p); `dt` is the step at which `advance` is called.
+        new(a, b, c, k, l, dt) {
+            let (n, m, p) = controller_shapes(["A", "B", "L"], [a, b, c], k, l, dt)?;
+            let estimator = a - l * c;
+            let mut inputs = DMatrix::zeros(n, m + p);
+            inputs.view_mut((0, 0), (n, m)).copy_from(b);
+            inputs.view_mut((0, m), (n, p)).copy_from(l);
+            let (phi, gamma) = c2d(&estimator, &inputs, dt)?;
+            Ok(ContinuousLqg {
+                tracking: Tracking::new(a, ("B", b), k, dt)?,
+                l: l.clone(),
+                phi,
+                gamma_u: gamma.columns(0, m).into_owned(),
+                gamma_y: gamma.columns(m, p).into_owned(),
+                x_hat: DVector::zeros(n),
+            })
+        }
     }
 
-    /// Design from weights: K = lqr(A, B, Q, R), L = lqe(A, I, C, W, V).
-    #[allow(clippy::too_many_arguments)]
-    pub fn design(
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
-        c: &DMatrix<f64>,
-        q: &DMatrix<f64>,
-        r: &DMatrix<f64>,
-        w: &DMatrix<f64>,
-        v: &DMatrix<f64>,
-        dt: f64,
-    ) -> Result<Self> {
-        let k = lqr(a, b, q, r, None)?.gain;
-        let identity = DMatrix::identity(a.nrows(), a.nrows());
-        let l = lqe(a, &identity, c, w, v, None)?.gain;
-        Self::new(a, b, c, &k, &l, dt)
+    constructor! {
+        /// Design from weights: K = lqr(A, B, Q, R), L = lqe(A, I, C, W, V).
+        design(a, b, c, q, r, w, v, dt) -> Self {
+            let (regulator, estimator) = continuous_gains([a, b, c], [q, r, w, v])?;
+            Self::new(a, b, c, &regulator.gain, &estimator.gain, dt)
+        }
     }
 
     pub fn gain(&self) -> &DMatrix<f64> {
-        &self.k
+        &self.tracking.k
     }
     pub fn estimator_gain(&self) -> &DMatrix<f64> {
         &self.l
     }
     pub fn dt(&self) -> f64 {
-        self.dt
+        self.tracking.dt
     }
     pub fn x_hat(&self) -> &DVector<f64> {
         &self.x_hat
@@ -133,12 +192,12 @@ impl ContinuousLqg {
 
     /// u_ff = B^+ (dx_ref/dt - A x_ref).
     pub fn feedforward(&self, x_ref: &DVector<f64>, xdot_ref: &DVector<f64>) -> DVector<f64> {
-        &self.b_pinv * (xdot_ref - &self.a * x_ref)
+        self.tracking.feedforward(x_ref, xdot_ref)
     }
 
     /// u = u_ff - K (x_hat - x_ref).
     pub fn control(&self, x_ref: &DVector<f64>, u_ff: &DVector<f64>) -> DVector<f64> {
-        u_ff - &self.k * (&self.x_hat - x_ref)
+        self.tracking.control(&self.x_hat, x_ref, u_ff)
     }
 
     /// Advance the estimator by `dt` with u and y held.
@@ -150,13 +209,11 @@ impl ContinuousLqg {
 /// The discrete-time LQG controller at a fixed sample period.
 #[derive(Debug, Clone)]
 pub struct DiscreteLqg {
-    ad: DMatrix<f64>,
+    /// Ad, Bd^+, K and the sample period.
+    tracking: Tracking,
     bd: DMatrix<f64>,
-    bd_pinv: DMatrix<f64>,
     c: DMatrix<f64>,
-    k: DMatrix<f64>,
     m: DMatrix<f64>,
-    dt: f64,
     x_prior: DVector<f64>,
     x_post: DVector<f64>,
 }
@@ -173,68 +230,52 @@ pub struct DiscreteDesign {
 }
 
 impl DiscreteLqg {
-    /// From a discrete model and gains: K (m x n) and the filter gain M (n x p).
-    pub fn new(
-        ad: &DMatrix<f64>,
-        bd: &DMatrix<f64>,
-        c: &DMatrix<f64>,
-        k: &DMatrix<f64>,
-        filter_gain: &DMatrix<f64>,
-        dt: f64,
-    ) -> Result<Self> {
-        let (n, _, _) = controller_shapes(["Ad", "Bd", "M"], ad, bd, c, k, filter_gain, dt)?;
-        Ok(DiscreteLqg {
-            ad: ad.clone(),
-            bd: bd.clone(),
-            bd_pinv: left_inverse(bd)?,
-            c: c.clone(),
-            k: k.clone(),
-            m: filter_gain.clone(),
-            dt,
-            x_prior: DVector::zeros(n),
-            x_post: DVector::zeros(n),
-        })
+    constructor! {
+        /// From a discrete model and gains: K (m x n) and the filter gain M (n x p).
+        new(ad, bd, c, k, filter_gain, dt) {
+            let (n, _, _) = controller_shapes(["Ad", "Bd", "M"], [ad, bd, c], k, filter_gain, dt)?;
+            Ok(DiscreteLqg {
+                tracking: Tracking::new(ad, ("B", bd), k, dt)?,
+                bd: bd.clone(),
+                c: c.clone(),
+                m: filter_gain.clone(),
+                x_prior: DVector::zeros(n),
+                x_post: DVector::zeros(n),
+            })
+        }
     }
 
-    /// The design from a continuous model: ZOH at `dt`, K = dlqr(Ad, Bd, Q, R) with the
-    /// continuous weights applied per sample, the process noise intensity W discretised by
-    /// Van Loan's method, V the covariance of one sample's measurement noise.
-    #[allow(clippy::too_many_arguments)]
-    pub fn design(
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
-        c: &DMatrix<f64>,
-        q: &DMatrix<f64>,
-        r: &DMatrix<f64>,
-        w: &DMatrix<f64>,
-        v: &DMatrix<f64>,
-        dt: f64,
-    ) -> Result<(Self, DiscreteDesign)> {
-        let (ad, bd) = c2d(a, b, dt)?;
-        let regulator = dlqr(&ad, &bd, q, r, None)?;
-        let wd = c2d_noise(a, w, dt)?;
-        let identity = DMatrix::identity(a.nrows(), a.nrows());
-        let estimator = dlqe(&ad, &identity, c, &wd, v, None)?;
-        let controller = Self::new(&ad, &bd, c, &regulator.gain, &estimator.filter_gain, dt)?;
-        let design = DiscreteDesign {
-            ad,
-            bd,
-            k: regulator.gain,
-            filter_gain: estimator.filter_gain,
-            regulator_eigenvalues: regulator.eigenvalues,
-            estimator_eigenvalues: estimator.eigenvalues,
-        };
-        Ok((controller, design))
+    constructor! {
+        /// The design from a continuous model: ZOH at `dt`, K = dlqr(Ad, Bd, Q, R) with the
+        /// continuous weights applied per sample, the process noise intensity W discretised by
+        /// Van Loan's method, V the covariance of one sample's measurement noise.
+        design(a, b, c, q, r, w, v, dt) -> (Self, DiscreteDesign) {
+            let (ad, bd) = c2d(a, b, dt)?;
+            let regulator = dlqr(&ad, &bd, q, r, None)?;
+            let wd = c2d_noise(a, w, dt)?;
+            let identity = DMatrix::identity(a.nrows(), a.nrows());
+            let estimator = dlqe(&ad, &identity, c, &wd, v, None)?;
+            let controller = Self::new(&ad, &bd, c, &regulator.gain, &estimator.filter_gain, dt)?;
+            let design = DiscreteDesign {
+                ad,
+                bd,
+                k: regulator.gain,
+                filter_gain: estimator.filter_gain,
+                regulator_eigenvalues: regulator.eigenvalues,
+                estimator_eigenvalues: estimator.eigenvalues,
+            };
+            Ok((controller, design))
+        }
     }
 
     pub fn gain(&self) -> &DMatrix<f64> {
-        &self.k
+        &self.tracking.k
     }
     pub fn filter_gain(&self) -> &DMatrix<f64> {
         &self.m
     }
     pub fn dt(&self) -> f64 {
-        self.dt
+        self.tracking.dt
     }
     /// The current (posterior) estimate x[k|k] of the last sample.
     pub fn x_hat(&self) -> &DVector<f64> {
@@ -251,7 +292,7 @@ impl DiscreteLqg {
 
     /// u_ff = Bd^+ (x_ref[k+1] - Ad x_ref[k]).
     pub fn feedforward(&self, x_ref: &DVector<f64>, x_ref_next: &DVector<f64>) -> DVector<f64> {
-        &self.bd_pinv * (x_ref_next - &self.ad * x_ref)
+        self.tracking.feedforward(x_ref, x_ref_next)
     }
 
     /// One sample: filter update with y, control, and prediction to the next sample.
@@ -262,8 +303,8 @@ impl DiscreteLqg {
         u_ff: &DVector<f64>,
     ) -> DVector<f64> {
         self.x_post = &self.x_prior + &self.m * (y - &self.c * &self.x_prior);
-        let u = u_ff - &self.k * (&self.x_post - x_ref);
-        self.x_prior = &self.ad * &self.x_post + &self.bd * &u;
+        let u = self.tracking.control(&self.x_post, x_ref, u_ff);
+        self.x_prior = &self.tracking.a * &self.x_post + &self.bd * &u;
         u
     }
 }

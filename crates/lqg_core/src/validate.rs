@@ -21,11 +21,17 @@ pub fn finite(name: &'static str, m: &DMatrix<f64>) -> Result<()> {
     }
 }
 
-pub fn shape(name: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
-    if m.nrows() != rows || m.ncols() != cols {
+/// A shape error naming `expected` unless `fits`, else the finiteness check.
+fn sized(
+    name: &'static str,
+    m: &DMatrix<f64>,
+    fits: bool,
+    expected: impl FnOnce() -> String,
+) -> Result<()> {
+    if !fits {
         return Err(LqgError::Shape {
             name,
-            expected: format!("({rows}, {cols})"),
+            expected: expected(),
             rows: m.nrows(),
             cols: m.ncols(),
         });
@@ -33,47 +39,54 @@ pub fn shape(name: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> 
     finite(name, m)
 }
 
+pub fn shape(name: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
+    let fits = m.nrows() == rows && m.ncols() == cols;
+    sized(name, m, fits, || format!("({rows}, {cols})"))
+}
+
 /// A finite square matrix with at least one row; returns its order.
 pub fn square(name: &'static str, m: &DMatrix<f64>) -> Result<usize> {
-    if m.nrows() != m.ncols() || m.nrows() == 0 {
-        return Err(LqgError::Shape {
-            name,
-            expected: "(n, n) with n >= 1".to_string(),
-            rows: m.nrows(),
-            cols: m.ncols(),
-        });
-    }
-    finite(name, m)?;
+    let fits = m.nrows() == m.ncols() && m.nrows() > 0;
+    sized(name, m, fits, || "(n, n) with n >= 1".to_string())?;
     Ok(m.nrows())
 }
 
 /// A finite matrix with `rows` rows and at least one column; returns its column count.
 pub fn with_rows(name: &'static str, m: &DMatrix<f64>, rows: usize) -> Result<usize> {
-    if m.nrows() != rows || m.ncols() == 0 {
-        return Err(LqgError::Shape {
-            name,
-            expected: format!("({rows}, m) with m >= 1"),
-            rows: m.nrows(),
-            cols: m.ncols(),
-        });
-    }
-    finite(name, m)?;
+    let fits = m.nrows() == rows && m.ncols() > 0;
+    sized(name, m, fits, || format!("({rows}, m) with m >= 1"))?;
     Ok(m.ncols())
 }
 
 /// A finite matrix with `cols` columns and at least one row (an output matrix); returns its row
 /// count.
 pub fn with_cols(name: &'static str, m: &DMatrix<f64>, cols: usize) -> Result<usize> {
-    if m.ncols() != cols || m.nrows() == 0 {
-        return Err(LqgError::Shape {
-            name,
-            expected: format!("(p, {cols}) with p >= 1"),
-            rows: m.nrows(),
-            cols: m.ncols(),
-        });
-    }
-    finite(name, m)?;
+    let fits = m.ncols() == cols && m.nrows() > 0;
+    sized(name, m, fits, || format!("(p, {cols}) with p >= 1"))?;
     Ok(m.nrows())
+}
+
+/// A state-space pair: A square (n x n), B with n rows (the second matrix of the pair, n x m, by
+/// the caller's `names`); returns (n, m).
+pub fn state_input(
+    names: [&'static str; 2],
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+) -> Result<(usize, usize)> {
+    let n = square(names[0], a)?;
+    Ok((n, with_rows(names[1], b, n)?))
+}
+
+/// A state-space model (A, B, C) by the caller's `names`: A n x n, B n x m, C p x n; returns
+/// (n, m, p).
+pub fn model(
+    names: [&'static str; 3],
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+) -> Result<(usize, usize, usize)> {
+    let (n, m) = state_input([names[0], names[1]], a, b)?;
+    Ok((n, m, with_cols(names[2], c, n)?))
 }
 
 pub fn symmetric(name: &'static str, m: &DMatrix<f64>, n: usize) -> Result<()> {
