@@ -10,6 +10,7 @@ use pyo3::types::PyDict;
 
 use crate::convert::{matrix, to_numpy, PyMatrix};
 use crate::errors::ToPyErr;
+use crate::lqg::{matrix_function, CoreArg};
 
 type Matrix<'py> = PyReadonlyArray2<'py, f64>;
 
@@ -39,84 +40,66 @@ pub fn margins_dict<'py>(py: Python<'py>, m: &Margins) -> PyResult<Bound<'py, Py
 #[derive(FromPyObject)]
 struct DelayedPlant<'py>(Matrix<'py>, Matrix<'py>, Matrix<'py>, f64, f64, f64);
 
-impl DelayedPlant<'_> {
-    /// The continuous A and the ZOH model with the delays as states.
-    fn model(&self, py: Python<'_>) -> PyResult<(DMatrix<f64>, DelayedModel)> {
+/// The plant as the core takes it: the continuous A and the ZOH model with the delays as states.
+impl CoreArg for DelayedPlant<'_> {
+    type Core = lqg_core::Result<(DMatrix<f64>, DelayedModel)>;
+    fn core(&self) -> Self::Core {
         let DelayedPlant(a, b, c, dt, input_delay, output_delay) = self;
         let a = matrix(a);
-        let m = core_c2d_delayed(&a, &matrix(b), &matrix(c), *dt, *input_delay, *output_delay)
-            .map_err(|e| e.to_py_err(py))?;
+        let m = core_c2d_delayed(&a, &matrix(b), &matrix(c), *dt, *input_delay, *output_delay)?;
         Ok((a, m))
     }
 }
 
-/// The ZOH model of the plant (A, B, C, dt, input_delay, output_delay) with its delays as states: dict A, B, C, dt,
-/// input_samples, output_samples.
-#[pyfunction]
-fn c2d_delayed<'py>(py: Python<'py>, plant: DelayedPlant<'py>) -> PyResult<Bound<'py, PyDict>> {
-    model_dict(py, &plant.model(py)?.1)
+matrix_function! {
+    /// The ZOH model of the plant (A, B, C, dt, input_delay, output_delay) with its delays as states: dict A, B, C, dt,
+    /// input_samples, output_samples.
+    fn c2d_delayed(py, plant: DelayedPlant<'py>) -> Bound<'py, PyDict> {
+        let (_, model) = plant.map_err(|e| e.to_py_err(py))?;
+        model_dict(py, &model)
+    }
 }
 
-/// The delay-aware discrete LQI on the plant (A, B, C, dt, input_delay, output_delay): returns
-/// (K_x, K_i, M, A_L, B_L, C_L) with the loop broken at the plant input; with `w_d` the filter also estimates the
-/// input-equivalent disturbances (M is then on the state extended by them).
-#[pyfunction]
-#[pyo3(signature = (plant, q, q_i, r, w, v, w_d=None))]
-#[allow(clippy::type_complexity, clippy::too_many_arguments)]
-fn dlqi_delayed<'py>(
-    py: Python<'py>,
-    plant: DelayedPlant<'py>,
-    q: Matrix<'py>,
-    q_i: Matrix<'py>,
-    r: Matrix<'py>,
-    w: Matrix<'py>,
-    v: Matrix<'py>,
-    w_d: Option<Matrix<'py>>,
-) -> PyResult<(
+/// (K_x, K_i, M, A_L, B_L, C_L).
+type LoopDesign<'py> = (
     PyMatrix<'py>,
     PyMatrix<'py>,
     PyMatrix<'py>,
     PyMatrix<'py>,
     PyMatrix<'py>,
     PyMatrix<'py>,
-)> {
-    let (ac, model) = plant.model(py)?;
-    let qa = model
-        .plant_weight(&matrix(&q))
-        .map_err(|e| e.to_py_err(py))?;
-    let d = core_dlqi(
-        &model,
-        &qa,
-        &matrix(&q_i),
-        &matrix(&r),
-        &ac,
-        &matrix(&w),
-        &matrix(&v),
-        w_d.as_ref().map(matrix).as_ref(),
-    )
-    .map_err(|e| e.to_py_err(py))?;
-    let (al, bl, cl) = d.loop_at_input();
-    Ok((
-        to_numpy(py, &d.k_x),
-        to_numpy(py, &d.k_i),
-        to_numpy(py, &d.filter_gain),
-        to_numpy(py, &al),
-        to_numpy(py, &bl),
-        to_numpy(py, &cl),
-    ))
+);
+
+matrix_function! {
+    /// The delay-aware discrete LQI on the plant (A, B, C, dt, input_delay, output_delay): returns
+    /// (K_x, K_i, M, A_L, B_L, C_L) with the loop broken at the plant input; with `w_d` the filter also estimates the
+    /// input-equivalent disturbances (M is then on the state extended by them).
+    #[pyo3(signature = (plant, q, q_i, r, w, v, w_d=None))]
+    fn dlqi_delayed(
+        py, plant: DelayedPlant<'py>, q: Matrix<'py>, q_i: Matrix<'py>, r: Matrix<'py>, w: Matrix<'py>,
+        v: Matrix<'py>, w_d: Option<Matrix<'py>>,
+    ) -> LoopDesign<'py> {
+        let (ac, model) = plant.map_err(|e| e.to_py_err(py))?;
+        let qa = model.plant_weight(&q).map_err(|e| e.to_py_err(py))?;
+        let d = core_dlqi(&model, &qa, &q_i, &r, &ac, &w, &v, w_d.as_ref()).map_err(|e| e.to_py_err(py))?;
+        let (al, bl, cl) = d.loop_at_input();
+        Ok((
+            to_numpy(py, &d.k_x),
+            to_numpy(py, &d.k_i),
+            to_numpy(py, &d.filter_gain),
+            to_numpy(py, &al),
+            to_numpy(py, &bl),
+            to_numpy(py, &cl),
+        ))
+    }
 }
 
-/// Margins of the SISO discrete loop C (zI - A)^-1 B at dt.
-#[pyfunction]
-fn loop_margins<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    c: Matrix<'py>,
-    dt: f64,
-) -> PyResult<Bound<'py, PyDict>> {
-    let m = core_margins(&matrix(&a), &matrix(&b), &matrix(&c), dt).map_err(|e| e.to_py_err(py))?;
-    margins_dict(py, &m)
+matrix_function! {
+    /// Margins of the SISO discrete loop C (zI - A)^-1 B at dt.
+    fn loop_margins(py, a: Matrix<'py>, b: Matrix<'py>, c: Matrix<'py>, dt: f64) -> Bound<'py, PyDict> {
+        let m = core_margins(&a, &b, &c, dt).map_err(|e| e.to_py_err(py))?;
+        margins_dict(py, &m)
+    }
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -19,9 +19,59 @@ const DETACH_ORDER: usize = 24;
 type Matrix<'py> = PyReadonlyArray2<'py, f64>;
 type PyComplexVector<'py> = Bound<'py, PyArray1<Complex<f64>>>;
 
-fn optional(array: &Option<Matrix<'_>>) -> Option<DMatrix<f64>> {
-    array.as_ref().map(matrix)
+/// An argument as the core takes it: a float64 array as an owned nalgebra matrix, an optional one
+/// as an optional matrix, a number as it is.
+pub trait CoreArg {
+    type Core;
+    fn core(&self) -> Self::Core;
 }
+
+impl CoreArg for Matrix<'_> {
+    type Core = DMatrix<f64>;
+    fn core(&self) -> DMatrix<f64> {
+        matrix(self)
+    }
+}
+
+impl<T: CoreArg> CoreArg for Option<T> {
+    type Core = Option<T::Core>;
+    fn core(&self) -> Self::Core {
+        self.as_ref().map(T::core)
+    }
+}
+
+impl CoreArg for f64 {
+    type Core = f64;
+    fn core(&self) -> f64 {
+        *self
+    }
+}
+
+impl CoreArg for bool {
+    type Core = bool;
+    fn core(&self) -> bool {
+        *self
+    }
+}
+
+/// A Python function on matrices: the pyfunction `name(py, args...) -> PyResult<out>` whose body
+/// sees every argument already converted by its `CoreArg` (shadowing the numpy one); the
+/// attributes (doc, `#[pyo3(signature = ...)]`) are the Python-visible signature and docstring.
+macro_rules! matrix_function {
+    (
+        $(#[$attr:meta])*
+        fn $name:ident($py:ident $(, $arg:ident: $ty:ty)* $(,)?) -> $out:ty $body:block
+    ) => {
+        #[pyfunction]
+        $(#[$attr])*
+        #[allow(clippy::too_many_arguments)]
+        fn $name<'py>($py: Python<'py>, $($arg: $ty),*) -> PyResult<$out> {
+            $(let $arg = $crate::lqg::CoreArg::core(&$arg);)*
+            $body
+        }
+    };
+}
+pub(crate) use matrix_function;
 
 fn eigenvalues_to_numpy<'py>(py: Python<'py>, e: &[Complex<f64>]) -> PyComplexVector<'py> {
     e.to_vec().into_pyarray(py)
@@ -91,78 +141,33 @@ fn solution_tuple<'py>(py: Python<'py>, s: core::RiccatiSolution) -> PyResult<So
     ))
 }
 
-/// The owned nalgebra copies of numpy arguments, shadowing them: `matrices!(a, b; n)` for the
-/// required `a`, `b` and the optional `n`.
-macro_rules! matrices {
-    ($($required:ident),+ $(; $($optional:ident),+)?) => {
-        $(let $required = matrix(&$required);)+
-        $($(let $optional = optional(&$optional);)+)?
-    };
-}
-
-#[allow(clippy::too_many_arguments)]
-fn riccati<'py>(
-    py: Python<'py>,
-    discrete: bool,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    q: Matrix<'py>,
-    r: Matrix<'py>,
-    s: Option<Matrix<'py>>,
-    e: Option<Matrix<'py>>,
-    condition: bool,
-    allow_marginal: bool,
-) -> PyResult<SolutionTuple<'py>> {
-    matrices!(a, b, q, r; s, e);
-    let options = core::SolveOptions {
-        condition_estimate: condition,
-        allow_marginal,
-    };
-    let solver = if discrete {
-        core::riccati::solve_dare_cancellable
-    } else {
-        core::riccati::solve_care_cancellable
-    };
-    let solution = interruptible(py, a.nrows(), |cancel| {
-        let (s, e) = (s.as_ref(), e.as_ref());
-        let problem = core::Problem {
-            a: &a,
-            b: &b,
-            q: &q,
-            r: &r,
-            s,
-            e,
-        };
-        solver(&problem, &core::Roles::RICCATI, &options, cancel)
-    })?;
-    solution_tuple(py, solution)
-}
-
-/// `solve_care` and `solve_dare`: (X, K, closed-loop eigenvalues, info).
+/// `solve_care` and `solve_dare` by `$solver`: (X, K, closed-loop eigenvalues, info).
 macro_rules! riccati_function {
-    ($name:ident, $discrete:expr) => {
-        #[doc = concat!("(X, K, closed-loop eigenvalues, info) of `", stringify!($name), "`.")]
-        #[pyfunction]
-        #[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false, allow_marginal=false))]
-        #[allow(clippy::too_many_arguments)]
-        fn $name<'py>(
-            py: Python<'py>,
-            a: Matrix<'py>,
-            b: Matrix<'py>,
-            q: Matrix<'py>,
-            r: Matrix<'py>,
-            s: Option<Matrix<'py>>,
-            e: Option<Matrix<'py>>,
-            condition: bool,
-            allow_marginal: bool,
-        ) -> PyResult<SolutionTuple<'py>> {
-            riccati(py, $discrete, a, b, q, r, s, e, condition, allow_marginal)
+    ($name:ident, $solver:path) => {
+        matrix_function! {
+            #[doc = concat!("(X, K, closed-loop eigenvalues, info) of `", stringify!($name), "`.")]
+            #[pyo3(signature = (a, b, q, r, s=None, e=None, condition=false, allow_marginal=false))]
+            fn $name(
+                py, a: Matrix<'py>, b: Matrix<'py>, q: Matrix<'py>, r: Matrix<'py>,
+                s: Option<Matrix<'py>>, e: Option<Matrix<'py>>, condition: bool, allow_marginal: bool,
+            ) -> SolutionTuple<'py> {
+                let options = core::SolveOptions {
+                    condition_estimate: condition,
+                    allow_marginal,
+                };
+                let solution = interruptible(py, a.nrows(), |cancel| {
+                    let (s, e) = (s.as_ref(), e.as_ref());
+                    let problem = core::Problem { a: &a, b: &b, q: &q, r: &r, s, e };
+                    $solver(&problem, &core::Roles::RICCATI, &options, cancel)
+                })?;
+                solution_tuple(py, solution)
+            }
         }
     };
 }
 
-riccati_function!(solve_care, false);
-riccati_function!(solve_dare, true);
+riccati_function!(solve_care, core::riccati::solve_care_cancellable);
+riccati_function!(solve_dare, core::riccati::solve_dare_cancellable);
 
 type GainTuple<'py> = (PyMatrix<'py>, PyMatrix<'py>, PyComplexVector<'py>);
 
@@ -177,21 +182,17 @@ fn gain_tuple<'py>(py: Python<'py>, g: core::Gain) -> GainTuple<'py> {
 /// `lqr` and `dlqr`: (K, S, E).
 macro_rules! regulator_function {
     ($name:ident, $core:ident) => {
-        #[pyfunction]
-        #[pyo3(signature = (a, b, q, r, n=None))]
-        fn $name<'py>(
-            py: Python<'py>,
-            a: Matrix<'py>,
-            b: Matrix<'py>,
-            q: Matrix<'py>,
-            r: Matrix<'py>,
-            n: Option<Matrix<'py>>,
-        ) -> PyResult<GainTuple<'py>> {
-            matrices!(a, b, q, r; n);
-            let gain = interruptible(py, a.nrows(), |cancel| {
-                core::gains::$core(&a, &b, &q, &r, n.as_ref(), cancel)
-            })?;
-            Ok(gain_tuple(py, gain))
+        matrix_function! {
+            #[pyo3(signature = (a, b, q, r, n=None))]
+            fn $name(
+                py, a: Matrix<'py>, b: Matrix<'py>, q: Matrix<'py>, r: Matrix<'py>,
+                n: Option<Matrix<'py>>,
+            ) -> GainTuple<'py> {
+                let gain = interruptible(py, a.nrows(), |cancel| {
+                    core::gains::$core(&a, &b, &q, &r, n.as_ref(), cancel)
+                })?;
+                Ok(gain_tuple(py, gain))
+            }
         }
     };
 }
@@ -203,22 +204,17 @@ regulator_function!(dlqr, dlqr_cancellable);
 /// eig(A - L C)), each with its conversion of the result.
 macro_rules! estimator_function {
     ($name:ident, $core:ident -> $out:ty, $convert:expr) => {
-        #[pyfunction]
-        #[pyo3(signature = (a, g, c, w, v, n=None))]
-        fn $name<'py>(
-            py: Python<'py>,
-            a: Matrix<'py>,
-            g: Matrix<'py>,
-            c: Matrix<'py>,
-            w: Matrix<'py>,
-            v: Matrix<'py>,
-            n: Option<Matrix<'py>>,
-        ) -> PyResult<$out> {
-            matrices!(a, g, c, w, v; n);
-            let result = interruptible(py, a.nrows(), |cancel| {
-                core::gains::$core(&a, &g, &c, &w, &v, n.as_ref(), cancel)
-            })?;
-            Ok($convert(py, result))
+        matrix_function! {
+            #[pyo3(signature = (a, g, c, w, v, n=None))]
+            fn $name(
+                py, a: Matrix<'py>, g: Matrix<'py>, c: Matrix<'py>, w: Matrix<'py>, v: Matrix<'py>,
+                n: Option<Matrix<'py>>,
+            ) -> $out {
+                let result = interruptible(py, a.nrows(), |cancel| {
+                    core::gains::$core(&a, &g, &c, &w, &v, n.as_ref(), cancel)
+                })?;
+                Ok($convert(py, result))
+            }
         }
     };
 }
@@ -244,52 +240,35 @@ fn estimator_tuple<'py>(py: Python<'py>, e: core::DiscreteEstimator) -> Estimato
 estimator_function!(lqe, lqe_cancellable -> GainTuple<'py>, gain_tuple);
 estimator_function!(dlqe, dlqe_cancellable -> EstimatorTuple<'py>, estimator_tuple);
 
-#[pyfunction]
-#[pyo3(signature = (a, b, c, q, r, n=None, dt=None))]
-#[allow(clippy::too_many_arguments)]
-fn lqi<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    c: Matrix<'py>,
-    q: Matrix<'py>,
-    r: Matrix<'py>,
-    n: Option<Matrix<'py>>,
-    dt: Option<f64>,
-) -> PyResult<GainTuple<'py>> {
-    matrices!(a, b, c, q, r; n);
-    let gain = interruptible(py, a.nrows(), |cancel| {
-        core::gains::lqi_cancellable(&a, &b, &c, &q, &r, n.as_ref(), dt, cancel)
-    })?;
-    Ok(gain_tuple(py, gain))
+matrix_function! {
+    #[pyo3(signature = (a, b, c, q, r, n=None, dt=None))]
+    fn lqi(
+        py, a: Matrix<'py>, b: Matrix<'py>, c: Matrix<'py>, q: Matrix<'py>, r: Matrix<'py>,
+        n: Option<Matrix<'py>>, dt: Option<f64>,
+    ) -> GainTuple<'py> {
+        let gain = interruptible(py, a.nrows(), |cancel| {
+            core::gains::lqi_cancellable(&a, &b, &c, &q, &r, n.as_ref(), dt, cancel)
+        })?;
+        Ok(gain_tuple(py, gain))
+    }
 }
 
-#[pyfunction]
-fn c2d<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    b: Matrix<'py>,
-    dt: f64,
-) -> PyResult<(PyMatrix<'py>, PyMatrix<'py>)> {
-    matrices!(a, b);
-    let (ad, bd) = interruptible(py, a.nrows(), |cancel| {
-        core::c2d_cancellable(&a, &b, dt, cancel)
-    })?;
-    Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
+matrix_function! {
+    fn c2d(py, a: Matrix<'py>, b: Matrix<'py>, dt: f64) -> (PyMatrix<'py>, PyMatrix<'py>) {
+        let (ad, bd) = interruptible(py, a.nrows(), |cancel| {
+            core::c2d_cancellable(&a, &b, dt, cancel)
+        })?;
+        Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
+    }
 }
 
-#[pyfunction]
-fn c2d_noise<'py>(
-    py: Python<'py>,
-    a: Matrix<'py>,
-    w: Matrix<'py>,
-    dt: f64,
-) -> PyResult<PyMatrix<'py>> {
-    matrices!(a, w);
-    let wd = interruptible(py, a.nrows(), |cancel| {
-        core::c2d_noise_cancellable(&a, &w, dt, cancel)
-    })?;
-    Ok(to_numpy(py, &wd))
+matrix_function! {
+    fn c2d_noise(py, a: Matrix<'py>, w: Matrix<'py>, dt: f64) -> PyMatrix<'py> {
+        let wd = interruptible(py, a.nrows(), |cancel| {
+            core::c2d_noise_cancellable(&a, &w, dt, cancel)
+        })?;
+        Ok(to_numpy(py, &wd))
+    }
 }
 
 /// Discrete Kalman filter (Joseph-form covariance update).
@@ -313,9 +292,9 @@ impl PyKalmanFilter {
         x0: Option<PyReadonlyArray1<'_, f64>>,
         p0: Option<Matrix<'_>>,
     ) -> PyResult<Self> {
-        matrices!(a, b, c, w, v; p0);
-        let inner =
-            core::KalmanFilter::new(a, b, c, w, v, x0.as_ref().map(vector), p0).py_result(py)?;
+        let [a, b, c, w, v] = [a, b, c, w, v].map(|m| m.core());
+        let inner = core::KalmanFilter::new(a, b, c, w, v, x0.as_ref().map(vector), p0.core())
+            .py_result(py)?;
         Ok(PyKalmanFilter { inner })
     }
 

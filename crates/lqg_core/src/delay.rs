@@ -87,9 +87,7 @@ pub fn c2d_delayed(
     input_delay: f64,
     output_delay: f64,
 ) -> Result<DelayedModel> {
-    let n = validate::square("A", a)?;
-    let m = validate::with_rows("B", b, n)?;
-    let p = validate::with_cols("C", c, n)?;
+    let (n, m, p) = validate::model(["A", "B", "C"], a, b, c)?;
     validate::positive_scalar("dt", dt)?;
     let (d, frac) = samples("input_delay", input_delay, dt)?;
     let (s, _) = samples("output_delay", output_delay, dt)?;

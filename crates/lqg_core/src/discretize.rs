@@ -26,16 +26,29 @@ fn times_power_of_two(m: DMatrix<f64>, k: i32) -> DMatrix<f64> {
     m * 2f64.powi(k / 2) * 2f64.powi(k - k / 2)
 }
 
-fn scaled_back(m: DMatrix<f64>, k: i32, what: &'static str) -> Result<DMatrix<f64>> {
-    let out = times_power_of_two(m, k);
-    if out.iter().all(|v| v.is_finite()) {
-        Ok(out)
+/// `m` if every entry is finite, else the overflow of `what`.
+fn finite(m: DMatrix<f64>, what: &'static str) -> Result<DMatrix<f64>> {
+    if m.iter().all(|v| v.is_finite()) {
+        Ok(m)
     } else {
         Err(LqgError::Overflow {
             what,
             detail: "an entry exceeds the floating-point range".into(),
         })
     }
+}
+
+/// The blocks of the exponential: A dt, the off-diagonal block X dt (`x_name`) scaled down by
+/// 2^k, and k (see the module's documentation).
+fn blocks(
+    a: &DMatrix<f64>,
+    (x_name, x): (&'static str, &DMatrix<f64>),
+    dt: f64,
+) -> Result<(DMatrix<f64>, DMatrix<f64>, i32)> {
+    let a_dt = finite(a * dt, "A dt")?;
+    let x_dt = finite(x * dt, x_name)?;
+    let beta = block_scale(norm1(&x_dt), norm1(&a_dt));
+    Ok((a_dt, times_power_of_two(x_dt, -beta), beta))
 }
 
 /// (Ad, Bd) = (e^{A dt}, integral_0^dt e^{A s} ds B), from one exponential of [[A, B], [0, 0]] dt.
@@ -50,27 +63,17 @@ pub fn c2d_cancellable(
     dt: f64,
     cancel: Cancel,
 ) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
-    let n = validate::square("A", a)?;
-    let m = validate::with_rows("B", b, n)?;
+    let (n, m) = validate::state_input(["A", "B"], a, b)?;
     validate::positive_scalar("dt", dt)?;
-    let a_dt = a * dt;
-    let b_dt = b * dt;
-    for (name, block) in [("A dt", &a_dt), ("B dt", &b_dt)] {
-        if !block.iter().all(|v| v.is_finite()) {
-            return Err(LqgError::Overflow {
-                what: name,
-                detail: "an entry exceeds the floating-point range".into(),
-            });
-        }
-    }
-    let beta = block_scale(norm1(&b_dt), norm1(&a_dt));
+    let (a_dt, b_scaled, beta) = blocks(a, ("B dt", b), dt)?;
     let mut block = DMatrix::zeros(n + m, n + m);
     block.view_mut((0, 0), (n, n)).copy_from(&a_dt);
-    block
-        .view_mut((0, n), (n, m))
-        .copy_from(&times_power_of_two(b_dt, -beta));
+    block.view_mut((0, n), (n, m)).copy_from(&b_scaled);
     let e = expm(&block, cancel)?;
-    let bd = scaled_back(e.view((0, n), (n, m)).into_owned(), beta, "Bd")?;
+    let bd = finite(
+        times_power_of_two(e.view((0, n), (n, m)).into_owned(), beta),
+        "Bd",
+    )?;
     Ok((e.view((0, 0), (n, n)).into_owned(), bd))
 }
 
@@ -90,28 +93,16 @@ pub fn c2d_noise_cancellable(
     let n = validate::square("A", a)?;
     validate::positive_semidefinite("W", w, n)?;
     validate::positive_scalar("dt", dt)?;
-    let a_dt = a * dt;
-    let w_dt = w * dt;
-    for (name, block) in [("A dt", &a_dt), ("W dt", &w_dt)] {
-        if !block.iter().all(|v| v.is_finite()) {
-            return Err(LqgError::Overflow {
-                what: name,
-                detail: "an entry exceeds the floating-point range".into(),
-            });
-        }
-    }
-    let beta = block_scale(norm1(&w_dt), norm1(&a_dt));
+    let (a_dt, w_scaled, beta) = blocks(a, ("W dt", w), dt)?;
     let mut block = DMatrix::zeros(2 * n, 2 * n);
     block.view_mut((0, 0), (n, n)).copy_from(&(-&a_dt));
-    block
-        .view_mut((0, n), (n, n))
-        .copy_from(&times_power_of_two(w_dt, -beta));
+    block.view_mut((0, n), (n, n)).copy_from(&w_scaled);
     block.view_mut((n, n), (n, n)).copy_from(&a_dt.transpose());
     let e = expm(&block, cancel)?;
     let phi_t = e.view((n, n), (n, n));
     let mut wd = phi_t.transpose() * e.view((0, n), (n, n));
     crate::linalg::symmetrize(&mut wd);
-    scaled_back(wd, beta, "Wd")
+    finite(times_power_of_two(wd, beta), "Wd")
 }
 
 #[cfg(test)]

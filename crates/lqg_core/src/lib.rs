@@ -32,28 +32,29 @@ pub use riccati::{Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions};
 
 use nalgebra::DMatrix;
 
-/// Solve the CARE `A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0` (SciPy's conventions).
-pub fn solve_care(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    e: Option<&DMatrix<f64>>,
-    options: &SolveOptions,
-) -> Result<RiccatiSolution> {
-    riccati::solve_care(&Problem { a, b, q, r, s, e }, &Roles::RICCATI, options)
+/// `riccati::$name` on SciPy's argument list (A, B, Q, R, S, E) with the generic role names.
+macro_rules! riccati_solver {
+    ($(#[$doc:meta])* $name:ident) => {
+        $(#[$doc])*
+        pub fn $name(
+            a: &DMatrix<f64>,
+            b: &DMatrix<f64>,
+            q: &DMatrix<f64>,
+            r: &DMatrix<f64>,
+            s: Option<&DMatrix<f64>>,
+            e: Option<&DMatrix<f64>>,
+            options: &SolveOptions,
+        ) -> Result<RiccatiSolution> {
+            riccati::$name(&Problem { a, b, q, r, s, e }, &Roles::RICCATI, options)
+        }
+    };
 }
 
-/// Solve the DARE `A'XA - E'XE - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0` (SciPy's conventions).
-pub fn solve_dare(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    e: Option<&DMatrix<f64>>,
-    options: &SolveOptions,
-) -> Result<RiccatiSolution> {
-    riccati::solve_dare(&Problem { a, b, q, r, s, e }, &Roles::RICCATI, options)
-}
+riccati_solver!(
+    /// Solve the CARE `A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0` (SciPy's conventions).
+    solve_care
+);
+riccati_solver!(
+    /// Solve the DARE `A'XA - E'XE - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0` (SciPy's conventions).
+    solve_dare
+);

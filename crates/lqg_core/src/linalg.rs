@@ -124,18 +124,23 @@ pub enum Stopped {
     Interrupted,
 }
 
-/// sign(H) by Newton's iteration Z <- (c Z + (c Z)^-1) / 2 with determinant scaling
-/// c = |det Z|^(-1/n) (Byers 1987), which takes a badly scaled Hamiltonian to convergence in
-/// a dozen steps. Returns the sign and the iteration count; `cancel` is polled every iteration.
-pub fn matrix_sign<D: Factor>(
-    h: OMatrix<f64, D, D>,
+/// Newton's sign iteration Z <- (c Z + (c Z)^-1) / 2 with determinant scaling
+/// c = |det Z|^(-1/n) (Byers 1987), carrying `carried` along by `carry(carried, Z^-1, c)` each
+/// step. It has converged when the relative change is below `SIGN_CONVERGED`, or below
+/// `stagnation` without having halved; a non-finite iterate ends it at once when
+/// `overflow_breaks` (else the next inverse fails). Returns Z, the carried value and the
+/// iteration count; `cancel` is polled every iteration.
+fn sign_iteration<D: Factor, T>(
+    mut z: OMatrix<f64, D, D>,
+    mut carried: T,
+    carry: impl Fn(&T, &OMatrix<f64, D, D>, f64) -> T,
+    (stagnation, overflow_breaks): (f64, bool),
     cancel: Cancel,
-) -> Result<(OMatrix<f64, D, D>, usize), Stopped>
+) -> Result<(OMatrix<f64, D, D>, T, usize), Stopped>
 where
     DefaultAllocator: Allocator<D, D>,
 {
-    let n = h.nrows() as f64;
-    let mut z = h;
+    let n = z.nrows() as f64;
     let mut scaling = true;
     let mut previous_change = f64::INFINITY;
     for iteration in 1..=tol::MAX_SIGN_ITERATIONS {
@@ -148,6 +153,7 @@ where
             });
         };
         let c = if scaling { (-log_det / n).exp() } else { 1.0 };
+        carried = carry(&carried, &inverse, c);
         let next = (&z * (0.5 * c)) + (inverse * (0.5 / c));
         let change = norm1(&(&next - &z));
         let size = norm1(&next);
@@ -158,11 +164,11 @@ where
         // Converged, or stagnating at the level the conditioning allows (Newton's refinement
         // of the Riccati solution takes it from there).
         if change <= tol::SIGN_CONVERGED * size
-            || (change <= tol::SIGN_STAGNATION * size && change >= 0.5 * previous_change)
+            || (change <= stagnation * size && change >= 0.5 * previous_change)
         {
-            return Ok((z, iteration));
+            return Ok((z, carried, iteration));
         }
-        if !size.is_finite() {
+        if overflow_breaks && !size.is_finite() {
             break;
         }
         previous_change = change;
@@ -170,6 +176,21 @@ where
     Err(Stopped::NotConverged {
         iterations: tol::MAX_SIGN_ITERATIONS,
     })
+}
+
+/// sign(H) by Newton's iteration Z <- (c Z + (c Z)^-1) / 2 with determinant scaling
+/// c = |det Z|^(-1/n) (Byers 1987), which takes a badly scaled Hamiltonian to convergence in
+/// a dozen steps. Returns the sign and the iteration count; `cancel` is polled every iteration.
+pub fn matrix_sign<D: Factor>(
+    h: OMatrix<f64, D, D>,
+    cancel: Cancel,
+) -> Result<(OMatrix<f64, D, D>, usize), Stopped>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    let stop = (tol::SIGN_STAGNATION, true);
+    let (z, (), iterations) = sign_iteration(h, (), |_, _, _| (), stop, cancel)?;
+    Ok((z, iterations))
 }
 
 /// X solving F' X + X F + C = 0 for a Hurwitz F, by the sign-function iteration of
@@ -180,42 +201,15 @@ pub fn lyapunov(
     c: &DMatrix<f64>,
     cancel: Cancel,
 ) -> Result<DMatrix<f64>, Stopped> {
-    let n = f.nrows() as f64;
-    let mut fk = f.clone();
-    let mut ck = c.clone();
-    let mut scaling = true;
-    let mut previous_change = f64::INFINITY;
-    for iteration in 1..=tol::MAX_SIGN_ITERATIONS {
-        if cancel() {
-            return Err(Stopped::Interrupted);
-        }
-        let Some((inverse, log_det)) = inverse_and_log_det(&fk, scaling) else {
-            return Err(Stopped::NotConverged {
-                iterations: iteration,
-            });
-        };
-        let s = if scaling { (-log_det / n).exp() } else { 1.0 };
-        let next_f = (&fk * (0.5 * s)) + (&inverse * (0.5 / s));
-        let mut next_c = (&ck * (0.5 * s)) + (inverse.transpose() * &ck * &inverse) * (0.5 / s);
+    let step = |ck: &DMatrix<f64>, inverse: &DMatrix<f64>, s: f64| {
+        let mut next_c = (ck * (0.5 * s)) + (inverse.transpose() * ck * inverse) * (0.5 / s);
         symmetrize(&mut next_c);
-        let change = norm1(&(&next_f - &fk));
-        let size = norm1(&next_f);
-        fk = next_f;
-        ck = next_c;
-        if change <= tol::SIGN_STOP_SCALING * size {
-            scaling = false;
-        }
-        if change <= tol::SIGN_CONVERGED * size
-            || (change <= tol::LYAPUNOV_STAGNATION * size && change >= 0.5 * previous_change)
-        {
-            // F has converged to -I: the fixed point of the C recursion is reached too.
-            return Ok(ck * 0.5);
-        }
-        previous_change = change;
-    }
-    Err(Stopped::NotConverged {
-        iterations: tol::MAX_SIGN_ITERATIONS,
-    })
+        next_c
+    };
+    let stop = (tol::LYAPUNOV_STAGNATION, false);
+    // F has converged to -I: the fixed point of the C recursion is reached too.
+    let (_, ck, _) = sign_iteration(f.clone(), c.clone(), step, stop, cancel)?;
+    Ok(ck * 0.5)
 }
 
 /// X solving F' X F - X + C = 0 for a Schur-stable F, by Smith's doubling:
