@@ -15,7 +15,7 @@ use lqg_core::{c2d, dlqr, lqe, lqr};
 use nalgebra::DMatrix;
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 
-use common::kalman_setup::{setup, step_expanded, step_regrouped, Step, SEQUENCE};
+use common::kalman_setup::{setup, step_prototype, Step, SEQUENCE};
 use common::riccati_prototypes::{dare_block_static, paper_lqr_static, paper_static};
 use common::{paper_model, paper_q, paper_r, paper_v, paper_w};
 
@@ -55,8 +55,8 @@ fn main() {
     println!("| FixedKalmanFilter::<6,3,3> | {fixed_count} | {fixed_bytes} |");
     println!("| KalmanFilter (dynamic) | {dynamic_count} | {dynamic_bytes} |");
     let prototypes: [(&str, Step); 2] = [
-        ("prototype A (regrouped)", step_regrouped),
-        ("prototype B (expanded)", step_expanded),
+        ("prototype A (regrouped)", step_prototype::<false>),
+        ("prototype B (expanded)", step_prototype::<true>),
     ];
     let mut proto_counts = Vec::new();
     for (name, step) in prototypes {

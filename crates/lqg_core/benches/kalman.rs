@@ -12,7 +12,7 @@ mod common;
 
 use std::hint::black_box;
 
-use common::kalman_setup::{setup, step_expanded, step_regrouped, SEQUENCE};
+use common::kalman_setup::{setup, step_prototype, SEQUENCE};
 use common::{interleaved, report, Case};
 
 fn main() {
@@ -24,9 +24,9 @@ fn main() {
     for (name, step) in [
         (
             "regrouped prototype A",
-            step_regrouped as common::kalman_setup::Step,
+            step_prototype::<false> as common::kalman_setup::Step,
         ),
-        ("expanded prototype B", step_expanded),
+        ("expanded prototype B", step_prototype::<true>),
     ] {
         let mut lib = s.fixed.clone();
         let mut proto = s.fixed.clone();
@@ -78,14 +78,22 @@ fn main() {
             name: "prototype A: regrouped Joseph update (bench-only code)".into(),
             step: Box::new(move |i| {
                 let k = i % SEQUENCE;
-                black_box(step_regrouped(pa, black_box(&u[k]), black_box(&y[k])));
+                black_box(step_prototype::<false>(
+                    pa,
+                    black_box(&u[k]),
+                    black_box(&y[k]),
+                ));
             }),
         },
         Case {
             name: "prototype B: expanded Joseph form (bench-only code)".into(),
             step: Box::new(move |i| {
                 let k = i % SEQUENCE;
-                black_box(step_expanded(pb, black_box(&u[k]), black_box(&y[k])));
+                black_box(step_prototype::<true>(
+                    pb,
+                    black_box(&u[k]),
+                    black_box(&y[k]),
+                ));
             }),
         },
         Case {
@@ -101,15 +109,7 @@ fn main() {
             }),
         },
     ];
-    // `-- --only N COUNT`: run case N COUNT times and nothing else (for callgrind / perf).
-    let args: Vec<String> = std::env::args().collect();
-    if let Some(i) = args.iter().position(|a| a == "--only") {
-        let case: usize = args[i + 1].parse().expect("--only CASE COUNT");
-        let count: usize = args[i + 2].parse().expect("--only CASE COUNT");
-        for step in 0..count {
-            (cases[case].step)(step);
-        }
-        println!("ran {} x {count}", cases[case].name);
+    if common::run_only(&mut cases) {
         return;
     }
     let stats = interleaved(&mut cases, per_batch, batches, 3);

@@ -8,7 +8,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::error::{Cancel, LqgError, Result, NEVER};
+use crate::error::{cancellable, Cancel, LqgError, Result};
 use crate::expm::expm;
 use crate::linalg::norm1;
 use crate::validate;
@@ -51,58 +51,44 @@ fn blocks(
     Ok((a_dt, times_power_of_two(x_dt, -beta), beta))
 }
 
-/// (Ad, Bd) = (e^{A dt}, integral_0^dt e^{A s} ds B), from one exponential of [[A, B], [0, 0]] dt.
-pub fn c2d(a: &DMatrix<f64>, b: &DMatrix<f64>, dt: f64) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
-    c2d_cancellable(a, b, dt, NEVER)
+cancellable! {
+    /// (Ad, Bd) = (e^{A dt}, integral_0^dt e^{A s} ds B), from one exponential of [[A, B], [0, 0]] dt.
+    c2d, c2d_cancellable in "during the exponential"
+    (a: &DMatrix<f64>, b: &DMatrix<f64>, dt: f64; cancel) -> (DMatrix<f64>, DMatrix<f64>) {
+        let (n, m) = validate::state_input(["A", "B"], a, b)?;
+        validate::positive_scalar("dt", dt)?;
+        let (a_dt, b_scaled, beta) = blocks(a, ("B dt", b), dt)?;
+        let mut block = DMatrix::zeros(n + m, n + m);
+        block.view_mut((0, 0), (n, n)).copy_from(&a_dt);
+        block.view_mut((0, n), (n, m)).copy_from(&b_scaled);
+        let e = expm(&block, cancel)?;
+        let bd = finite(
+            times_power_of_two(e.view((0, n), (n, m)).into_owned(), beta),
+            "Bd",
+        )?;
+        Ok((e.view((0, 0), (n, n)).into_owned(), bd))
+    }
 }
 
-/// `c2d`, polling `cancel` during the exponential.
-pub fn c2d_cancellable(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    dt: f64,
-    cancel: Cancel,
-) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
-    let (n, m) = validate::state_input(["A", "B"], a, b)?;
-    validate::positive_scalar("dt", dt)?;
-    let (a_dt, b_scaled, beta) = blocks(a, ("B dt", b), dt)?;
-    let mut block = DMatrix::zeros(n + m, n + m);
-    block.view_mut((0, 0), (n, n)).copy_from(&a_dt);
-    block.view_mut((0, n), (n, m)).copy_from(&b_scaled);
-    let e = expm(&block, cancel)?;
-    let bd = finite(
-        times_power_of_two(e.view((0, n), (n, m)).into_owned(), beta),
-        "Bd",
-    )?;
-    Ok((e.view((0, 0), (n, n)).into_owned(), bd))
-}
-
-/// Wd = integral_0^dt e^{A s} W e^{A' s} ds, the covariance of the sampled process noise of
-/// dx = A x dt + dw with E[dw dw'] = W dt (Van Loan, 1978).
-pub fn c2d_noise(a: &DMatrix<f64>, w: &DMatrix<f64>, dt: f64) -> Result<DMatrix<f64>> {
-    c2d_noise_cancellable(a, w, dt, NEVER)
-}
-
-/// `c2d_noise`, polling `cancel` during the exponential.
-pub fn c2d_noise_cancellable(
-    a: &DMatrix<f64>,
-    w: &DMatrix<f64>,
-    dt: f64,
-    cancel: Cancel,
-) -> Result<DMatrix<f64>> {
-    let n = validate::square("A", a)?;
-    validate::positive_semidefinite("W", w, n)?;
-    validate::positive_scalar("dt", dt)?;
-    let (a_dt, w_scaled, beta) = blocks(a, ("W dt", w), dt)?;
-    let mut block = DMatrix::zeros(2 * n, 2 * n);
-    block.view_mut((0, 0), (n, n)).copy_from(&(-&a_dt));
-    block.view_mut((0, n), (n, n)).copy_from(&w_scaled);
-    block.view_mut((n, n), (n, n)).copy_from(&a_dt.transpose());
-    let e = expm(&block, cancel)?;
-    let phi_t = e.view((n, n), (n, n));
-    let mut wd = phi_t.transpose() * e.view((0, n), (n, n));
-    crate::linalg::symmetrize(&mut wd);
-    finite(times_power_of_two(wd, beta), "Wd")
+cancellable! {
+    /// Wd = integral_0^dt e^{A s} W e^{A' s} ds, the covariance of the sampled process noise of
+    /// dx = A x dt + dw with E[dw dw'] = W dt (Van Loan, 1978).
+    c2d_noise, c2d_noise_cancellable in "during the exponential"
+    (a: &DMatrix<f64>, w: &DMatrix<f64>, dt: f64; cancel) -> DMatrix<f64> {
+        let n = validate::square("A", a)?;
+        validate::positive_semidefinite("W", w, n)?;
+        validate::positive_scalar("dt", dt)?;
+        let (a_dt, w_scaled, beta) = blocks(a, ("W dt", w), dt)?;
+        let mut block = DMatrix::zeros(2 * n, 2 * n);
+        block.view_mut((0, 0), (n, n)).copy_from(&(-&a_dt));
+        block.view_mut((0, n), (n, n)).copy_from(&w_scaled);
+        block.view_mut((n, n), (n, n)).copy_from(&a_dt.transpose());
+        let e = expm(&block, cancel)?;
+        let phi_t = e.view((n, n), (n, n));
+        let mut wd = phi_t.transpose() * e.view((0, n), (n, n));
+        crate::linalg::symmetrize(&mut wd);
+        finite(times_power_of_two(wd, beta), "Wd")
+    }
 }
 
 #[cfg(test)]

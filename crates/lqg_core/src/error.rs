@@ -135,6 +135,27 @@ pub type Cancel<'a> = &'a dyn Fn() -> bool;
 /// The check of computations nobody can cancel.
 pub const NEVER: Cancel<'static> = &|| false;
 
+/// Defines the function `$plain` and its form `$cancellable` with one more argument
+/// `$cancel: Cancel`, polled `$when`, from the one body: `$plain` is `$cancellable` never
+/// cancelled.
+macro_rules! cancellable {
+    (
+        $(#[$doc:meta])*
+        $plain:ident, $cancellable:ident in $when:literal
+        ($($arg:ident: $ty:ty),+; $cancel:ident) -> $out:ty $body:block
+    ) => {
+        $(#[$doc])*
+        pub fn $plain($($arg: $ty),+) -> Result<$out> {
+            $cancellable($($arg),+, $crate::error::NEVER)
+        }
+
+        #[doc = concat!("`", stringify!($plain), "`, polling `cancel` ", $when, ".")]
+        #[allow(clippy::too_many_arguments)]
+        pub fn $cancellable($($arg: $ty),+, $cancel: Cancel) -> Result<$out> $body
+    };
+}
+pub(crate) use cancellable;
+
 /// `Err(Interrupted)` if `cancel` asks to stop.
 pub(crate) fn poll(cancel: Cancel) -> Result<()> {
     if cancel() {

@@ -4,7 +4,7 @@
 
 use nalgebra::{Complex, DMatrix};
 
-use crate::error::{Cancel, LqgError, NoSolution, Result, NEVER};
+use crate::error::{cancellable, Cancel, LqgError, NoSolution, Result};
 use crate::riccati::{self, Problem, RiccatiSolution, Roles, SolveInfo, SolveOptions};
 use crate::tolerances as tol;
 use crate::{linalg, validate};
@@ -32,32 +32,13 @@ impl From<RiccatiSolution> for Gain {
     }
 }
 
-/// Defines the gain function `$plain` and its form `$cancellable` with one more argument
-/// `$cancel: Cancel`, polled in every iteration of the Riccati solver, from the one body (`$plain`
-/// is `$cancellable` never cancelled).
-macro_rules! gain_function {
-    (
-        $(#[$doc:meta])*
-        $plain:ident, $cancellable:ident ($($arg:ident: $ty:ty),+; $cancel:ident) -> $out:ty $body:block
-    ) => {
-        $(#[$doc])*
-        pub fn $plain($($arg: $ty),+) -> Result<$out> {
-            $cancellable($($arg),+, NEVER)
-        }
-
-        #[doc = concat!("`", stringify!($plain), "`, polling `cancel` in every iteration of the Riccati solver.")]
-        #[allow(clippy::too_many_arguments)]
-        pub fn $cancellable($($arg: $ty),+, $cancel: Cancel) -> Result<$out> $body
-    };
-}
-
 /// A regulator `$plain(A, B, Q, R, N)` by the Riccati solver `$solve`, which checks everything
 /// else `solve_care` / `solve_dare` check (R positive definite included).
 macro_rules! regulator {
     ($(#[$doc:meta])* $plain:ident, $cancellable:ident, $solve:path) => {
-        gain_function! {
+        cancellable! {
             $(#[$doc])*
-            $plain, $cancellable(
+            $plain, $cancellable in "in every iteration of the Riccati solver" (
                 a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>,
                 n: Option<&DMatrix<f64>>; cancel
             ) -> Gain {
@@ -183,9 +164,9 @@ fn dual_solution(solve: Solver, dual: Result<Dual>, cancel: Cancel) -> Result<Ri
 /// `$gains(solution, &model)`.
 macro_rules! estimator {
     ($(#[$doc:meta])* $plain:ident, $cancellable:ident -> $out:ty, $solve:path, $gains:path) => {
-        gain_function! {
+        cancellable! {
             $(#[$doc])*
-            $plain, $cancellable(
+            $plain, $cancellable in "in every iteration of the Riccati solver" (
                 a: &DMatrix<f64>, g: &DMatrix<f64>, c: &DMatrix<f64>, w: &DMatrix<f64>,
                 v: &DMatrix<f64>, n: Option<&DMatrix<f64>>; cancel
             ) -> $out {
@@ -279,11 +260,11 @@ fn discrete_filter(s: RiccatiSolution, model: &NoiseModel) -> Result<DiscreteEst
 
 estimator!(dlqe, dlqe_cancellable -> DiscreteEstimator, riccati::solve_dare_cancellable, discrete_filter);
 
-gain_function! {
+cancellable! {
     /// The state augmented with the integral of the tracking error of the outputs C x:
     /// dz/dt = r - C x (continuous) or z[k+1] = z[k] + dt (r - C x[k]) (discrete, `dt = Some`).
     /// Returns the gain on [x; z] (u = -K [x; z]) for the weight Q on the augmented state.
-    lqi, lqi_cancellable(
+    lqi, lqi_cancellable in "in every iteration of the Riccati solver" (
         a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>,
         n: Option<&DMatrix<f64>>, dt: Option<f64>; cancel
     ) -> Gain {

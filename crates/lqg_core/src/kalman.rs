@@ -102,6 +102,28 @@ impl Estimate {
     }
 }
 
+/// The constructor both dynamic filters have, its signature written once: the model (A, B, C),
+/// the noise covariances W and V, the initial estimate `x0` (zero when `None`) and `$extra`.
+macro_rules! filter_constructor {
+    (
+        $(#[$doc:meta])*
+        new($a:ident, $b:ident, $c:ident, $w:ident, $v:ident, $x0:ident $(, $extra:ident: $ty:ty)*)
+        $body:block
+    ) => {
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        pub fn new(
+            $a: DMatrix<f64>,
+            $b: DMatrix<f64>,
+            $c: DMatrix<f64>,
+            $w: DMatrix<f64>,
+            $v: DMatrix<f64>,
+            $x0: Option<DVector<f64>>,
+            $($extra: $ty,)*
+        ) -> Result<Self> $body
+    };
+}
+
 /// Time-varying discrete Kalman filter.
 #[derive(Debug, Clone)]
 pub struct KalmanFilter {
@@ -112,31 +134,25 @@ pub struct KalmanFilter {
 }
 
 impl KalmanFilter {
-    /// `x0` defaults to zero; `p0` defaults to the steady-state prior covariance (the filter
-    /// starts converged), which requires (C, A) detectable — pass `p0` otherwise.
-    pub fn new(
-        a: DMatrix<f64>,
-        b: DMatrix<f64>,
-        c: DMatrix<f64>,
-        w: DMatrix<f64>,
-        v: DMatrix<f64>,
-        x0: Option<DVector<f64>>,
-        p0: Option<DMatrix<f64>>,
-    ) -> Result<Self> {
-        let n = validate_model(&a, &b, &c, &w, &v)?;
-        let estimate = Estimate::new(a, b, c, n, x0)?;
-        let p = match p0 {
-            Some(p0) => {
-                validate::positive_semidefinite("P0", &p0, n)?;
-                p0
-            }
-            None => {
-                let identity = DMatrix::identity(n, n);
-                let e = &estimate;
-                crate::gains::dlqe(&e.a, &identity, &e.c, &w, &v, None)?.prior_covariance
-            }
-        };
-        Ok(KalmanFilter { estimate, w, v, p })
+    filter_constructor! {
+        /// `x0` defaults to zero; `p0` defaults to the steady-state prior covariance (the filter
+        /// starts converged), which requires (C, A) detectable — pass `p0` otherwise.
+        new(a, b, c, w, v, x0, p0: Option<DMatrix<f64>>) {
+            let n = validate_model(&a, &b, &c, &w, &v)?;
+            let estimate = Estimate::new(a, b, c, n, x0)?;
+            let p = match p0 {
+                Some(p0) => {
+                    validate::positive_semidefinite("P0", &p0, n)?;
+                    p0
+                }
+                None => {
+                    let identity = DMatrix::identity(n, n);
+                    let e = &estimate;
+                    crate::gains::dlqe(&e.a, &identity, &e.c, &w, &v, None)?.prior_covariance
+                }
+            };
+            Ok(KalmanFilter { estimate, w, v, p })
+        }
     }
 
     pub fn x(&self) -> &DVector<f64> {
@@ -355,22 +371,17 @@ pub struct SteadyStateKalmanFilter {
 }
 
 impl SteadyStateKalmanFilter {
-    pub fn new(
-        a: DMatrix<f64>,
-        b: DMatrix<f64>,
-        c: DMatrix<f64>,
-        w: DMatrix<f64>,
-        v: DMatrix<f64>,
-        x0: Option<DVector<f64>>,
-    ) -> Result<Self> {
-        let n = validate_model(&a, &b, &c, &w, &v)?;
-        let identity = DMatrix::identity(n, n);
-        let filter_gain = crate::gains::dlqe(&a, &identity, &c, &w, &v, None)?.filter_gain;
-        let estimate = Estimate::new(a, b, c, n, x0)?;
-        Ok(SteadyStateKalmanFilter {
-            estimate,
-            filter_gain,
-        })
+    filter_constructor! {
+        new(a, b, c, w, v, x0) {
+            let n = validate_model(&a, &b, &c, &w, &v)?;
+            let identity = DMatrix::identity(n, n);
+            let filter_gain = crate::gains::dlqe(&a, &identity, &c, &w, &v, None)?.filter_gain;
+            let estimate = Estimate::new(a, b, c, n, x0)?;
+            Ok(SteadyStateKalmanFilter {
+                estimate,
+                filter_gain,
+            })
+        }
     }
 
     pub fn x(&self) -> &DVector<f64> {

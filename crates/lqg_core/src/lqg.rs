@@ -130,6 +130,19 @@ macro_rules! constructor {
     };
 }
 
+/// The accessors both controllers have through their `tracking`: the regulator gain K and the
+/// step (or sample period).
+macro_rules! tracking_accessors {
+    () => {
+        pub fn gain(&self) -> &DMatrix<f64> {
+            &self.tracking.k
+        }
+        pub fn dt(&self) -> f64 {
+            self.tracking.dt
+        }
+    };
+}
+
 /// The paper's continuous-time LQG controller.
 #[derive(Debug, Clone)]
 pub struct ContinuousLqg {
@@ -171,14 +184,9 @@ impl ContinuousLqg {
         }
     }
 
-    pub fn gain(&self) -> &DMatrix<f64> {
-        &self.tracking.k
-    }
+    tracking_accessors!();
     pub fn estimator_gain(&self) -> &DMatrix<f64> {
         &self.l
-    }
-    pub fn dt(&self) -> f64 {
-        self.tracking.dt
     }
     pub fn x_hat(&self) -> &DVector<f64> {
         &self.x_hat
@@ -268,14 +276,9 @@ impl DiscreteLqg {
         }
     }
 
-    pub fn gain(&self) -> &DMatrix<f64> {
-        &self.tracking.k
-    }
+    tracking_accessors!();
     pub fn filter_gain(&self) -> &DMatrix<f64> {
         &self.m
-    }
-    pub fn dt(&self) -> f64 {
-        self.tracking.dt
     }
     /// The current (posterior) estimate x[k|k] of the last sample.
     pub fn x_hat(&self) -> &DVector<f64> {

@@ -5,8 +5,8 @@
 
 use std::alloc::System;
 
-use lqg_core::{c2d, FixedKalmanFilter, KalmanFilter};
-use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use lqg_core::KalmanFilter;
+use nalgebra::{DVector, SVector};
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 
 #[global_allocator]
@@ -15,27 +15,9 @@ static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 #[path = "support/paper.rs"]
 mod paper;
 
-fn fixed<const R: usize, const C: usize>(m: &DMatrix<f64>) -> SMatrix<f64, R, C> {
-    SMatrix::<f64, R, C>::from_column_slice(m.as_slice())
-}
-
 #[test]
 fn fixed_kalman_filter_does_not_allocate_per_step() {
-    let (a, b, c) = paper::paper_model();
-    let (ad, bd) = c2d(&a, &b, 1e-3).unwrap();
-    let w = DMatrix::from_diagonal_element(6, 6, 0.1);
-    let v = DMatrix::from_diagonal_element(3, 3, 0.02);
-    let p0 = DMatrix::from_diagonal_element(6, 6, 1e-2);
-    let mut filter = FixedKalmanFilter::<6, 3, 3>::new(
-        fixed(&ad),
-        fixed(&bd),
-        fixed(&c),
-        fixed(&w),
-        fixed(&v),
-        SVector::zeros(),
-        fixed(&p0),
-    )
-    .unwrap();
+    let (mut filter, [ad, bd, c, w, v, p0]) = paper::paper_filter();
     let inputs: Vec<SVector<f64, 3>> = (0..1000)
         .map(|i| {
             let t = i as f64 * 1e-3;

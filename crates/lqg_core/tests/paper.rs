@@ -5,14 +5,12 @@ use nalgebra::DMatrix;
 
 #[path = "support/paper.rs"]
 mod paper;
-use paper::{diag, paper_model};
+use paper::{paper_model, paper_q, paper_r, paper_v, paper_w};
 
 #[test]
 fn paper_regulator_gain_matches_print() {
     let (a, b, _) = paper_model();
-    let q = diag(&[1.5, 5e-4, 1.5, 5e-4, 2.0, 2e-4]);
-    let r = diag(&[1e-5; 3]);
-    let k = lqr(&a, &b, &q, &r, None).unwrap().gain;
+    let k = lqr(&a, &b, &paper_q(), &paper_r(), None).unwrap().gain;
     let printed = [[386.30, 7.06], [386.30, 7.06], [446.21, 4.46]];
     for j in 0..3 {
         for col in 0..6 {
@@ -33,11 +31,16 @@ fn paper_regulator_gain_matches_print() {
 #[test]
 fn paper_estimator_gain_matches_print_except_boom_first_entry() {
     let (a, _, c) = paper_model();
-    let w = diag(&[0.1; 6]);
-    let v = diag(&[0.02; 3]);
-    let l = lqe(&a, &DMatrix::identity(6, 6), &c, &w, &v, None)
-        .unwrap()
-        .gain;
+    let l = lqe(
+        &a,
+        &DMatrix::identity(6, 6),
+        &c,
+        &paper_w(),
+        &paper_v(),
+        None,
+    )
+    .unwrap()
+    .gain;
     // Printed: 0.0651 (boom; the exact value is 0.0642), 0.0626, 0.0625 and -2.4979, -2.4980, -2.4980.
     let expected = [[0.0642, -2.4979], [0.0626, -2.4980], [0.0625, -2.4980]];
     for j in 0..3 {
@@ -72,37 +75,35 @@ fn double_integrator_closed_form() {
     assert!((g.solution - expected).norm() < 1e-14);
 }
 
+/// The 1 x 1 solution of `solve` (`solve_care` or `solve_dare`) for scalar a, b, q, r.
+fn scalar_solution(solve: Solver, (a, b, q, r): (f64, f64, f64, f64)) -> f64 {
+    let m = |v: f64| DMatrix::from_element(1, 1, v);
+    let options = SolveOptions::default();
+    solve(&m(a), &m(b), &m(q), &m(r), None, None, &options)
+        .unwrap()
+        .x[(0, 0)]
+}
+
+type Solver = fn(
+    &DMatrix<f64>,
+    &DMatrix<f64>,
+    &DMatrix<f64>,
+    &DMatrix<f64>,
+    Option<&DMatrix<f64>>,
+    Option<&DMatrix<f64>>,
+    &SolveOptions,
+) -> lqg_core::Result<lqg_core::RiccatiSolution>;
+
 #[test]
 fn scalar_care_and_dare_closed_forms() {
     // 2 a x - b^2 x^2 / r + q = 0  =>  x = r (a + sqrt(a^2 + b^2 q / r)) / b^2.
     let (a, b, q, r) = (0.7, 2.0, 3.0, 0.5);
-    let m = |v: f64| DMatrix::from_element(1, 1, v);
-    let x = solve_care(
-        &m(a),
-        &m(b),
-        &m(q),
-        &m(r),
-        None,
-        None,
-        &SolveOptions::default(),
-    )
-    .unwrap()
-    .x[(0, 0)];
+    let x = scalar_solution(solve_care, (a, b, q, r));
     let exact = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
     assert!((x - exact).abs() < 1e-14 * exact);
     // x = a^2 x - a^2 b^2 x^2 / (r + b^2 x) + q: b^2 x^2 + (r - a^2 r - q b^2) x - q r = 0.
     let (a, b, q, r) = (1.3, 0.8, 2.0, 0.4);
-    let x = solve_dare(
-        &m(a),
-        &m(b),
-        &m(q),
-        &m(r),
-        None,
-        None,
-        &SolveOptions::default(),
-    )
-    .unwrap()
-    .x[(0, 0)];
+    let x = scalar_solution(solve_dare, (a, b, q, r));
     let (qa, qb, qc) = (b * b, r - a * a * r - q * b * b, -q * r);
     let exact = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
     assert!((x - exact).abs() < 1e-14 * exact);
@@ -112,49 +113,31 @@ fn scalar_care_and_dare_closed_forms() {
 fn paper_model_sampled_at_one_kilohertz() {
     let (a, b, _) = paper_model();
     let (ad, bd) = lqg_core::c2d(&a, &b, 1e-3).unwrap();
-    let q = diag(&[1.5, 5e-4, 1.5, 5e-4, 2.0, 2e-4]);
-    let r = diag(&[1e-5; 3]);
-    let g = dlqr(&ad, &bd, &q, &r, None).unwrap();
+    let g = dlqr(&ad, &bd, &paper_q(), &paper_r(), None).unwrap();
     assert!(g.eigenvalues.iter().all(|l| l.norm() < 1.0));
     // boreks2201.md: the boom gain becomes about [5.6, 0.11] at 1 kHz.
     assert!((g.gain[(0, 0)] - 5.6).abs() < 0.1, "{}", g.gain);
     assert!((g.gain[(0, 1)] - 0.11).abs() < 0.01, "{}", g.gain);
 }
 
+/// Which structural failure `err` is ("not stabilizable" or "not detectable").
+fn structural(err: LqgError) -> &'static str {
+    match err {
+        LqgError::NoStabilizingSolution(NoSolution::NotStabilizable { .. }) => "not stabilizable",
+        LqgError::NoStabilizingSolution(NoSolution::NotDetectable { .. }) => "not detectable",
+        other => panic!("not a structural failure: {other}"),
+    }
+}
+
 #[test]
 fn unstabilisable_pair_is_reported() {
     let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
     let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
-    let err = lqr(
-        &a,
-        &b,
-        &DMatrix::identity(2, 2),
-        &DMatrix::identity(1, 1),
-        None,
-    )
-    .unwrap_err();
-    assert!(
-        matches!(
-            err,
-            LqgError::NoStabilizingSolution(NoSolution::NotStabilizable { .. })
-        ),
-        "{err}"
-    );
-    let err = dlqr(
-        &(a * 2.0),
-        &b,
-        &DMatrix::identity(2, 2),
-        &DMatrix::identity(1, 1),
-        None,
-    )
-    .unwrap_err();
-    assert!(
-        matches!(
-            err,
-            LqgError::NoStabilizingSolution(NoSolution::NotStabilizable { .. })
-        ),
-        "{err}"
-    );
+    let (q, r) = (DMatrix::identity(2, 2), DMatrix::identity(1, 1));
+    let err = lqr(&a, &b, &q, &r, None).unwrap_err();
+    assert_eq!(structural(err), "not stabilizable");
+    let err = dlqr(&(a * 2.0), &b, &q, &r, None).unwrap_err();
+    assert_eq!(structural(err), "not stabilizable");
 }
 
 #[test]
@@ -163,13 +146,7 @@ fn undetectable_pair_is_reported() {
     let b = DMatrix::identity(2, 2);
     let q = DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, 1.0]);
     let err = lqr(&a, &b, &q, &DMatrix::identity(2, 2), None).unwrap_err();
-    assert!(
-        matches!(
-            err,
-            LqgError::NoStabilizingSolution(NoSolution::NotDetectable { .. })
-        ),
-        "{err}"
-    );
+    assert_eq!(structural(err), "not detectable");
 }
 
 #[test]
@@ -203,8 +180,7 @@ fn paper_model_in_rotated_coordinates() {
     // no false "no solution". Diagonal balancing cannot undo a rotation, so this is the solver's
     // hard case: measured 1.3e-6 (Drake 4.7e-7, SciPy 1.9e-9; docs/design.md).
     let (a, b, _) = paper_model();
-    let q = diag(&[1.5, 5e-4, 1.5, 5e-4, 2.0, 2e-4]);
-    let r = diag(&[1e-5; 3]);
+    let (q, r) = (paper_q(), paper_r());
     let k = lqr(&a, &b, &q, &r, None).unwrap().gain;
     let seed = DMatrix::from_fn(6, 6, |i, j| {
         ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 9.0 } else { 0.0 }

@@ -16,7 +16,7 @@ use std::time::Instant;
 mod paper;
 // Each bench compiles this module on its own and uses a part of it.
 #[allow(unused_imports)]
-pub use paper::{paper_model, paper_q, paper_r, paper_v, paper_w};
+pub use paper::{paper_filter, paper_model, paper_q, paper_r, paper_v, paper_w};
 
 /// One benchmarked case: `step(i)` does one unit of work (the timer reports time per unit).
 pub struct Case<'a> {
@@ -108,6 +108,22 @@ pub fn report(title: &str, stats: &[Stats]) {
             s.per_batch
         );
     }
+}
+
+/// `-- --only N COUNT`: run case N COUNT times and nothing else (for callgrind / perf); true when
+/// it was asked for (and has run).
+pub fn run_only(cases: &mut [Case]) -> bool {
+    let args: Vec<String> = std::env::args().collect();
+    let Some(i) = args.iter().position(|a| a == "--only") else {
+        return false;
+    };
+    let case: usize = args[i + 1].parse().expect("--only CASE COUNT");
+    let count: usize = args[i + 2].parse().expect("--only CASE COUNT");
+    for step in 0..count {
+        (cases[case].step)(step);
+    }
+    println!("ran {} x {count}", cases[case].name);
+    true
 }
 
 /// `--quick` (after `cargo bench --bench NAME --`) shrinks the run.

@@ -3,7 +3,8 @@
 
 #![allow(dead_code)]
 
-use nalgebra::{DMatrix, DVector};
+use lqg_core::{c2d, FixedKalmanFilter};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 /// Table 1 of the paper: (m, b, c) per joint (boom, stick, bucket).
 pub const TABLE1: [(f64, f64, f64); 3] = [
@@ -43,4 +44,29 @@ pub fn paper_w() -> DMatrix<f64> {
 }
 pub fn paper_v() -> DMatrix<f64> {
     diag(&[0.02; 3])
+}
+
+/// A fixed-size copy of a dynamic matrix of that shape.
+pub fn fixed<const R: usize, const C: usize>(m: &DMatrix<f64>) -> SMatrix<f64, R, C> {
+    SMatrix::<f64, R, C>::from_column_slice(m.as_slice())
+}
+
+/// The paper's filter at 1 kHz: the model sampled by ZOH, W = 0.1 I and V = 0.02 I taken as the
+/// discrete covariances, P0 = 0.01 I, x0 = 0; the fixed-size filter and its (Ad, Bd, C, W, V, P0).
+pub fn paper_filter() -> (FixedKalmanFilter<6, 3, 3>, [DMatrix<f64>; 6]) {
+    let (a, b, c) = paper_model();
+    let (ad, bd) = c2d(&a, &b, 1e-3).expect("c2d");
+    let (w, v) = (paper_w(), paper_v());
+    let p0 = DMatrix::<f64>::identity(6, 6) * 1e-2;
+    let filter = FixedKalmanFilter::<6, 3, 3>::new(
+        fixed(&ad),
+        fixed(&bd),
+        fixed(&c),
+        fixed(&w),
+        fixed(&v),
+        SVector::zeros(),
+        fixed(&p0),
+    )
+    .expect("fixed filter");
+    (filter, [ad, bd, c, w, v, p0])
 }
