@@ -5,8 +5,7 @@
 //! model, K from the DARE with Q, R per sample, M from the discrete Kalman filter with W discretised by Van Loan's
 //! method and V per sample).
 
-use lqg_core::gains::{lqe, lqr};
-use lqg_core::lqg::{DiscreteDesign, DiscreteLqg};
+use lqg_core::lqg::{continuous_gains, DiscreteDesign, DiscreteLqg};
 use nalgebra::{Complex, DMatrix, DVector};
 
 use crate::config::{Config, JointModel, Paper};
@@ -86,9 +85,7 @@ pub fn paper_design(
     let (a, b, c) = paper_model(models);
     let (q, r) = (diagonal(&d.Q_diag), diagonal(&d.R_diag));
     let (w, v) = (diagonal(&d.W_diag), diagonal(&d.V_diag));
-    let regulator = lqr(&a, &b, &q, &r, None)?;
-    let identity = DMatrix::identity(6, 6);
-    let estimator = lqe(&a, &identity, &c, &w, &v, None)?;
+    let (regulator, estimator) = continuous_gains([&a, &b, &c], [&q, &r, &w, &v])?;
     let discrete = match period {
         None => None,
         Some(dt) => {

@@ -14,6 +14,28 @@ use std::hint::black_box;
 
 use common::kalman_setup::{setup, step_prototype, SEQUENCE};
 use common::{interleaved, report, Case};
+use lqg_core::FixedKalmanFilter;
+use nalgebra::SVector;
+
+/// The case of prototype A (`EXPANDED = false`) or B stepping `f` through the signals.
+fn prototype_case<'a, const EXPANDED: bool>(
+    name: &str,
+    f: &'a mut FixedKalmanFilter<6, 3, 3>,
+    u: &'a [SVector<f64, 3>],
+    y: &'a [SVector<f64, 3>],
+) -> Case<'a> {
+    Case {
+        name: format!("{name} (bench-only code)"),
+        step: Box::new(move |i| {
+            let k = i % SEQUENCE;
+            black_box(step_prototype::<EXPANDED>(
+                f,
+                black_box(&u[k]),
+                black_box(&y[k]),
+            ));
+        }),
+    }
+}
 
 fn main() {
     let quick = common::quick();
@@ -74,28 +96,8 @@ fn main() {
                 black_box(d.update(black_box(&y_dyn[k])).unwrap());
             }),
         },
-        Case {
-            name: "prototype A: regrouped Joseph update (bench-only code)".into(),
-            step: Box::new(move |i| {
-                let k = i % SEQUENCE;
-                black_box(step_prototype::<false>(
-                    pa,
-                    black_box(&u[k]),
-                    black_box(&y[k]),
-                ));
-            }),
-        },
-        Case {
-            name: "prototype B: expanded Joseph form (bench-only code)".into(),
-            step: Box::new(move |i| {
-                let k = i % SEQUENCE;
-                black_box(step_prototype::<true>(
-                    pb,
-                    black_box(&u[k]),
-                    black_box(&y[k]),
-                ));
-            }),
-        },
+        prototype_case::<false>("prototype A: regrouped Joseph update", pa, u, y),
+        prototype_case::<true>("prototype B: expanded Joseph form", pb, u, y),
         Case {
             name: "FixedKalmanFilter predict alone".into(),
             step: Box::new(move |i| {

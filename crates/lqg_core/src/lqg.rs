@@ -95,50 +95,34 @@ pub fn continuous_gains(
     Ok((regulator, lqe(a, &identity, c, w, v, None)?))
 }
 
-/// The two constructors both controllers have, each signature written once: `new` from a model
-/// and gains, `design` from the continuous model (A, B, C), the weights Q, R, the noise W, V and
-/// the step or sample period.
+/// A constructor on matrices and a step, as both controllers have two: `new` from a model and
+/// gains, `design` from the continuous model (A, B, C), the weights Q, R and the noise W, V; the
+/// step (or sample period) last.
 macro_rules! constructor {
-    ($(#[$doc:meta])* new($a:ident, $b:ident, $c:ident, $k:ident, $gain:ident, $dt:ident) $body:block) => {
-        $(#[$doc])*
-        pub fn new(
-            $a: &DMatrix<f64>,
-            $b: &DMatrix<f64>,
-            $c: &DMatrix<f64>,
-            $k: &DMatrix<f64>,
-            $gain: &DMatrix<f64>,
-            $dt: f64,
-        ) -> Result<Self> $body
-    };
-    (
-        $(#[$doc:meta])*
-        design($a:ident, $b:ident, $c:ident, $q:ident, $r:ident, $w:ident, $v:ident, $dt:ident)
-        -> $out:ty $body:block
-    ) => {
+    ($(#[$doc:meta])* $name:ident($($m:ident),+; $dt:ident) -> $out:ty $body:block) => {
         $(#[$doc])*
         #[allow(clippy::too_many_arguments)]
-        pub fn design(
-            $a: &DMatrix<f64>,
-            $b: &DMatrix<f64>,
-            $c: &DMatrix<f64>,
-            $q: &DMatrix<f64>,
-            $r: &DMatrix<f64>,
-            $w: &DMatrix<f64>,
-            $v: &DMatrix<f64>,
-            $dt: f64,
-        ) -> Result<$out> $body
+        pub fn $name($($m: &DMatrix<f64>,)+ $dt: f64) -> Result<$out> $body
     };
 }
 
-/// The accessors both controllers have through their `tracking`: the regulator gain K and the
-/// step (or sample period).
-macro_rules! tracking_accessors {
-    () => {
+/// The accessors both controllers have: the regulator gain K and the step (or sample period)
+/// of their `tracking`, their estimator gain (`$gain`, in the field `$gain_field`) and their
+/// estimate (`x_hat`, in the field `$x_field`).
+macro_rules! accessors {
+    ($gain:ident -> $gain_field:ident, $(#[$doc:meta])* x_hat -> $x_field:ident) => {
         pub fn gain(&self) -> &DMatrix<f64> {
             &self.tracking.k
         }
+        pub fn $gain(&self) -> &DMatrix<f64> {
+            &self.$gain_field
+        }
         pub fn dt(&self) -> f64 {
             self.tracking.dt
+        }
+        $(#[$doc])*
+        pub fn x_hat(&self) -> &DVector<f64> {
+            &self.$x_field
         }
     };
 }
@@ -158,7 +142,7 @@ pub struct ContinuousLqg {
 impl ContinuousLqg {
     constructor! {
         /// From given gains K (m x n) and L (n x p); `dt` is the step at which `advance` is called.
-        new(a, b, c, k, l, dt) {
+        new(a, b, c, k, l; dt) -> Self {
             let (n, m, p) = controller_shapes(["A", "B", "L"], [a, b, c], k, l, dt)?;
             let estimator = a - l * c;
             let mut inputs = DMatrix::zeros(n, m + p);
@@ -178,19 +162,13 @@ impl ContinuousLqg {
 
     constructor! {
         /// Design from weights: K = lqr(A, B, Q, R), L = lqe(A, I, C, W, V).
-        design(a, b, c, q, r, w, v, dt) -> Self {
+        design(a, b, c, q, r, w, v; dt) -> Self {
             let (regulator, estimator) = continuous_gains([a, b, c], [q, r, w, v])?;
             Self::new(a, b, c, &regulator.gain, &estimator.gain, dt)
         }
     }
 
-    tracking_accessors!();
-    pub fn estimator_gain(&self) -> &DMatrix<f64> {
-        &self.l
-    }
-    pub fn x_hat(&self) -> &DVector<f64> {
-        &self.x_hat
-    }
+    accessors!(estimator_gain -> l, x_hat -> x_hat);
 
     pub fn reset(&mut self, x_hat: &DVector<f64>) -> Result<()> {
         check_vector("x_hat", x_hat, self.x_hat.len())?;
@@ -240,7 +218,7 @@ pub struct DiscreteDesign {
 impl DiscreteLqg {
     constructor! {
         /// From a discrete model and gains: K (m x n) and the filter gain M (n x p).
-        new(ad, bd, c, k, filter_gain, dt) {
+        new(ad, bd, c, k, filter_gain; dt) -> Self {
             let (n, _, _) = controller_shapes(["Ad", "Bd", "M"], [ad, bd, c], k, filter_gain, dt)?;
             Ok(DiscreteLqg {
                 tracking: Tracking::new(ad, ("B", bd), k, dt)?,
@@ -257,7 +235,7 @@ impl DiscreteLqg {
         /// The design from a continuous model: ZOH at `dt`, K = dlqr(Ad, Bd, Q, R) with the
         /// continuous weights applied per sample, the process noise intensity W discretised by
         /// Van Loan's method, V the covariance of one sample's measurement noise.
-        design(a, b, c, q, r, w, v, dt) -> (Self, DiscreteDesign) {
+        design(a, b, c, q, r, w, v; dt) -> (Self, DiscreteDesign) {
             let (ad, bd) = c2d(a, b, dt)?;
             let regulator = dlqr(&ad, &bd, q, r, None)?;
             let wd = c2d_noise(a, w, dt)?;
@@ -276,14 +254,11 @@ impl DiscreteLqg {
         }
     }
 
-    tracking_accessors!();
-    pub fn filter_gain(&self) -> &DMatrix<f64> {
-        &self.m
-    }
-    /// The current (posterior) estimate x[k|k] of the last sample.
-    pub fn x_hat(&self) -> &DVector<f64> {
-        &self.x_post
-    }
+    accessors!(
+        filter_gain -> m,
+        /// The current (posterior) estimate x[k|k] of the last sample.
+        x_hat -> x_post
+    );
 
     /// Set the prior estimate x[k|k-1] of the next sample.
     pub fn reset(&mut self, x_prior: &DVector<f64>) -> Result<()> {
