@@ -124,6 +124,9 @@ pub enum Stopped {
     Interrupted,
 }
 
+/// Where a sign iteration ended: Z, the value carried along and the iteration count.
+type SignIterate<D, T> = (OMatrix<f64, D, D>, T, usize);
+
 /// Newton's sign iteration Z <- (c Z + (c Z)^-1) / 2 with determinant scaling
 /// c = |det Z|^(-1/n) (Byers 1987), carrying `carried` along by `carry(carried, Z^-1, c)` each
 /// step. It has converged when the relative change is below `SIGN_CONVERGED`, or below
@@ -136,7 +139,7 @@ fn sign_iteration<D: Factor, T>(
     carry: impl Fn(&T, &OMatrix<f64, D, D>, f64) -> T,
     (stagnation, overflow_breaks): (f64, bool),
     cancel: Cancel,
-) -> Result<(OMatrix<f64, D, D>, T, usize), Stopped>
+) -> Result<SignIterate<D, T>, Stopped>
 where
     DefaultAllocator: Allocator<D, D>,
 {
