@@ -12,8 +12,30 @@ mod common;
 
 use std::hint::black_box;
 
-use common::kalman_setup::{setup, step_expanded, step_regrouped, SEQUENCE};
+use common::kalman_setup::{setup, step_prototype, SEQUENCE};
 use common::{interleaved, report, Case};
+use lqg_core::FixedKalmanFilter;
+use nalgebra::SVector;
+
+/// The case of prototype A (`EXPANDED = false`) or B stepping `f` through the signals.
+fn prototype_case<'a, const EXPANDED: bool>(
+    name: &str,
+    f: &'a mut FixedKalmanFilter<6, 3, 3>,
+    u: &'a [SVector<f64, 3>],
+    y: &'a [SVector<f64, 3>],
+) -> Case<'a> {
+    Case {
+        name: format!("{name} (bench-only code)"),
+        step: Box::new(move |i| {
+            let k = i % SEQUENCE;
+            black_box(step_prototype::<EXPANDED>(
+                f,
+                black_box(&u[k]),
+                black_box(&y[k]),
+            ));
+        }),
+    }
+}
 
 fn main() {
     let quick = common::quick();
@@ -24,9 +46,9 @@ fn main() {
     for (name, step) in [
         (
             "regrouped prototype A",
-            step_regrouped as common::kalman_setup::Step,
+            step_prototype::<false> as common::kalman_setup::Step,
         ),
-        ("expanded prototype B", step_expanded),
+        ("expanded prototype B", step_prototype::<true>),
     ] {
         let mut lib = s.fixed.clone();
         let mut proto = s.fixed.clone();
@@ -74,20 +96,8 @@ fn main() {
                 black_box(d.update(black_box(&y_dyn[k])).unwrap());
             }),
         },
-        Case {
-            name: "prototype A: regrouped Joseph update (bench-only code)".into(),
-            step: Box::new(move |i| {
-                let k = i % SEQUENCE;
-                black_box(step_regrouped(pa, black_box(&u[k]), black_box(&y[k])));
-            }),
-        },
-        Case {
-            name: "prototype B: expanded Joseph form (bench-only code)".into(),
-            step: Box::new(move |i| {
-                let k = i % SEQUENCE;
-                black_box(step_expanded(pb, black_box(&u[k]), black_box(&y[k])));
-            }),
-        },
+        prototype_case::<false>("prototype A: regrouped Joseph update", pa, u, y),
+        prototype_case::<true>("prototype B: expanded Joseph form", pb, u, y),
         Case {
             name: "FixedKalmanFilter predict alone".into(),
             step: Box::new(move |i| {
@@ -101,15 +111,7 @@ fn main() {
             }),
         },
     ];
-    // `-- --only N COUNT`: run case N COUNT times and nothing else (for callgrind / perf).
-    let args: Vec<String> = std::env::args().collect();
-    if let Some(i) = args.iter().position(|a| a == "--only") {
-        let case: usize = args[i + 1].parse().expect("--only CASE COUNT");
-        let count: usize = args[i + 2].parse().expect("--only CASE COUNT");
-        for step in 0..count {
-            (cases[case].step)(step);
-        }
-        println!("ran {} x {count}", cases[case].name);
+    if common::run_only(&mut cases) {
         return;
     }
     let stats = interleaved(&mut cases, per_batch, batches, 3);
