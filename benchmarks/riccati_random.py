@@ -3,10 +3,12 @@
 Draws the equations of ``tests/riccati_random.py`` (seeds 0..cases-1) and reports how many
 SciPy solves (stabilising, relative residual <= 1e-8), how many of those we refuse or solve
 worse than SciPy (residual above max(SciPy's, 1e-13)), how many wrong answers we return, and
-the cases SciPy does not solve and we do. Where our float64 residual is above SciPy's, both are
-evaluated again in 40-digit arithmetic (the float64 evaluation has rounding errors of its own,
-which with an ill-conditioned R exceed the residual of the correctly rounded solution). Exit
-status 1 if any case fails the float64 comparison.
+the cases SciPy does not solve and we do. Every residual here is exact (the float64 data and
+solutions taken as exact, evaluated in integer arithmetic): the float64 evaluation has rounding
+errors of its own, which with an ill-conditioned R exceed the residual of the correctly rounded
+solution, so it cannot say which of two solutions solves the equation better. What the float64
+evaluation would have said is reported beside, with the seeds where it disagrees. Exit status 1
+if any case fails.
 """
 
 from __future__ import annotations
@@ -41,10 +43,12 @@ def main() -> int:
     only_ours = [o for o in outcomes if o.scipy is None and o.ours is not None and not o.wrong]
     neither = [o for o in outcomes if o.scipy is None and o.ours is None]
     print(f"cases: {len(outcomes)} ({elapsed:.1f} s)")
-    print(f"SciPy solves (stabilising, residual <= {rr.ORACLE_RESIDUAL:g}): {len(scipy_solves)}")
+    print(
+        f"SciPy solves (stabilising, exact residual <= {rr.ORACLE_RESIDUAL:g}): {len(scipy_solves)}"
+    )
     print(f"  of those we refuse: {len(refused)}")
-    print(f"  of those our residual > max(SciPy's, {rr.FLOOR:g}): {len(worse)}")
-    print(f"wrong answers returned (not stabilising or residual > 1e-8): {len(wrong)}")
+    print(f"  of those our exact residual > max(SciPy's, {rr.FLOOR:g}): {len(worse)}")
+    print(f"wrong answers returned (not stabilising or exact residual > 1e-8): {len(wrong)}")
     print(f"SciPy fails, we solve: {len(only_ours)}")
     print(f"neither solves: {len(neither)}")
     print("by kind (SciPy solves / we refuse):")
@@ -54,19 +58,14 @@ def main() -> int:
         print(f"  {kind}: {count} / {refused_kinds[kind]}")
     for o in (refused + worse + wrong)[:20]:
         print("FAIL", o)
-    # The float64 residual carries its own rounding; where ours is above SciPy's, the two
-    # solutions' residuals in 40-digit arithmetic say which solves the equation better.
-    exact = {}
-    for o in worse:
-        case = rr.draw(o.seed)
-        mine, theirs = (
-            rr.exact_residual(case, rr.ours(case)),
-            rr.exact_residual(case, rr.scipy_solution(case)),
+    # Not the criterion: the float64 evaluation's verdict, where it differs from the exact one.
+    float64_worse = [o for o in scipy_solves if o.worse_in_float64]
+    print(f"  by the float64 evaluation ours > max(SciPy's, {rr.FLOOR:g}): {len(float64_worse)}")
+    for o in float64_worse:
+        print(
+            f"  seed {o.seed}: float64 ours {o.ours_float64:.2e}, SciPy's {o.scipy_float64:.2e};"
+            f" exact ours {o.ours:.2e}, SciPy's {o.scipy:.2e}"
         )
-        exact[o.seed] = (mine, theirs)
-        print(f"  seed {o.seed} in 40 digits: ours {mine:.2e}, SciPy's {theirs:.2e}")
-    worse_exact = [seed for seed, (mine, theirs) in exact.items() if mine > max(theirs, rr.FLOOR)]
-    print(f"  of those worse in 40-digit arithmetic too: {len(worse_exact)}")
     for o in only_ours[:20]:
         print(
             f"  only ours: seed {o.seed} ({o.kind}, n={o.n}, m={o.m}, "
@@ -79,8 +78,16 @@ def main() -> int:
             refused=len(refused),
             worse=len(worse),
             worse_seeds=[o.seed for o in worse],
-            worse_in_40_digits=worse_exact,
-            residuals_in_40_digits={seed: dict(ours=m, scipy=t) for seed, (m, t) in exact.items()},
+            worse_in_float64=[o.seed for o in float64_worse],
+            residuals={
+                o.seed: dict(
+                    ours=o.ours,
+                    scipy=o.scipy,
+                    ours_float64=o.ours_float64,
+                    scipy_float64=o.scipy_float64,
+                )
+                for o in worse + float64_worse
+            },
             wrong=len(wrong),
             only_ours=[o.seed for o in only_ours],
             neither=len(neither),

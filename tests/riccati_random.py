@@ -7,10 +7,19 @@ cases a nearly unstabilisable pair (an unstable mode reached only through a tiny
 A case counts when SciPy returns a solution that is stabilising with a small relative residual;
 on those, ``excavator.lqg`` must return a stabilising solution whose residual is no larger than
 SciPy's (or below 1e-13). Cases SciPy does not solve and we do are recorded.
+
+The residuals compared are exact: the relative residual of the float64 solution, the float64
+data taken as exact, evaluated in integer arithmetic (``exact_relative_residual``). Not the
+float64 evaluation, because that evaluation has rounding errors of its own, of about eps times
+the conditioning of R (or R + B'XB) times the equation's terms: with an ill-conditioned R they
+exceed the residual of the correctly rounded solution, so that comparing two candidates' float64
+residuals compares that noise (on some equations even the exactly rounded solution evaluates
+above SciPy's). ``residual`` (float64) is kept for what it reports beside.
 """
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -103,10 +112,98 @@ def residual(case: Case, X: np.ndarray) -> float:
     return float(np.linalg.norm(res) / scale) if scale > 0 else float(np.linalg.norm(res))
 
 
+# ---- Exact residuals -------------------------------------------------------------------------
+# A float64 matrix is N 2^e exactly, N an integer matrix (Python ints) and e one exponent; sums and
+# products of such pairs are exact, and the Riccati term with (R + B'XB)^-1 is exact too once the
+# whole residual is multiplied by the determinant of that matrix (its inverse is the adjugate
+# over the determinant). Some ten times faster than 40-digit mpmath, and exact.
+
+
+def _exact(M):
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    pairs = [v.as_integer_ratio() for v in M.flat]  # denominators are powers of two
+    shift = max(d.bit_length() - 1 for _, d in pairs)
+    N = np.array([p << (shift - (d.bit_length() - 1)) for p, d in pairs], dtype=object)
+    return N.reshape(M.shape), -shift
+
+
+def _mul(x, y):
+    return x[0].dot(y[0]), x[1] + y[1]
+
+
+def _add(x, y, sign=1):
+    e = min(x[1], y[1])
+    return x[0] * (1 << (x[1] - e)) + sign * y[0] * (1 << (y[1] - e)), e
+
+
+def _transpose(x):
+    return x[0].T, x[1]
+
+
+def _det(M):
+    if M.shape[0] == 1:
+        return M[0, 0]
+    return sum((-1) ** j * M[0, j] * _det(np.delete(M[1:], j, axis=1)) for j in range(M.shape[0]))
+
+
+def _adjugate(M):
+    m = M.shape[0]
+    adj = np.empty((m, m), dtype=object)
+    if m == 1:
+        adj[0, 0] = 1
+        return adj
+    for i in range(m):
+        for j in range(m):
+            adj[j, i] = (-1) ** (i + j) * _det(np.delete(np.delete(M, i, axis=0), j, axis=1))
+    return adj
+
+
+def _norm(x):
+    """The Frobenius norm of N 2^e as (mantissa, binary exponent), floats that cannot overflow."""
+    squares = int(sum(v * v for v in x[0].flat))
+    if squares == 0:
+        return 0.0, 0
+    k = max(squares.bit_length() - 200, 0)
+    k += k % 2
+    return math.sqrt(float(squares >> k)), k // 2 + x[1]
+
+
+def exact_relative_residual(case: Case, X: np.ndarray) -> float:
+    """``residual`` evaluated exactly (the float64 data and X taken as exact), rounded once."""
+    n, m = case.B.shape
+    E = np.eye(n) if case.E is None else case.E
+    S = np.zeros((n, m)) if case.S is None else case.S
+    a, b, q, r, x, s, e = map(_exact, (case.A, case.B, case.Q, case.R, X, S, E))
+    if case.discrete:
+        t1 = _mul(_mul(_transpose(a), x), a)
+        t2 = _mul(_mul(_transpose(e), x), e)
+        coupling = _add(_mul(_mul(_transpose(a), x), b), s)
+        middle = _add(r, _mul(_mul(_transpose(b), x), b))
+    else:
+        t1 = _mul(_mul(_transpose(a), x), e)
+        t2 = _transpose(t1)
+        coupling = _add(_mul(_mul(_transpose(e), x), b), s)
+        middle = r
+    M, f = middle
+    det = _det(M)
+    if det == 0:
+        return math.inf
+    # (M 2^f)^-1 = adj(M) 2^-f / det(M): every term times det(M) is an integer matrix.
+    t3_det = _mul(_mul(coupling, (_adjugate(M), -f)), _transpose(coupling))
+    linear = _add(_add(t1, t2, -1 if case.discrete else 1), q)
+    res_det = _add((linear[0] * det, linear[1]), t3_det, -1)
+    size = abs(det)
+    numerator = _norm(res_det)
+    terms = [_norm((t[0] * size, t[1])) for t in (t1, t2, q)] + [_norm(t3_det)]
+    top = max((e for v, e in terms if v), default=0)
+    scale = sum(math.ldexp(v, e - top) for v, e in terms)
+    value = math.ldexp(numerator[0], numerator[1] - top)
+    return value / scale if scale > 0 else value
+
+
 def exact_residual(case: Case, X: np.ndarray, dps: int = 40) -> float:
-    """``residual`` in ``dps``-digit arithmetic, the float64 data and X taken as exact: where the
-    float64 evaluation's own rounding (eps times the conditioning of R or R + B'XB, times the
-    terms) exceeds the residual, it tells which of two solutions solves the equation better."""
+    """``residual`` in ``dps``-digit arithmetic (mpmath), the float64 data and X taken as exact:
+    the independent check of ``exact_relative_residual``."""
     import mpmath
 
     def mp(M):
@@ -162,7 +259,7 @@ def scipy_solution(case: Case) -> np.ndarray | None:
     if not np.all(np.isfinite(X)):
         return None
     try:
-        ok = residual(case, X) <= ORACLE_RESIDUAL and stabilising(case, X)
+        ok = exact_relative_residual(case, X) <= ORACLE_RESIDUAL and stabilising(case, X)
     except np.linalg.LinAlgError:
         return None
     return X if ok else None
@@ -185,10 +282,19 @@ class Outcome:
     discrete: bool
     n: int
     m: int
-    scipy: float | None  # SciPy's residual when it solves
-    ours: float | None  # our residual when we solve
+    scipy: float | None  # SciPy's exact residual when it solves
+    ours: float | None  # our exact residual when we solve
     message: str = ""
     wrong: bool = False  # we returned an X that is not a stabilising small-residual solution
+    scipy_float64: float | None = None  # the same residuals evaluated in float64
+    ours_float64: float | None = None
+
+    @property
+    def worse_in_float64(self) -> bool:
+        """What the float64 evaluation would say (not the criterion; see the module docstring)."""
+        if self.scipy_float64 is None or self.ours_float64 is None:
+            return False
+        return self.ours_float64 > max(self.scipy_float64, FLOOR)
 
     @property
     def failure(self) -> bool:
@@ -205,7 +311,8 @@ def run(seed: int) -> Outcome:
     n, m = case.B.shape
     out = Outcome(seed, case.kind, case.discrete, n, m, None, None)
     if Xs is not None:
-        out.scipy = residual(case, Xs)
+        out.scipy = exact_relative_residual(case, Xs)
+        out.scipy_float64 = residual(case, Xs)
     if isinstance(mine, Exception):
         out.message = str(mine)
         return out
@@ -213,6 +320,7 @@ def run(seed: int) -> Outcome:
         out.message = "returned a non-stabilising X"
         out.wrong = True
         return out
-    out.ours = residual(case, mine)
+    out.ours = exact_relative_residual(case, mine)
+    out.ours_float64 = residual(case, mine)
     out.wrong = out.ours > ORACLE_RESIDUAL
     return out
