@@ -406,7 +406,7 @@ def _table(title, timing, accuracy, baseline, extra_cols=()):
         iqr = f"{fmt_time(t['q1_s'])} - {fmt_time(t['q3_s'])}"
         row = f"| {name} | {fmt_time(t['median_s'])} | {iqr} |"
         if baseline:
-            row += f" {t['median_s'] / base:.2f}x |" if base else " - |"
+            row += f" {t['median_s'] / base:.3f}x |" if base else " - |"
         if accuracy is not None:
             a = accuracy.get(name, {})
             g = a.get("gain_rel_err")
@@ -616,7 +616,7 @@ def main(argv=None):
     lines = ["\n### Targets (this run)\n", "| target | measured | met |", "|---|---|---|"]
     for k, t in targets.items():
         val = t.get("ratio", t.get("value"))
-        shown = f"{val:.2f}x Drake" if "ratio" in t else f"{val:.1e}"
+        shown = f"{val:.3f}x Drake" if "ratio" in t else f"{val:.1e}"
         lines.append(
             f"| {k} <= {t['target']:g}{'x' if 'ratio' in t else ''} | {shown} | "
             f"{'yes' if t['met'] else 'NO'} |"

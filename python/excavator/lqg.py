@@ -210,6 +210,24 @@ def solve_dare(A, B, Q, R, *, S=None, E=None, return_info=False, allow_marginal=
     return _riccati(_core.solve_dare, A, B, Q, R, S, E, return_info, allow_marginal)
 
 
+_NDARRAY = np.ndarray
+
+
+def _regulator(core: Any, A, B, Q, R, N):
+    """``core(A, B, Q, R, N)`` with the arguments as float64 matrices. ndarrays are passed as
+    they are (the binding takes 2-D float64 ones, and refuses others with ``TypeError`` before
+    any work); only what it refuses goes through ``_matrix``, whose conversion and messages
+    then decide. The per-argument checks in Python cost a tenth of a paper-model ``lqr``."""
+    if type(A) is type(B) is type(Q) is type(R) is _NDARRAY and (N is None or type(N) is _NDARRAY):
+        try:
+            return core(A, B, Q, R, N)
+        except TypeError:
+            pass
+    return core(
+        _matrix("A", A), _matrix("B", B), _matrix("Q", Q), _matrix("R", R), _optional("N", N)
+    )
+
+
 def lqr(A, B, Q, R, N=None):
     """Continuous-time linear quadratic regulator.
 
@@ -235,9 +253,7 @@ def lqr(A, B, Q, R, N=None):
     E : (n,) ndarray of complex
         Closed-loop eigenvalues, of ``A - BK``.
     """
-    return _core.lqr(
-        _matrix("A", A), _matrix("B", B), _matrix("Q", Q), _matrix("R", R), _optional("N", N)
-    )
+    return _regulator(_core.lqr, A, B, Q, R, N)
 
 
 def dlqr(A, B, Q, R, N=None):
@@ -246,9 +262,7 @@ def dlqr(A, B, Q, R, N=None):
     Minimises ``sum(x'Qx + u'Ru + 2x'Nu)``; returns ``(K, S, E)`` as :func:`lqr`, with ``E``
     the eigenvalues of ``A - BK`` (inside the unit circle).
     """
-    return _core.dlqr(
-        _matrix("A", A), _matrix("B", B), _matrix("Q", Q), _matrix("R", R), _optional("N", N)
-    )
+    return _regulator(_core.dlqr, A, B, Q, R, N)
 
 
 def _estimator_args(A, G, C, W, V, N):

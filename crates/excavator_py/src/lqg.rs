@@ -6,7 +6,7 @@ use std::sync::Mutex;
 
 use lqg_core as core;
 use nalgebra::{Complex, DMatrix};
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -174,6 +174,20 @@ fn gain_tuple<'py>(py: Python<'py>, g: core::Gain) -> GainTuple<'py> {
     )
 }
 
+type Array<'py> = Bound<'py, PyArray2<f64>>;
+
+/// An owned copy of a float64 array taken at once under the GIL, without numpy's borrow
+/// tracking (which guards views that outlive a call; its registry costs a tenth of a paper-model
+/// `lqr`).
+fn copied(array: &Array<'_>) -> DMatrix<f64> {
+    let owned = array.to_owned_array();
+    let (rows, cols) = owned.dim();
+    match owned.as_slice() {
+        Some(row_major) => DMatrix::from_row_slice(rows, cols, row_major),
+        None => DMatrix::from_fn(rows, cols, |i, j| owned[[i, j]]),
+    }
+}
+
 /// `lqr` and `dlqr`: (K, S, E).
 macro_rules! regulator_function {
     ($name:ident, $core:ident) => {
@@ -181,13 +195,14 @@ macro_rules! regulator_function {
         #[pyo3(signature = (a, b, q, r, n=None))]
         fn $name<'py>(
             py: Python<'py>,
-            a: Matrix<'py>,
-            b: Matrix<'py>,
-            q: Matrix<'py>,
-            r: Matrix<'py>,
-            n: Option<Matrix<'py>>,
+            a: Array<'py>,
+            b: Array<'py>,
+            q: Array<'py>,
+            r: Array<'py>,
+            n: Option<Array<'py>>,
         ) -> PyResult<GainTuple<'py>> {
-            matrices!(a, b, q, r; n);
+            let (a, b, q, r) = (copied(&a), copied(&b), copied(&q), copied(&r));
+            let n = n.as_ref().map(copied);
             let gain = interruptible(py, a.nrows(), |cancel| {
                 core::gains::$core(&a, &b, &q, &r, n.as_ref(), cancel)
             })?;

@@ -234,6 +234,10 @@ where
     let (dim, _) = a.shape_generic();
     let n = dim.value();
     let mut d = OVector::from_element_generic(dim, nalgebra::Const::<1>, 1.0);
+    // 1 / d_i, kept beside d: the sweeps divide by powers of two, and a product with the exact
+    // reciprocal is the same correctly rounded number as the quotient, without a division's
+    // latency (`over` checks the reciprocal and divides where it is out of range).
+    let mut inverse = d.clone();
     for _sweep in 0..tol::BALANCING_SWEEPS {
         let mut changed = false;
         for i in 0..n {
@@ -242,12 +246,14 @@ where
             let (mut up, mut down) = (0.0, 0.0);
             for k in 0..n {
                 if k != i {
-                    up += a[(k, i)].abs() * d[i] / d[k] + q[(i, k)].abs() * d[i] * d[k];
-                    down += a[(i, k)].abs() * d[k] / d[i] + g[(i, k)].abs() / (d[i] * d[k]);
+                    up += over(a[(k, i)].abs() * d[i], d[k], inverse[k])
+                        + q[(i, k)].abs() * d[i] * d[k];
+                    down += over(a[(i, k)].abs() * d[k], d[i], inverse[i])
+                        + over(g[(i, k)].abs(), d[i] * d[k], inverse[i] * inverse[k]);
                 }
             }
             let up2 = q[(i, i)].abs() * d[i] * d[i];
-            let down2 = g[(i, i)].abs() / (d[i] * d[i]);
+            let down2 = over(g[(i, i)].abs(), d[i] * d[i], inverse[i] * inverse[i]);
             let (grow, shrink) = (up + up2, down + down2);
             if grow == 0.0 || shrink == 0.0 || !(grow.is_finite() && shrink.is_finite()) {
                 continue;
@@ -255,9 +261,15 @@ where
             let Some((exponent, f)) = balancing_factor(shrink / grow) else {
                 continue;
             };
-            let norm_after = up * f + up2 * f * f + down / f + down2 / (f * f);
+            // 2^-exponent, exact (|exponent| <= 537).
+            let f_inverse = f64::from_bits(((1023 - exponent) as u64) << 52);
+            let norm_after = up * f
+                + up2 * f * f
+                + over(down, f, f_inverse)
+                + over(down2, f * f, f_inverse * f_inverse);
             if exponent != 0 && norm_after < tol::BALANCING_GAIN * (grow + shrink) {
                 d[i] *= f;
+                inverse[i] *= f_inverse;
                 changed = true;
             }
         }
@@ -266,6 +278,19 @@ where
         }
     }
     d
+}
+
+/// `x / p` for a power of two `p` (or 0 or infinity) given `p_inverse`, a product of powers of
+/// two meant as 1 / p: both are then exact or 0 or infinite, so `p * p_inverse == 1` exactly
+/// when `p_inverse` is the exact reciprocal, and `x * p_inverse` is then the correctly rounded
+/// `x / p`; otherwise (a factor out of range) the division itself.
+#[inline(always)]
+fn over(x: f64, p: f64, p_inverse: f64) -> f64 {
+    if p * p_inverse == 1.0 {
+        x * p_inverse
+    } else {
+        x / p
+    }
 }
 
 /// The balancing step's exponent `round(0.5 * log2(ratio))` (halves rounded away from zero) and
@@ -302,7 +327,81 @@ pub(crate) fn balancing_factor(ratio: f64) -> Option<(i32, f64)> {
 
 #[cfg(test)]
 mod tests {
-    use super::balancing_factor;
+    use nalgebra::{DMatrix, DVector};
+
+    use super::{balance, balancing_factor, tol};
+
+    /// The balancing written with the divisions themselves.
+    fn balance_by_division(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> DVector<f64> {
+        let n = a.nrows();
+        let mut d = DVector::from_element(n, 1.0);
+        for _sweep in 0..tol::BALANCING_SWEEPS {
+            let mut changed = false;
+            for i in 0..n {
+                let (mut up, mut down) = (0.0, 0.0);
+                for k in 0..n {
+                    if k != i {
+                        up += a[(k, i)].abs() * d[i] / d[k] + q[(i, k)].abs() * d[i] * d[k];
+                        down += a[(i, k)].abs() * d[k] / d[i] + g[(i, k)].abs() / (d[i] * d[k]);
+                    }
+                }
+                let up2 = q[(i, i)].abs() * d[i] * d[i];
+                let down2 = g[(i, i)].abs() / (d[i] * d[i]);
+                let (grow, shrink) = (up + up2, down + down2);
+                if grow == 0.0 || shrink == 0.0 || !(grow.is_finite() && shrink.is_finite()) {
+                    continue;
+                }
+                let Some((exponent, f)) = balancing_factor(shrink / grow) else {
+                    continue;
+                };
+                let norm_after = up * f + up2 * f * f + down / f + down2 / (f * f);
+                if exponent != 0 && norm_after < tol::BALANCING_GAIN * (grow + shrink) {
+                    d[i] *= f;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        d
+    }
+
+    /// The reciprocals change no bit of the balancing, down to entries at the ends of the
+    /// exponent range (where the reciprocals fall out of range and the divisions take over).
+    #[test]
+    fn balance_matches_the_divisions() {
+        let mut state = 5u64;
+        let mut random = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..3000 {
+            let n = 1 + case % 5;
+            let spread = [2.0, 30.0, 300.0, 600.0][case % 4];
+            let mut entry = || {
+                let magnitude = 10f64.powf(spread * (random() - 0.5));
+                let value = if random() < 0.2 { 0.0 } else { magnitude };
+                if random() < 0.5 {
+                    -value
+                } else {
+                    value
+                }
+            };
+            let a = DMatrix::from_fn(n, n, |_, _| entry());
+            let mut g = DMatrix::from_fn(n, n, |_, _| entry());
+            let mut q = DMatrix::from_fn(n, n, |_, _| entry());
+            g = &g + g.transpose();
+            q = &q + q.transpose();
+            let expected = balance_by_division(&a, &g, &q);
+            let got = balance(&a, &g, &q);
+            for (x, y) in got.iter().zip(expected.iter()) {
+                assert_eq!(x.to_bits(), y.to_bits(), "case {case}: {got} vs {expected}");
+            }
+        }
+    }
 
     #[test]
     fn balancing_factor_matches_log2_round_exp2() {
