@@ -387,3 +387,94 @@ def test_kalman_filter_steps_are_finite_or_refused(a, inputs):
             np.testing.assert_array_equal(kf.x, before[0])
             np.testing.assert_array_equal(kf.P, before[1])
         assert np.all(np.isfinite(kf.x)) and np.all(np.isfinite(kf.P))
+
+
+# DAREs found by the fuzzing above where a float64 residual accepted what the exact one (and the
+# closed loop's eigenvalues in extended precision) refutes: a descriptor with entries of 5e4
+# beside ones of 1 (condition estimates 1e16-1e22), and barely reachable modes (A entries of
+# 1e-58 and 1e-225, Q = 0). The first two have no float64 solution whose exact residual is small
+# (SciPy: 2.2e-7 and no solution); the others have one (SciPy's residuals 2.5e-3, 2.8e-17,
+# 6.3e-9; the third's closed loop computed in float64 has |lambda| <= 0.78 for a gain whose
+# exact closed loop has an eigenvalue at 1.00003).
+_E4 = np.array(
+    [
+        [8.395578875950318e-01, 5e4, 5e4, 0.0],
+        [5e-02, 1.0000000005, 5e4, -6.389688337755714e-02],
+        [5e4, 5e4, 5.0001e04, 5e4],
+        [-2.589572570636433e-01, -5e-02, 5e4, 9.5e-01],
+    ]
+)
+FUZZED_DARES = {
+    "descriptor-4": (
+        np.full((4, 4), 1e6),
+        np.full((4, 1), -1e6),
+        np.diag([1e6, 0.0, 0.0, 0.0]),
+        np.eye(1),
+        None,
+        _E4,
+    ),
+    "descriptor-3": (
+        np.array([[0.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+        np.array([[1e6], [-1e6], [1.0]]),
+        np.diag([-1.0520569922794092, 0.0, 0.0]),
+        np.eye(1),
+        None,
+        np.array([[0.95, 3.2363927190164465e-01, 5e4], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+    ),
+    "descriptor-2": (
+        np.full((2, 2), 1e6),
+        np.ones((2, 1)),
+        np.array([[1.0, 4.360520602527693], [4.360520602527693, 0.3229733945126263]]),
+        np.array([[6.838601705887206]]),
+        None,
+        np.array([[5.0001e04, 0.0], [5e4, 1.05]]),
+    ),
+    "hidden-unstable-mode": (
+        np.array(
+            [
+                [1.0, 0.0, -1.9],
+                [2.9009517091701547e-58, -1.0, -1e6],
+                [9.0, -6.5994605329026195, 1e6],
+            ]
+        ),
+        np.array([[8.770900813216784, -1e6, -8.748731151490077], [0, 0, 0], [0, 0, 0]]),
+        np.zeros((3, 3)),
+        np.eye(3),
+        None,
+        np.eye(3),
+    ),
+    "barely-reachable": (
+        np.array(
+            [
+                [-4.9028076942631072e-45, -5.1194876743566944, 1e6],
+                [-2.4140584754921968e-225, 1e-8, 1e6],
+                [1.0, -1.0, 6.8128721591061314],
+            ]
+        ),
+        np.array([[2.2250738585069563e-311, -2.4236196874086267e-121, 1e6], [0, 0, 0], [0, 0, 0]]),
+        np.zeros((3, 3)),
+        np.eye(3),
+        None,
+        None,
+    ),
+}
+# No float64 solution certified: a RiccatiError saying so.
+UNCERTIFIABLE = {"descriptor-4", "descriptor-3"}
+
+
+@pytest.mark.parametrize("name", sorted(FUZZED_DARES))
+def test_fuzzed_dare_is_verified_or_refused_as_uncertifiable(name):
+    A, B, Q, R, S, E = FUZZED_DARES[name]
+    if name in UNCERTIFIABLE:
+        with pytest.raises(excavator.RiccatiError, match="cannot be certified"):
+            lqg.solve_dare(A, B, Q, R, S=S, E=E)
+        try:
+            expected = sla.solve_discrete_are(A, B, Q, R, e=E, s=S)
+        except np.linalg.LinAlgError:
+            return
+        assert relres_dare(A, B, Q, R, expected, S, E)[0] > RESIDUAL  # SciPy's fails too
+        return
+    X = lqg.solve_dare(A, B, Q, R, S=S, E=E)
+    res, K = relres_dare(A, B, Q, R, X, S, E)
+    assert res <= RESIDUAL, res
+    assert_stable(A, B, K, E, True)

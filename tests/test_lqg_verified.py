@@ -233,3 +233,37 @@ def test_cheap_control_random_dlqr_is_never_refused_where_scipy_solves(r):
             dare_residual(A, B, np.eye(n), R, Xs), 1e-13
         )
     assert not refused, refused
+
+
+# A CARE with A = 0 and Q = 0 (one state, two inputs, an indefinite R, a cross term): the
+# quadratic term (XB + S) R^-1 (B'X + S') is the whole equation. Its stabilising solution is the
+# larger root X* of alpha X^2 + 2 beta X + gamma (alpha = B R^-1 B', beta = B R^-1 S',
+# gamma = S R^-1 S'), where the closed loop is -sqrt(beta^2 - alpha gamma) < 0; the quadratic form
+# vanishes there by cancellation, so at any float64 X (X* rounded included) the one term of the
+# equation is its residual, and the relative residual is 1 in exact arithmetic.
+ONLY_QUADRATIC = dict(
+    B=np.array([[-6.463967478013761, 0.6093938968750408]]),
+    R=np.array([[0.0, 5e5], [5e5, -3.592550368039994]]),
+    S=np.array([[-0.1, -0.1]]),
+)
+
+
+def test_care_whose_terms_cancel_at_the_solution_cannot_be_certified():
+    import mpmath
+
+    B, R, S = ONLY_QUADRATIC["B"], ONLY_QUADRATIC["R"], ONLY_QUADRATIC["S"]
+    zero = np.zeros((1, 1))
+    with mpmath.workdps(50):
+        b, r, s = (mpmath.matrix(M.tolist()) for M in (B, R, S))
+        ri = mpmath.inverse(r)
+        alpha, beta, gamma = ((u * ri * v.T)[0, 0] for u, v in ((b, b), (b, s), (s, s)))
+        root = (-beta + mpmath.sqrt(beta**2 - alpha * gamma)) / alpha
+        assert beta**2 - alpha * gamma > 0  # a stabilising solution exists
+        x = mpmath.mpf(float(root))  # X* rounded to float64
+        term = ((x * b + s) * ri * (x * b + s).T)[0, 0]
+        assert term != 0  # so its relative residual |term| / |term| is 1
+    expected = sla.solve_continuous_are(zero, B, zero, R, s=S)
+    # SciPy returns it (to the 1e-10 a near double root allows) without a word.
+    assert abs(expected[0, 0] - float(root)) <= 1e-9 * abs(float(root))
+    with pytest.raises(RiccatiError, match="cannot be certified"):
+        lqg.solve_care(zero, B, zero, R, S=S)

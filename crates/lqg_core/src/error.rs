@@ -72,6 +72,26 @@ pub enum NoSolution {
          so the residual's own rounding error exceeds sqrt(eps)"
     )]
     Uncertifiable { name: &'static str, condition: f64 },
+    /// A stabilising candidate whose residual, evaluated in double-double and refined there, is
+    /// still above the bound its conditioning allows: it may be the solution rounded to float64
+    /// (the equation's terms can cancel at it to below their own rounding, or its condition
+    /// number exceed 1 / sqrt(eps)), but nothing certifies it.
+    #[error(
+        "the {method}'s solution cannot be certified: its relative residual in double-double \
+         arithmetic is {residual:.3e}, above the bound {bound:.3e} its conditioning allows"
+    )]
+    NotCertified {
+        method: &'static str,
+        residual: f64,
+        bound: f64,
+    },
+    /// A candidate whose closed loop's Lyapunov (Stein) equation has no finite solution in
+    /// floating point: the closed loop cannot be certified stable.
+    #[error(
+        "the {method}'s solution cannot be certified: its closed loop's Lyapunov (Stein) \
+         equation has no finite solution in floating point, so its stability is not established"
+    )]
+    StabilityNotCertified { method: &'static str },
     /// Both methods failed without a structural cause; why each did.
     #[error("neither method found a verified solution ({first}; {second})")]
     BothFailed { first: String, second: String },

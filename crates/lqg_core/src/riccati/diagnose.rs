@@ -181,6 +181,8 @@ pub(crate) fn marginal_case(result: &Result<RiccatiSolution>) -> bool {
                 | NoSolution::NotConverged { .. }
                 | NoSolution::Breakdown { .. }
                 | NoSolution::ResidualTooLarge { .. }
+                | NoSolution::NotCertified { .. }
+                | NoSolution::StabilityNotCertified { .. }
                 | NoSolution::BothFailed { .. }
         ))
     )

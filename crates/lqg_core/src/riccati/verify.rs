@@ -16,6 +16,7 @@ use super::{
 use crate::error::{poll, Cancel, LqgError, NoSolution, Result};
 use crate::linalg;
 use crate::tolerances as tol;
+use crate::validate;
 
 fn cheap_bound(n: usize) -> f64 {
     tol::CHEAP_FACTOR * n as f64 * f64::EPSILON
@@ -152,22 +153,29 @@ pub(crate) fn verify(
         }
         .into());
     }
-    // The matrix the residual solves with (no copy of R on the CARE's fast path).
-    let (condition, name) = match time {
-        Time::Continuous => (linalg::skeel_condition(p.r), "R"),
-        Time::Discrete => (
-            linalg::skeel_condition(&(p.r + p.b.transpose() * &s.x * p.b)),
-            "R + B'XB",
-        ),
+    // The matrix the residual solves with (no copy of R on the CARE's fast path), its
+    // condition and whether it is definite.
+    let middle = match time {
+        Time::Continuous => None,
+        Time::Discrete => Some(p.r + p.b.transpose() * &s.x * p.b),
     };
+    let (middle, name) = match &middle {
+        Some(m) => (m, "R + B'XB"),
+        None => (p.r, "R"),
+    };
+    let condition = linalg::skeel_condition(middle);
+    let definite = validate::positive_definite(name, middle, middle.nrows()).is_ok();
     if condition * f64::EPSILON > tol::residual_ceiling() {
         return Err(NoSolution::Uncertifiable { name, condition }.into());
     }
     let n = p.a.nrows();
     let polish_bound = tol::POLISH_FACTOR * n as f64 * f64::EPSILON;
     // The float64 residual is itself uncertain by about eps * condition (relative); where that
-    // can reach the polish bound, the accurate residual decides.
-    let evaluation = if condition * f64::EPSILON > polish_bound {
+    // can reach the polish bound, the accurate residual decides. So it does where that matrix
+    // is indefinite: the quadratic term (E'XB + S) M^-1 (B'XE + S') then sums terms of both
+    // signs, which can cancel to below their rounding (with A = 0 and Q = 0 it is the whole
+    // equation, and the float64 residual of the solution is rounding noise, often exactly 0).
+    let evaluation = if condition * f64::EPSILON > polish_bound || !definite {
         evaluate(time, p, &mut s, cancel)?
     } else {
         None
@@ -206,6 +214,16 @@ pub(crate) fn verify(
         let l = closest.unwrap_or_default();
         return Err(NoSolution::NotStabilizing { re: l.re, im: l.im }.into());
     }
+    // Past this point the candidate is accepted only by the condition-scaled bound, which can
+    // be far above the float64 residual's own rounding error (eps times the cancellation among
+    // the equation's terms, which no condition number of R measures): the residual that decides
+    // is the one in double-double.
+    let evaluation = match evaluation {
+        None if residual > cheap_bound(n) => evaluate(time, p, &mut s, cancel)?,
+        known => known,
+    };
+    let residual = s.info.relative_residual;
+    let accurate = evaluation.is_some();
     if residual > polish_bound {
         poll(cancel)?;
         // In double-double where the residual was evaluated so, else in float64.
@@ -224,9 +242,26 @@ pub(crate) fn verify(
     if residual <= cheap_bound(n) {
         return Ok(s);
     }
-    let bound = residual_bound(n, kappa(time, p, &std, &s, cancel)?);
+    let kappa = kappa(time, p, &std, &s, cancel)?;
+    if !kappa.is_finite() {
+        // The closed loop's Lyapunov (Stein) equation, whose solution the estimate needs, has
+        // no finite solution in floating point: the closed loop is within rounding of the
+        // stability boundary, whatever its computed eigenvalues say (a far-from-normal closed
+        // loop moves them by much more than their rounding bound).
+        return Err(NoSolution::StabilityNotCertified { method }.into());
+    }
+    let bound = residual_bound(n, kappa);
     if residual <= bound {
         Ok(s)
+    } else if accurate {
+        // Evaluated in double-double and refined there: no float64 neighbour does better that
+        // Newton's method found, and the residual cannot tell the candidate from a non-solution.
+        Err(NoSolution::NotCertified {
+            method,
+            residual,
+            bound,
+        }
+        .into())
     } else {
         Err(NoSolution::ResidualTooLarge {
             method,
