@@ -8,6 +8,7 @@ in the message), within a time bound.
 
 from __future__ import annotations
 
+import os
 import time
 
 import excavator
@@ -28,13 +29,18 @@ TIME_BOUND_S = 2.0
 RESIDUAL = 2e-8  # just above the solvers' ceiling sqrt(eps)
 CLEAR_ERRORS = (excavator.RiccatiError, ValueError, OverflowError)
 
-SETTINGS = settings(
-    max_examples=EXAMPLES,
+_COMMON = dict(
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
-    derandomize=True,
     database=None,
 )
+# CI: the same examples every run. A longer search (new examples each run, or a seed's with
+# `--hypothesis-seed`): LQG_HYPOTHESIS_PROFILE=fuzz LQG_FUZZ_EXAMPLES=5000 python -m pytest ...
+settings.register_profile("lqg-ci", max_examples=EXAMPLES, derandomize=True, **_COMMON)
+settings.register_profile(
+    "lqg-fuzz", max_examples=int(os.environ.get("LQG_FUZZ_EXAMPLES", "2500")), **_COMMON
+)
+SETTINGS = settings(settings.get_profile(f"lqg-{os.environ.get('LQG_HYPOTHESIS_PROFILE', 'ci')}"))
 
 entries = st.one_of(
     st.floats(-10, 10, allow_nan=False, width=64),
