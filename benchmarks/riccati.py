@@ -196,6 +196,11 @@ class _LocalOracle:
 # Timing
 
 
+# The clock of the timed batches: wall time, or with --cpu-time this process's CPU time (on a
+# loaded machine the time the process is not scheduled then does not count).
+CLOCK = time.perf_counter
+
+
 def _calibrate(fn: Callable[[], object], batch_seconds: float) -> int:
     """Calls per batch so that one batch takes about ``batch_seconds``."""
     fn()
@@ -217,10 +222,10 @@ def interleaved(
 
     def sample(k: str) -> float:
         fn, number = cases[k], numbers[k]
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for _ in range(number):
             fn()
-        return (time.perf_counter() - t0) / number
+        return (CLOCK() - t0) / number
 
     samples = rotated_rounds(names, rounds, sample)
     return {
@@ -426,12 +431,18 @@ def main(argv=None):
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "riccati.json")
     ap.add_argument("--no-json", action="store_true")
     ap.add_argument(
+        "--cpu-time", action="store_true", help="time batches by process CPU time, not wall time"
+    )
+    ap.add_argument(
         "--rust",
         action="store_true",
         help="also run `cargo bench -p lqg_core --bench riccati` (Rust-side times) "
         "right after the Python-side overhead table",
     )
     args = ap.parse_args(argv)
+    if args.cpu_time:
+        global CLOCK
+        CLOCK = time.process_time
 
     rounds = args.rounds or (7 if args.quick else 41)
     batch = 0.01 if args.quick else 0.02
