@@ -85,7 +85,7 @@ pub enum NoSolution {
         residual: f64,
         bound: f64,
     },
-    /// A candidate whose closed loop's Lyapunov (Stein) equation has no finite solution in
+    /// A candidate whose closed loop's Lyapunov (Stein) equation comes out non-finite in
     /// floating point: the closed loop cannot be certified stable.
     #[error(
         "the {method}'s solution cannot be certified: its closed loop's Lyapunov (Stein) \

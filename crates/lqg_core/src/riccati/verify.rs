@@ -243,11 +243,12 @@ pub(crate) fn verify(
         return Ok(s);
     }
     let kappa = kappa(time, p, &std, &s, cancel)?;
-    if !kappa.is_finite() {
-        // The closed loop's Lyapunov (Stein) equation, whose solution the estimate needs, has
-        // no finite solution in floating point: the closed loop is within rounding of the
-        // stability boundary, whatever its computed eigenvalues say (a far-from-normal closed
-        // loop moves them by much more than their rounding bound).
+    if kappa.is_nan() {
+        // The closed loop's Lyapunov (Stein) equation, whose solution the estimate needs, came
+        // out non-finite (its iteration overflowed): nothing certifies the closed loop's
+        // stability, whatever its computed eigenvalues say (a far-from-normal closed loop moves
+        // them by much more than their rounding bound). An iteration that merely stagnates
+        // (an infinite estimate) leaves the eigenvalue test to decide, as before.
         return Err(NoSolution::StabilityNotCertified { method }.into());
     }
     let bound = residual_bound(n, kappa);
