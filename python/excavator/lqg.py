@@ -217,7 +217,7 @@ def _regulator(core: Any, A, B, Q, R, N):
     """``core(A, B, Q, R, N)`` with the arguments as float64 matrices. ndarrays are passed as
     they are (the binding takes 2-D float64 ones, and refuses others with ``TypeError`` before
     any work); only what it refuses goes through ``_matrix``, whose conversion and messages
-    then decide. The per-argument checks in Python cost a tenth of a paper-model ``lqr``."""
+    then decide. The per-argument checks in Python cost a seventh of a paper-model ``lqr``."""
     if type(A) is type(B) is type(Q) is type(R) is _NDARRAY and (N is None or type(N) is _NDARRAY):
         try:
             return core(A, B, Q, R, N)

@@ -177,8 +177,8 @@ fn gain_tuple<'py>(py: Python<'py>, g: core::Gain) -> GainTuple<'py> {
 type Array<'py> = Bound<'py, PyArray2<f64>>;
 
 /// An owned copy of a float64 array taken at once under the GIL, without numpy's borrow
-/// tracking (which guards views that outlive a call; its registry costs a tenth of a paper-model
-/// `lqr`).
+/// tracking (which guards views that outlive a call; its registry, a hash map, costs a few per
+/// cent of a paper-model `lqr`).
 fn copied(array: &Array<'_>) -> DMatrix<f64> {
     let owned = array.to_owned_array();
     let (rows, cols) = owned.dim();
