@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from excavator import config, loops, paper, sim, trajectory
+from excavator import config, loops, paper, sim, trajectory, tune_lqg
 from excavator.identification import identify, sim_at_period
 from excavator.metrics import levelling_error
 
@@ -80,6 +80,24 @@ def test_twice_the_nominal_delays_keep_the_z_error_within_2_cm(realistic):
     doubled = cfg.replace({"timing": {"sensor_delay": 0.02, "actuator_delay": 0.04}})
     e = _worst(doubled, _spec(models, tau, sensor_delay=0.01))
     assert e["z_max_abs"] <= 0.020, e
+
+
+def test_the_tuning_search_keeps_only_measured_improvements(realistic):
+    # Two evaluations on one seed: the start and its first step; the result is the better of the
+    # two, and its cost is what evaluate() measures for the weights returned.
+    cfg, _, _ = realistic
+    start = dict(cfg["lqi"])
+    with pytest.warns(RuntimeWarning):  # the identification's weakly excited bucket m
+        t = tune_lqg.tune(cfg, evaluations=2, seeds=[0])
+    assert t.evaluations == 2
+    with pytest.warns(RuntimeWarning):
+        fits = identify(cfg)
+    cost, e, _ = tune_lqg.evaluate(cfg, fits, t.weights, seeds=[0])
+    assert cost == pytest.approx(t.cost, rel=1e-12) and e == t.levelling_error_m
+    first, _, _ = tune_lqg.evaluate(cfg, fits, start, seeds=[0])
+    assert t.cost <= first
+    changed = [k for k in tune_lqg.KNOBS if list(t.weights[k]) != list(start[k])]
+    assert len(changed) <= 1 and len(t.steps) == len(changed)
 
 
 def test_the_actuator_delay_shifts_the_applied_command_by_whole_samples():

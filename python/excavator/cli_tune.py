@@ -21,9 +21,11 @@ def _run(args: argparse.Namespace, config_of) -> int:
 
     def progress(k: int, cost: float) -> None:
         if not quiet:
-            sys.stderr.write(f"\r  evaluation {k}/{args.evaluations}: cost {100 * cost:.3f} cm")
+            sys.stderr.write(f"\r  evaluation {k}/{args.evaluations}: cost {cost:.4f}")
 
-    tuning = tune(config, evaluations=args.evaluations, progress=progress)
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be at least 1, got {args.seeds}")
+    tuning = tune(config, evaluations=args.evaluations, seeds=range(args.seeds), progress=progress)
     if not quiet:
         sys.stderr.write("\n")
     base = args.config if args.config is not None else (args.preset or args.default_preset)
@@ -35,8 +37,8 @@ def _run(args: argparse.Namespace, config_of) -> int:
             json.dumps(
                 {
                     "weights": tuning.weights,
-                    "factors": tuning.factors,
-                    "cost_m": tuning.cost,
+                    "steps": tuning.steps,
+                    "cost": tuning.cost,
                     "levelling_error_m": tuning.levelling_error_m,
                     "margins": tuning.margins,
                 },
@@ -46,10 +48,12 @@ def _run(args: argparse.Namespace, config_of) -> int:
     else:
         print(text, end="")
         e = tuning.levelling_error_m
+        print(f"# steps: {', '.join(tuning.steps) or 'none (already a local optimum)'}")
         if e:
             print(
-                f"# levelling error: max |e_x| {100 * e['x_max_abs']:.2f} cm, max |e_z| "
-                f"{100 * e['z_max_abs']:.2f} cm, RMSE z {100 * e['z_rmse']:.2f} cm"
+                f"# worst over seeds 0-{args.seeds - 1}: max |e_x| {100 * e['x_max_abs']:.2f} cm, "
+                f"max |e_z| {100 * e['z_max_abs']:.2f} cm, RMSE z {100 * e['z_rmse']:.2f} cm; "
+                f"twice the delays: max |e_z| {100 * e['z_max_abs_doubled']:.2f} cm"
             )
         for j, m in tuning.margins.items():
             print(
@@ -61,11 +65,19 @@ def _run(args: argparse.Namespace, config_of) -> int:
 
 def add_tune_lqg_parser(sub, add_config_arguments, config_of) -> None:
     tune = sub.add_parser(
-        "tune-lqg", help="design lqi-discrete's weights for the plant (Bryson, then Nelder-Mead)"
+        "tune-lqg",
+        help="design lqi-discrete's weights for the plant (Bryson, then a coordinate search)",
     )
     add_config_arguments(tune, default="realistic")
     tune.add_argument(
-        "--evaluations", type=int, default=30, help="most levelling runs (default 30)"
+        "--evaluations",
+        type=int,
+        default=400,
+        help="most evaluations, each the levelling pass over the seeds on the nominal and on "
+        "twice the delays (default 400)",
+    )
+    tune.add_argument(
+        "--seeds", type=int, default=10, help="seeds 0..N-1 of each evaluation (default 10)"
     )
     tune.add_argument("--out", default=None, metavar="FILE", help="write the overlay TOML here")
     tune.add_argument("--json", action="store_true", help="print JSON instead of the overlay")
