@@ -8,13 +8,18 @@ go stale. About a minute on two cores.
 
 from __future__ import annotations
 
+import functools
 import re
 import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from excavator import config, paper, rod_loops, studies, study
+from excavator import config, loops, paper, rod_loops, sim, studies, study, trajectory, tune_lqg
+from excavator.design import design
+from excavator.identification import identify, sim_at_period
+from excavator.metrics import levelling_error
 
 DOCUMENT = Path(__file__).with_name("results.md")
 JOINTS = paper.JOINTS
@@ -159,6 +164,209 @@ def realistic_loop_table() -> str:
     return "\n".join(rows)
 
 
+#: The seeds of the realistic loop's targets.
+SEEDS = list(tune_lqg.SEEDS)
+#: lqi-discrete's weights before the coordinate search (a Nelder-Mead over three common factors
+#: on seed 0 alone), kept for comparison.
+PREVIOUS_LQI = {
+    "max_angle_error": [0.002] * 3,
+    "max_rate_error": [0.05] * 3,
+    "max_integral": [0.000335] * 3,
+    "max_effort": [0.02141] * 3,
+    "disturbance_psd": [0.03015] * 3,
+    "input_disturbance_psd": [0.0] * 3,
+}
+#: Passes of the learned open-loop command (the oracle bound), its learning gain, and the
+#: bandwidth of its update filter as a fraction of Nyquist.
+ORACLE_PASSES = 40
+ORACLE_GAIN = 0.5
+ORACLE_FILTER = 0.1
+
+
+@functools.cache
+def _realistic_fits() -> dict:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the bucket's m is weakly excited
+        return identify(config.load("realistic"))
+
+
+def _period(cfg) -> float:
+    return 1.0 / cfg["timing"]["controller_rate_hz"]
+
+
+def _runs(cfg, spec, seeds=SEEDS, reference=None):
+    period = spec["period"]
+    ref = reference if reference is not None else trajectory.levelling(cfg, dt=period)
+    return sim.run(sim_at_period(cfg, period), ref, spec, seeds=seeds)
+
+
+def _worst(runs, desired_tip=None) -> dict:
+    """Worst over the runs: levelling errors (m) and each joint's largest angle error (rad)."""
+    out: dict = {}
+    for r in runs:
+        tip = r.tip_desired if desired_tip is None else desired_tip
+        e = levelling_error(r.tip, tip)[1].as_dict()
+        for k, v in e.items():
+            out[k] = max(out.get(k, 0.0), v)
+        joint = np.abs(r.q - r.q_desired).max(axis=0)
+        out["joint"] = np.maximum(out.get("joint", 0.0), joint)
+    return out
+
+
+def _lqi_spec(cfg, sensor_delay=None) -> dict:
+    fits = _realistic_fits()
+    return sim.lqi(
+        [(fits[j].m, fits[j].b, fits[j].c) for j in JOINTS],
+        [fits[j].tau for j in JOINTS],
+        _period(cfg),
+        sensor_delay=sensor_delay,
+    )
+
+
+def _doubled(cfg):
+    t = cfg["timing"]
+    return cfg.replace(
+        {
+            "timing": {
+                "sensor_delay": 2 * t["sensor_delay"],
+                "actuator_delay": 2 * t["actuator_delay"],
+            }
+        }
+    )
+
+
+def _smallest_margin(loop_set) -> str:
+    margins = [v["delay_margin_s"] for v in loops.public(loop_set).values()]
+    return "none: abs L > 1 to Nyquist" if None in margins else f"{1000 * min(margins):.0f} ms"
+
+
+def realistic_targets_table() -> str:
+    """Worst over seeds 0-9 of the paper's lqg-discrete and of lqi-discrete with the preset's
+    weights, its previous weights and a disturbance estimate, on the nominal and on twice the
+    delays (the design unchanged), against the targets."""
+    base = config.load("realistic")
+    fits = _realistic_fits()
+    models = {j: (f.m, f.b, f.c) for j, f in fits.items()}
+    tau = {j: f.tau for j, f in fits.items()}
+    period = _period(base)
+    sensor = base["timing"]["sensor_delay"]
+    des = design(base, models, rate=1.0 / period)
+    paper_spec = study.controller_spec(des, "lqg-discrete", period)
+    sampled = sim_at_period(base, period)
+    t = tune_lqg.TARGETS
+    rows = [
+        "| controller (preset `realistic`, 100 Hz, worst of seeds 0-9) | max abs e_x | "
+        "max abs e_z | RMSE e_z | max abs e_z, twice the delays | smallest delay margin |",
+        "|---|---|---|---|---|---|",
+        f"| target | {_cm(t['x_max_abs'])} | {_cm(t['z_max_abs'])} | {_cm(t['z_rmse'])} | "
+        f"{_cm(t['z_max_abs_doubled'])} | 60 ms |",
+    ]
+    lqi_cases = [
+        ("lqi-discrete (the preset's weights)", base),
+        ("lqi-discrete, previous weights", base.replace({"lqi": PREVIOUS_LQI})),
+        (
+            "lqi-discrete with a disturbance estimate (1e-4 rad^2/s)",
+            base.replace({"lqi": {"input_disturbance_psd": [1e-4] * 3}}),
+        ),
+    ]
+    cases = [
+        (
+            "paper's lqg-discrete",
+            base,
+            paper_spec,
+            paper_spec,
+            loops.lqg_loops(sampled, des, models, tau, period),
+        )
+    ]
+    for label, cfg in lqi_cases:
+        loop_set = loops.lqi_loops(sim_at_period(cfg, period), models, tau, period)
+        cases.append((label, cfg, _lqi_spec(cfg), _lqi_spec(cfg, sensor), loop_set))
+    for label, cfg, spec, spec_doubled, loop_set in cases:
+        e = _worst(_runs(cfg, spec))
+        d = _worst(_runs(_doubled(cfg), spec_doubled))
+        rows.append(
+            f"| {label} | {_cm(e['x_max_abs'])} | {_cm(e['z_max_abs'])} | {_cm(e['z_rmse'])} | "
+            f"{_cm(d['z_max_abs'])} | {_smallest_margin(loop_set)} |"
+        )
+    return "\n".join(rows)
+
+
+def oracle_command(cfg, passes: int = ORACLE_PASSES):
+    """The open-loop command learned over repeated noise-free passes (iterative learning: each
+    pass subtracts ``ORACLE_GAIN`` times its joint errors, advanced by the joint's identified
+    dead time and low-passed, from the command): what perfect knowledge of the repeating load
+    would buy. Returns the best pass's command and the reference."""
+    from scipy.signal import butter, filtfilt
+
+    quiet = cfg.replace({"noise": {"enabled": False}})
+    period = _period(cfg)
+    ref = trajectory.levelling(quiet, dt=period)
+    shift = [round(_realistic_fits()[j].tau / period) for j in JOINTS]
+    b, a = butter(2, ORACLE_FILTER)
+    u = ref.q.copy()
+    best = (np.inf, u.copy())
+    for _ in range(passes):
+        zeros = np.zeros_like(u)
+        plan = trajectory.Trajectory(ref.t, u, zeros, zeros, ref.tip)
+        run = _runs(quiet, sim.feedforward(period=period), [0], plan)[0]
+        e = levelling_error(run.tip, ref.tip)[1]
+        if e.z_max_abs + e.x_max_abs < best[0]:
+            best = (e.z_max_abs + e.x_max_abs, u.copy())
+        err = run.q - ref.q
+        for i, k in enumerate(shift):
+            ahead = np.concatenate([err[k:, i], np.repeat(err[-1, i], k)])
+            u[:, i] -= ORACLE_GAIN * filtfilt(b, a, ahead)
+        u[0] = ref.q[0]
+    return best[1], ref
+
+
+def realistic_limits_table() -> str:
+    """Where lqi-discrete's error comes from: the preset's design without noise and without soil,
+    and the open-loop command learned over repeated passes (no feedback), without and with noise."""
+    base = config.load("realistic")
+    period = _period(base)
+    u, ref = oracle_command(base)
+    zeros = np.zeros_like(u)
+    plan = trajectory.Trajectory(ref.t, u, zeros, zeros, ref.tip)
+    open_loop = sim.feedforward(period=period)
+
+    def oracle(cfg, seeds):
+        runs = _runs(cfg, open_loop, seeds, plan)
+        # the plan's own tip is the command's, not the task's: measure against the task
+        w = _worst(runs, ref.tip)
+        w["joint"] = np.max([np.abs(r.q - ref.q).max(axis=0) for r in runs], axis=0)
+        return w
+
+    cases = [
+        ("lqi-discrete", _worst(_runs(base, _lqi_spec(base)))),
+        (
+            "lqi-discrete, no noise",
+            _worst(_runs(base.replace({"noise": {"enabled": False}}), _lqi_spec(base), [0])),
+        ),
+        (
+            "lqi-discrete, no soil",
+            _worst(_runs(base.replace({"soil": {"model": "none"}}), _lqi_spec(base))),
+        ),
+        (
+            "learned open-loop command, no noise",
+            oracle(base.replace({"noise": {"enabled": False}}), [0]),
+        ),
+        ("learned open-loop command, with noise", oracle(base, SEEDS)),
+    ]
+    rows = [
+        "| run (preset `realistic`, worst of seeds 0-9) | max abs e_x | max abs e_z | RMSE e_z | "
+        "largest joint error boom / stick / bucket |",
+        "|---|---|---|---|---|",
+    ]
+    for label, e in cases:
+        joint = " / ".join(f"{1000 * v:.1f}" for v in e["joint"]) + " mrad"
+        rows.append(
+            f"| {label} | {_cm(e['x_max_abs'])} | {_cm(e['z_max_abs'])} | {_cm(e['z_rmse'])} | "
+            f"{joint} |"
+        )
+    return "\n".join(rows)
+
+
 def _span(values, fmt: str) -> str:
     lo, hi = min(values), max(values)
     return f"{lo:{fmt}}-{hi:{fmt}}"
@@ -202,6 +410,8 @@ def measure() -> dict[str, str]:
         "rod-loops": rod_loops_table,
         "realistic-montecarlo": lambda: montecarlo_table(studies.monte_carlo("realistic", MC_RUNS)),
         "realistic-loop": realistic_loop_table,
+        "realistic-targets": realistic_targets_table,
+        "realistic-limits": realistic_limits_table,
     }
     return {name: make() for name, make in makers.items()}
 

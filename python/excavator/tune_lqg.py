@@ -8,8 +8,9 @@ Procedure (:func:`tune`):
    rate and integral errors and command beyond the feedforward (weights their inverse squares),
    the filter's noise intensities and the input-equivalent disturbance it estimates.
 3. Search the nonlinear plant by coordinates: every joint's :data:`KNOBS` in turn, each tried at
-   :data:`STEPS` times its value (a knob at 0, the disturbance estimate switched off, is tried
-   switched on at :data:`SWITCH_ON` and its steps), the best strict improvement kept; sweeps
+   :data:`STEPS` times its value within the configuration's bounds (a knob at 0, the disturbance
+   estimate switched off, is tried switched on at :data:`SWITCH_ON` and its steps, and switched
+   off again once on), the best strict improvement kept; sweeps
    repeat until one improves nothing or ``evaluations`` levelling evaluations are spent. A
    coordinate search rather than Nelder-Mead: with three joints the knobs are eighteen, the
    joints' effects on the tip differ, and every accepted step is a measured improvement.
@@ -30,7 +31,7 @@ from dataclasses import dataclass
 
 from . import loops, paper, sim, trajectory
 from .config import Config, load
-from .errors import SimulationError
+from .errors import ConfigError, SimulationError
 from .identification import identify, sim_at_period
 from .metrics import levelling_error
 
@@ -124,6 +125,16 @@ def _candidates(knob: str, value: float) -> list[float]:
     return off + [value * f for f in STEPS]
 
 
+def _allowed(cfg: Config, weights: dict) -> bool:
+    """Whether ``weights`` are within the configuration's bounds (a step past a bound, such as an
+    allowed error above a radian, is not tried)."""
+    try:
+        cfg.replace({"lqi": weights})
+    except ConfigError:
+        return False
+    return True
+
+
 def tune(
     config: Config | str = "realistic",
     *,
@@ -157,6 +168,8 @@ def tune(
                         break
                     trial = {k: list(w) if isinstance(w, list) else w for k, w in weights.items()}
                     trial[knob][i] = v
+                    if not _allowed(cfg, trial):
+                        continue
                     count += 1
                     result = evaluate(cfg, fits, trial, seeds)
                     if progress is not None:

@@ -6,20 +6,21 @@
 //!
 //! With `input_disturbance_psd > 0` the filter also estimates an input-equivalent disturbance per joint (the
 //! command offset that would explain what the joint does: the soil's load through the valve loop's compliance,
-//! the valve's load-dependent flow gain, the model's static error) and the command cancels it. Why: on the valve
-//! machine the error is load, not noise. The soil force builds up to 13 kN within half a second as the bucket
-//! starts to cut, and the rod-position loop's pressure feedback lets each rod give way by millimetres until its
-//! high-pass forgets the load; an integrator alone must be slow to keep the delayed loop damped, while the
-//! filter's estimate follows the load at its own bandwidth (the disturbance-observer form of LQG).
+//! the valve's load-dependent flow gain, the model's static error) and the command cancels it. Why it is there: an
+//! integrator alone must be slow to keep a delayed loop damped, while the filter's estimate follows a load at its
+//! own bandwidth (the disturbance-observer, offset-free form of LQG), and it carries the model's static error from
+//! the first sample. Why the `realistic` preset does not use it (`docs/results.md`): in the cut the arm is not its
+//! free-arm model (the soil's force follows the tip's velocity, a stalled bucket breaks loose, the stick runs out
+//! of pump flow), the estimate reads the difference as load and its cancellation, a loop delay late, overshoots.
 //!
 //! Per sample: the filter updates with the delayed measurement; the integrator adds the error of that measurement
 //! against the reference it measured (as old as the measurement); `u = u_ff - K_x (x_hat - x_ref) - K_i z - d_hat`
 //! with the model feedforward `u_ff` of today's discrete LQG taken one input delay ahead along the reference (the
 //! reference of the delay line's states is the past `u_ff`). The disturbance is cancelled as it is estimated, with
 //! gain one (`lqg_core::delay`): the LQR-optimal gain on a constant disturbance also makes up at once for the
-//! commands already in the delay line (about 1 + the sum of the delay line's gains, 4.6 on the boom), which on the
-//! identified models leaves a delay margin of 20-40 ms; the regulator then corrects what the delayed cancellation
-//! leaves, as it corrects any state. Anti-windup by clamping (conditional integration): a joint whose valve is at
+//! commands already in the delay line (about 1 + the sum of the delay line's gains: 4.6 on the realistic preset's
+//! boom, leaving delay margins of 20-40 ms); the regulator then corrects what the delayed cancellation leaves, as
+//! it corrects any state. Anti-windup by clamping (conditional integration): a joint whose valve is at
 //! full stroke or whose relief valve is open neither integrates nor updates its disturbance estimate, because more
 //! command cannot move it faster and would only be paid back as overshoot. Bumpless start: the filter starts at
 //! rest with the command the actuator holds (the disturbance estimate takes up the model's static error there) and
