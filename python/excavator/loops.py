@@ -73,12 +73,20 @@ def _summary(AL, BL, CL, dt: float) -> dict:
 
 
 def lqi_loops(cfg: Config, models: dict, tau: dict, period: float) -> dict[str, dict]:
-    """The loops of ``lqi-discrete`` on the identified plant, per joint."""
+    """The loops of ``lqi-discrete`` on the identified plant, per joint. With ``[lqi]
+    coordination = "task"`` the joints' regulators are coupled and each loop is the one the Rust
+    design forms (``excavator_sim::lqi::loop_set``): broken at its joint's input with the other
+    two loops closed (loop at a time), at the instant of the levelling pass with the smallest
+    delay margin."""
     tuples = [tuple(models[j]) for j in paper.JOINTS]
     designs = _core.lqi_design(cfg._rust, tuples, [float(tau[j]) for j in paper.JOINTS], period)
     sensor = cfg["timing"]["sensor_delay"]
+    coupled = "lqi" in cfg and cfg["lqi"].get("coordination") == "task"
     out = {}
     for j, d in zip(paper.JOINTS, designs, strict=True):
+        if coupled:
+            out[j] = _summary(d["A_L"], d["B_L"], d["C_L"], period)
+            continue
         plant = plant_model(models[j], tau[j], sensor, period)
         # the filter runs on its own model (with the disturbance estimate, if any), the regulator
         # on all of it

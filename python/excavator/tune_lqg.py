@@ -7,7 +7,8 @@ Procedure (:func:`tune`):
 2. Start from Bryson's rule: the configuration's ``[lqi]`` states the largest tolerable angle,
    rate and integral errors and command beyond the feedforward (weights their inverse squares),
    the filter's noise intensities and the input-equivalent disturbance it estimates.
-3. Search the nonlinear plant by coordinates: every joint's :data:`KNOBS` in turn, each tried at
+3. Search the nonlinear plant by coordinates: every joint's :data:`KNOBS` in turn (for the task
+   design each tip coordinate's :data:`TASK_KNOBS` first), each tried at
    :data:`STEPS` times its value within the configuration's bounds (a knob at 0, the disturbance
    estimate switched off, is tried switched on at :data:`SWITCH_ON` and its steps, and switched
    off again once on), the best strict improvement kept; sweeps
@@ -44,6 +45,11 @@ KNOBS = (
     "disturbance_psd",
     "input_disturbance_psd",
 )
+#: The task design's knobs, per tip coordinate (x, z), searched before the joints' when
+#: ``coordination = "task"``.
+TASK_KNOBS = ("max_tip_error", "max_tip_integral")
+#: The tip coordinates of :data:`TASK_KNOBS`.
+TIP = ("x", "z")
 #: The factors each knob is tried at.
 STEPS = (0.25, 0.5, 2.0, 4.0)
 #: The knobs whose 0 means "off" (tried off again once on).
@@ -125,6 +131,14 @@ def _candidates(knob: str, value: float) -> list[float]:
     return off + [value * f for f in STEPS]
 
 
+def coordinates(weights: dict) -> list[tuple[str, str, int]]:
+    """The searched coordinates of ``weights`` in the order of a sweep: (label, key, index)."""
+    out = []
+    if weights.get("coordination") == "task":
+        out += [(axis, knob, i) for knob in TASK_KNOBS for i, axis in enumerate(TIP)]
+    return out + [(joint, knob, i) for i, joint in enumerate(paper.JOINTS) for knob in KNOBS]
+
+
 def _allowed(cfg: Config, weights: dict) -> bool:
     """Whether ``weights`` are within the configuration's bounds (a step past a bound, such as an
     allowed error above a radian, is not tried)."""
@@ -160,26 +174,25 @@ def tune(
     improved = True
     while improved and count < evaluations:
         improved = False
-        for i, joint in enumerate(paper.JOINTS):
-            for knob in KNOBS:
-                best = None
-                for v in _candidates(knob, weights[knob][i]):
-                    if count >= evaluations:
-                        break
-                    trial = {k: list(w) if isinstance(w, list) else w for k, w in weights.items()}
-                    trial[knob][i] = v
-                    if not _allowed(cfg, trial):
-                        continue
-                    count += 1
-                    result = evaluate(cfg, fits, trial, seeds)
-                    if progress is not None:
-                        progress(count, result[0])
-                    if result[0] < (cost if best is None else best[0][0]):
-                        best = (result, trial, v)
-                if best is not None:
-                    (cost, e, margins), weights, v = best
-                    steps.append(f"{joint} {knob} {v:.4g}")
-                    improved = True
+        for label, knob, i in coordinates(weights):
+            best = None
+            for v in _candidates(knob, weights[knob][i]):
+                if count >= evaluations:
+                    break
+                trial = {k: list(w) if isinstance(w, list) else w for k, w in weights.items()}
+                trial[knob][i] = v
+                if not _allowed(cfg, trial):
+                    continue
+                count += 1
+                result = evaluate(cfg, fits, trial, seeds)
+                if progress is not None:
+                    progress(count, result[0])
+                if result[0] < (cost if best is None else best[0][0]):
+                    best = (result, trial, v)
+            if best is not None:
+                (cost, e, margins), weights, v = best
+                steps.append(f"{label} {knob} {v:.4g}")
+                improved = True
     return Tuning(
         weights=weights,
         cost=cost,
@@ -196,6 +209,8 @@ def overlay(tuning: Tuning, base: str, command: str) -> str:
     def value(v) -> str:
         if isinstance(v, bool):
             return "true" if v else "false"
+        if isinstance(v, str):
+            return f'"{v}"'
         if isinstance(v, list):
             return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
         return f"{v:.4g}"

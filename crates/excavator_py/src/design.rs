@@ -72,7 +72,7 @@ fn paper_lqg_design<'py>(
 /// configuration's [timing] and [lqi], at `period` (s): one dict per joint with the augmented model, the filter's
 /// model (A_e, B_e, C_e: the augmented model, extended by the disturbance estimate if any), the gains (M on the
 /// filter's state, K_d on the disturbance estimate), the loop broken at the plant input (A_L, B_L, C_L) and its
-/// margins.
+/// margins (`lqi::loop_set`: with `coordination = "task"` loop at a time, the other joints' loops closed).
 #[pyfunction]
 fn lqi_design<'py>(
     py: Python<'py>,
@@ -85,9 +85,9 @@ fn lqi_design<'py>(
     let tau = crate::convert::three(&tau, "tau")?;
     let cfg = &config.get().inner;
     let joints = lqi::design(cfg, &models, &tau, None, period).py_result(py)?;
-    let margins = lqi::margins(&joints).py_result(py)?;
+    let loops = lqi::loop_set(cfg, &joints).py_result(py)?;
     let mut out = Vec::new();
-    for (j, m) in joints.iter().zip(margins.iter()) {
+    for (j, ((al, bl, cl), m)) in joints.iter().zip(loops.iter()) {
         let d = crate::delay::model_dict(py, &j.design.model)?;
         d.set_item("K_x", to_numpy(py, &j.design.k_x))?;
         d.set_item("K_i", to_numpy(py, &j.design.k_i))?;
@@ -96,10 +96,9 @@ fn lqi_design<'py>(
         d.set_item("B_e", to_numpy(py, &j.design.estimator.b))?;
         d.set_item("C_e", to_numpy(py, &j.design.estimator.c))?;
         d.set_item("M", to_numpy(py, &j.design.filter_gain))?;
-        let (al, bl, cl) = j.design.loop_at_input();
-        d.set_item("A_L", to_numpy(py, &al))?;
-        d.set_item("B_L", to_numpy(py, &bl))?;
-        d.set_item("C_L", to_numpy(py, &cl))?;
+        d.set_item("A_L", to_numpy(py, al))?;
+        d.set_item("B_L", to_numpy(py, bl))?;
+        d.set_item("C_L", to_numpy(py, cl))?;
         d.set_item("input_delay", j.input_delay)?;
         d.set_item("regulator_radius", j.design.regulator_radius)?;
         d.set_item("estimator_radius", j.design.estimator_radius)?;

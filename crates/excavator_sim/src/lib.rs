@@ -8,6 +8,7 @@
 pub mod arm;
 pub mod config;
 pub mod controller;
+pub mod coordination;
 pub mod delay;
 pub mod design;
 pub mod dynamics;

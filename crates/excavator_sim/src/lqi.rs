@@ -33,9 +33,11 @@ use lqg_core::margins::{loop_margins, Margins};
 use lqg_core::{c2d, LqgError};
 use nalgebra::{DMatrix, DVector};
 
-use crate::config::{Config, JointModel};
+use crate::config::{Config, Coordination, JointModel, Lqi as LqiWeights};
 use crate::controller::Controller;
+use crate::coordination::{self, BrokenLoop, Schedule, TaskGain};
 use crate::error::{Result, SimError};
+use crate::kinematics::Kinematics;
 use crate::trajectory::Reference;
 
 /// One joint's design and the model pieces its feedforward needs.
@@ -120,6 +122,23 @@ pub fn margins(joints: &[JointLqi; 3]) -> Result<[Margins; 3]> {
     Ok(out.map(|m| m.expect("three joints")))
 }
 
+/// Each joint's loop broken at its input and its margins, as `[lqi] coordination` runs it: per joint (and for
+/// `redistribute`, whose corrections only feed forward from the boom to the others) the joint's own loop; for
+/// `task`, loop at a time with the other two loops closed, at the knot of the levelling pass with the smallest
+/// delay margin (`coordination::scheduled_loops`).
+pub fn loop_set(cfg: &Config, joints: &[JointLqi; 3]) -> Result<[(BrokenLoop, Margins); 3]> {
+    let w = cfg.lqi.clone().unwrap_or_default();
+    if w.coordination == Coordination::Task {
+        let reference = Reference::levelling(cfg, joints[0].design.model.dt)?;
+        let schedule = Schedule::new(joints, &w, &Kinematics::from_config(cfg)?, &reference)?;
+        return coordination::scheduled_loops(joints, &schedule);
+    }
+    let margins = margins(joints)?;
+    Ok(std::array::from_fn(|i| {
+        (joints[i].design.loop_at_input(), margins[i])
+    }))
+}
+
 /// The running controller of one joint.
 #[derive(Debug, Clone)]
 struct JointState {
@@ -131,13 +150,22 @@ struct JointState {
     limited: bool,
 }
 
-/// The `lqi-discrete` controller: three joints, each its own delay-aware LQI.
+/// The `lqi-discrete` controller: three joints, each its own delay-aware LQI, coordinated as `[lqi]
+/// coordination` says (`coordination.rs`).
 #[derive(Debug, Clone)]
 pub struct Lqi {
     period: f64,
     joints: [JointLqi; 3],
     models: [JointModel; 3],
+    weights: LqiWeights,
+    kin: Kinematics,
     state: Vec<JointState>,
+    /// The task design's gains along the pass (made at the reset, from the reference).
+    schedule: Option<Schedule>,
+    /// Past reference corrections, newest first (the references of the delayed measurements).
+    corrections: VecDeque<[f64; 3]>,
+    /// The boom's low-passed measured error (rad), what `redistribute` hands on.
+    boom_error: f64,
     /// The command the actuators hold at the start (the bumpless start's target).
     held: [f64; 3],
 }
@@ -154,7 +182,12 @@ impl Lqi {
             period,
             joints: design(cfg, models, tau, sensor_delay, period)?,
             models: *models,
+            weights: cfg.lqi.clone().unwrap_or_default(),
+            kin: Kinematics::from_config(cfg)?,
             state: Vec::new(),
+            schedule: None,
+            corrections: VecDeque::new(),
+            boom_error: 0.0,
             held: [0.0; 3],
         })
     }
@@ -177,22 +210,53 @@ impl Lqi {
         (&j.gamma_pinv * (next - &j.phi * now))[0]
     }
 
+    /// The feedforward that holds a constant reference correction `delta`: Bd^+ (I - Phi) [delta, 0].
+    fn correction_feedforward(&self, delta: f64, i: usize) -> f64 {
+        let j = &self.joints[i];
+        let x = DVector::from_column_slice(&[delta, 0.0]);
+        (&j.gamma_pinv * (&x - &j.phi * &x))[0]
+    }
+
     /// The reference of the augmented state at t: plant [q, qd], the delay line's past feedforwards, the
-    /// references of the delayed outputs.
+    /// references of the delayed outputs (with their reference corrections).
     fn augmented_reference(&self, reference: &Reference, t: f64, i: usize) -> DVector<f64> {
         let model = &self.joints[i].design.model;
         let mut x = DVector::zeros(model.order());
         let [q, qd] = Self::reference_state(reference, t, i);
-        x[0] = q;
+        x[0] = q + self.correction(0, i);
         x[1] = qd;
         for k in 0..model.input_samples {
             x[2 + k] = self.state[i].u_ff[k];
         }
         let w0 = 2 + model.input_samples;
         for k in 0..model.output_samples {
-            x[w0 + k] = reference.sample(t - (k + 1) as f64 * self.period).q[i];
+            x[w0 + k] =
+                reference.sample(t - (k + 1) as f64 * self.period).q[i] + self.correction(k + 1, i);
         }
         x
+    }
+
+    /// Joint i's reference correction `age` samples ago (0 before the first).
+    fn correction(&self, age: usize, i: usize) -> f64 {
+        self.corrections.get(age).map_or(0.0, |c| c[i])
+    }
+
+    /// The command's coupled regulator part: `K_x (x_hat - x_ref) + K_i z` over all joints at t.
+    fn task_feedback(
+        &self,
+        gain: &TaskGain,
+        deviation: &[DVector<f64>],
+        integrals: &[f64; 3],
+    ) -> [f64; 3] {
+        let o = coordination::offsets(&self.joints);
+        let mut dev = DVector::zeros(o[3]);
+        for i in 0..3 {
+            dev.rows_mut(o[i], deviation[i].len())
+                .copy_from(&deviation[i]);
+        }
+        let z = DVector::from_column_slice(integrals);
+        let u = &gain.k_x * dev + &gain.k_i * z;
+        [u[0], u[1], u[2]]
     }
 }
 
@@ -210,6 +274,17 @@ impl Controller for Lqi {
         }
         self.held = *q0;
         self.state.clear();
+        self.corrections.clear();
+        self.boom_error = 0.0;
+        self.schedule = match self.weights.coordination {
+            Coordination::Task => Some(Schedule::new(
+                &self.joints,
+                &self.weights,
+                &self.kin,
+                reference,
+            )?),
+            _ => None,
+        };
         for i in 0..3 {
             let design = &self.joints[i].design;
             let model = &design.model;
@@ -236,20 +311,48 @@ impl Controller for Lqi {
                 limited: false,
             });
         }
-        // Bumpless: the first command equals the held one (the integrator takes up the difference), up to the
+        // Bumpless: the first command equals the held one (the integrators take up the difference), up to the
         // feedback on the first measurement's innovation. The delay line's deviation from its reference is known
         // here (the held command against c q0: the disturbance estimate's start), the plant's is not yet.
-        for i in 0..3 {
+        let lines: Vec<DVector<f64>> = (0..3)
+            .map(|i| {
+                let s = &self.state[i];
+                let d = self.joints[i].design.model.input_samples;
+                let mut dev = DVector::zeros(self.joints[i].design.model.order());
+                for k in 0..d {
+                    dev[2 + k] = s.x_prior[2 + k] - s.u_ff[k];
+                }
+                dev
+            })
+            .collect();
+        let target: [f64; 3] = std::array::from_fn(|i| {
             let j = &self.joints[i].design;
-            let s = &self.state[i];
-            let d = j.model.input_samples;
-            let line: f64 = (0..d)
-                .map(|k| j.k_x[(0, 2 + k)] * (s.x_prior[2 + k] - s.u_ff[k]))
-                .sum();
-            let ff = self.feedforward(reference, t0, i) - compensation(j, &s.x_prior) - line;
-            let k_i = j.k_i[(0, 0)];
-            if k_i != 0.0 {
-                self.state[i].integral = (ff - self.held[i]) / k_i;
+            self.feedforward(reference, t0, i)
+                - compensation(j, &self.state[i].x_prior)
+                - self.held[i]
+        });
+        match &self.schedule {
+            Some(schedule) => {
+                // K_x line + K_i z = target, for the three integrators together.
+                let gain = schedule.at(t0);
+                let line = self.task_feedback(&gain, &lines, &[0.0; 3]);
+                let rhs = DVector::from_iterator(3, (0..3).map(|i| target[i] - line[i]));
+                let z = gain.k_i.clone().lu().solve(&rhs).ok_or_else(|| {
+                    SimError::Shape("the task design's integral gain is singular".to_string())
+                })?;
+                for i in 0..3 {
+                    self.state[i].integral = z[i];
+                }
+            }
+            None => {
+                for i in 0..3 {
+                    let j = &self.joints[i].design;
+                    let line = (&j.k_x * &lines[i])[0];
+                    let k_i = j.k_i[(0, 0)];
+                    if k_i != 0.0 {
+                        self.state[i].integral = (target[i] - line) / k_i;
+                    }
+                }
             }
         }
         Ok(())
@@ -262,33 +365,84 @@ impl Controller for Lqi {
     }
 
     fn control(&mut self, t: f64, y: &[f64; 3], reference: &Reference) -> [f64; 3] {
-        let mut u = [0.0; 3];
+        // The filters: each joint's estimate of its present state from its delayed measurement.
+        let mut posts = Vec::with_capacity(3);
         for i in 0..3 {
-            let x_ref = self.augmented_reference(reference, t, i);
-            let ff = self.feedforward(reference, t, i);
             let j = &self.joints[i].design;
             let (m, e) = (&j.model, &j.estimator);
-            let s = &mut self.state[i];
+            let s = &self.state[i];
             let innovation = y[i] - (&e.c * &s.x_prior)[0];
             let mut x_post = &s.x_prior + &j.filter_gain * innovation;
-            let measured_ref = reference
-                .sample(t - m.output_samples as f64 * self.period)
-                .q[i];
             if s.limited {
                 // Clamping: the disturbance estimate holds, as the integrator does.
                 let (na, nd) = (m.order(), e.disturbances);
                 x_post.rows_mut(na, nd).copy_from(&s.x_prior.rows(na, nd));
-            } else {
+            }
+            posts.push(x_post);
+        }
+        let delta = match self.weights.coordination {
+            Coordination::Redistribute => {
+                // The boom's measured error against the reference it measured, low-passed: the filter's own
+                // estimate carries the model's static error, which the integrator, not the estimate, removes.
+                let s0 = self.joints[0].design.model.output_samples;
+                let measured = y[0] - reference.sample(t - s0 as f64 * self.period).q[0];
+                let a = 1.0 - (-self.period / coordination::REDISTRIBUTION_FILTER).exp();
+                self.boom_error += a * (measured - self.boom_error);
+                coordination::redistribute(
+                    &self.kin,
+                    &reference.sample(t).q,
+                    self.boom_error,
+                    self.weights.redistribution_limit,
+                )
+            }
+            _ => [0.0; 3],
+        };
+        let keep = 1 + self
+            .joints
+            .iter()
+            .map(|j| j.design.model.output_samples)
+            .max()
+            .unwrap_or(0);
+        self.corrections.push_front(delta);
+        self.corrections.truncate(keep);
+        // The integrators, each on the error of its measurement against the reference it measured.
+        let mut ffs = [0.0; 3];
+        let mut deviations = Vec::with_capacity(3);
+        for i in 0..3 {
+            let x_ref = self.augmented_reference(reference, t, i);
+            ffs[i] = self.feedforward(reference, t, i) + self.correction_feedforward(delta[i], i);
+            let m = &self.joints[i].design.model;
+            let measured_ref = reference
+                .sample(t - m.output_samples as f64 * self.period)
+                .q[i]
+                + self.correction(m.output_samples, i);
+            let s = &mut self.state[i];
+            if !s.limited {
                 s.integral += self.period * (measured_ref - y[i]);
             }
-            let x_hat = x_post.rows(0, m.order());
-            let ui = ff
-                - (&j.k_x * (x_hat - &x_ref))[0]
-                - j.k_i[(0, 0)] * s.integral
-                - compensation(j, &x_post);
-            s.x_prior = &e.a * &x_post + &e.b * ui;
-            s.u_ff.push_front(ff);
-            s.u_ff.truncate(m.input_samples.max(1));
+            deviations.push(posts[i].rows(0, m.order()) - x_ref);
+        }
+        let integrals = [0, 1, 2].map(|i| self.state[i].integral);
+        let coupled = self
+            .schedule
+            .as_ref()
+            .map(|schedule| self.task_feedback(&schedule.at(t), &deviations, &integrals));
+        let mut u = [0.0; 3];
+        for i in 0..3 {
+            let j = &self.joints[i].design;
+            let ui = match coupled {
+                Some(feedback) => ffs[i] - feedback[i] - compensation(j, &posts[i]),
+                None => {
+                    ffs[i]
+                        - (&j.k_x * &deviations[i])[0]
+                        - j.k_i[(0, 0)] * integrals[i]
+                        - compensation(j, &posts[i])
+                }
+            };
+            let s = &mut self.state[i];
+            s.x_prior = &j.estimator.a * &posts[i] + &j.estimator.b * ui;
+            s.u_ff.push_front(ffs[i]);
+            s.u_ff.truncate(j.model.input_samples.max(1));
             u[i] = ui;
         }
         u

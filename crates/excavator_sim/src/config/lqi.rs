@@ -6,7 +6,27 @@
 use serde::{Deserialize, Serialize};
 
 use super::fixed;
-use super::schema::{flag, number, table, Bound, Key};
+use super::schema::{flag, number, table, text, Bound, Key};
+
+/// How the three joints' loops share the tip's error (`lqi.rs`, `coordination.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Coordination {
+    /// Each joint its own LQI on its own angle error.
+    #[default]
+    Joint,
+    /// Per joint, and each sample the boom's estimated error is taken up by reference corrections of the stick
+    /// and the bucket through the tip's Jacobian.
+    Redistribute,
+    /// One LQI on the three joints weighting the tip's (x, z) error and the bucket's attitude through the tip's
+    /// Jacobian at the reference, scheduled along the pass.
+    Task,
+}
+
+impl Coordination {
+    /// Every mode by its TOML name.
+    pub const NAMES: [&'static str; 3] = ["joint", "redistribute", "task"];
+}
 
 /// A key left out takes its value from `Lqi::default`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -27,6 +47,12 @@ pub struct Lqi {
     #[serde(deserialize_with = "fixed")]
     pub input_disturbance_psd: [f64; 3],
     pub compensate_delay: bool,
+    pub coordination: Coordination,
+    #[serde(deserialize_with = "fixed")]
+    pub max_tip_error: [f64; 2],
+    #[serde(deserialize_with = "fixed")]
+    pub max_tip_integral: [f64; 2],
+    pub redistribution_limit: f64,
 }
 
 impl Default for Lqi {
@@ -44,6 +70,10 @@ impl Default for Lqi {
             measurement_variance: [1e-6; 3],
             input_disturbance_psd: [0.0; 3],
             compensate_delay: true,
+            coordination: Coordination::Joint,
+            max_tip_error: [1e-2; 2],
+            max_tip_integral: [2e-3; 2],
+            redistribution_limit: 1e-2,
         }
     }
 }
@@ -71,5 +101,14 @@ pub const LQI: Key = table(
             each joint's input-equivalent disturbance, estimated and cancelled (0: none, the plain LQI)"),
         flag("compensate_delay", "design on the model augmented with the loop's delays (false: the delays are \
             ignored by the design, for comparison)"),
+        text("coordination", &Coordination::NAMES, "joint: one LQI per joint on its angle error; redistribute: \
+            the boom's estimated error taken up by stick and bucket reference corrections through the tip's \
+            Jacobian; task: one LQI on the tip's (x, z) error and the bucket's attitude, scheduled along the pass"),
+        number("max_tip_error", "m", ALLOWED, "task: largest tolerable tip error [x, z] (the joint angles' weight \
+            through the tip's Jacobian)"),
+        number("max_tip_integral", "m s", ALLOWED, "task: largest tolerable integral of the measured tip error \
+            [x, z]"),
+        number("redistribution_limit", "rad", ALLOWED, "redistribute: largest reference correction of the stick \
+            or the bucket"),
     ],
 );

@@ -25,7 +25,7 @@ use crate::error::{Result, SimError};
 pub use hydraulics::{Hydraulics, HydraulicsModel, ServoParams, ValveParams};
 pub use layers::Set;
 pub use levelling::Levelling;
-pub use lqi::Lqi;
+pub use lqi::{Coordination, Lqi};
 pub use machine::{BucketCylinder, Cylinder, Cylinders, JointLimitsDeg, Link, Links, Machine};
 pub use noise::Noise;
 pub use paper::{Design, JointModel, Paper, Table1};
