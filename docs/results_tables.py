@@ -197,9 +197,10 @@ def realistic_loop_table() -> str:
 
 #: The seeds of the realistic loop's targets.
 SEEDS = list(tune_lqg.SEEDS)
-#: lqi-discrete's weights before the coordinate search (a Nelder-Mead over three common factors
-#: on seed 0 alone), kept for comparison.
+#: lqi-discrete's weights before the coordinate searches (a Nelder-Mead over three common factors
+#: on seed 0 alone), the per-joint design, kept for comparison.
 PREVIOUS_LQI = {
+    "coordination": "joint",
     "max_angle_error": [0.002] * 3,
     "max_rate_error": [0.05] * 3,
     "max_integral": [0.000335] * 3,
@@ -207,6 +208,8 @@ PREVIOUS_LQI = {
     "disturbance_psd": [0.03015] * 3,
     "input_disturbance_psd": [0.0] * 3,
 }
+#: The ways ``[lqi] coordination`` shares the tip's error among the joints.
+COORDINATIONS = ("joint", "redistribute", "task")
 #: Passes of the learned open-loop command (the oracle bound), its learning gain, and the
 #: bandwidth of its update filter as a fraction of Nyquist.
 ORACLE_PASSES = 40
@@ -273,8 +276,9 @@ def _smallest_margin(loop_set) -> str:
 
 def realistic_targets_table() -> str:
     """Worst over seeds 0-9 of the paper's lqg-discrete and of lqi-discrete with the preset's
-    weights, its previous weights and a disturbance estimate, on the nominal and on twice the
-    delays (the design unchanged), against the targets."""
+    weights in each coordination, its previous weights (per joint, task space, redistributed) and
+    a disturbance estimate, on the nominal and on twice the delays (the design unchanged),
+    against the targets."""
     base = config.load("realistic")
     fits = _realistic_fits()
     models = {j: (f.m, f.b, f.c) for j, f in fits.items()}
@@ -292,12 +296,31 @@ def realistic_targets_table() -> str:
         f"| target | {_cm(t['x_max_abs'])} | {_cm(t['z_max_abs'])} | {_cm(t['z_rmse'])} | "
         f"{_cm(t['z_max_abs_doubled'])} | 60 ms |",
     ]
+    mode = base["lqi"]["coordination"]
     lqi_cases = [
-        ("lqi-discrete (the preset's weights)", base),
-        ("lqi-discrete, previous weights", base.replace({"lqi": PREVIOUS_LQI})),
+        (f"lqi-discrete (the preset's weights, coordination {mode})", base),
+        *[
+            (
+                f"lqi-discrete, the preset's weights, coordination {other}",
+                base.replace({"lqi": {"coordination": other}}),
+            )
+            for other in COORDINATIONS
+            if other != mode
+        ],
+        ("lqi-discrete, previous weights (joint)", base.replace({"lqi": PREVIOUS_LQI})),
         (
-            "lqi-discrete with a disturbance estimate (1e-4 rad^2/s)",
-            base.replace({"lqi": {"input_disturbance_psd": [1e-4] * 3}}),
+            "lqi-discrete, previous weights, coordination task",
+            base.replace({"lqi": {**PREVIOUS_LQI, "coordination": "task"}}),
+        ),
+        (
+            "lqi-discrete, previous weights, coordination redistribute",
+            base.replace({"lqi": {**PREVIOUS_LQI, "coordination": "redistribute"}}),
+        ),
+        (
+            "lqi-discrete with a disturbance estimate (1e-4 rad^2/s, joint)",
+            base.replace(
+                {"lqi": {"input_disturbance_psd": [1e-4] * 3, "coordination": "joint"}}
+            ),
         ),
     ]
     cases = [

@@ -25,6 +25,15 @@
 //! command cannot move it faster and would only be paid back as overshoot. Bumpless start: the filter starts at
 //! rest with the command the actuator holds (the disturbance estimate takes up the model's static error there) and
 //! the integrator at the value that makes the first command equal the held one.
+//!
+//! `[lqi] coordination` says how the joints share the tip's error (`coordination.rs`): `joint`, each its own LQI
+//! (the default); `task`, one regulator on the three joints weighting the tip's (x, z) error through the
+//! Jacobian at the reference, scheduled along the pass, the filters and integrators still per joint; or
+//! `redistribute`, the boom's measured error taken up by reference corrections of the stick and the bucket. Why the
+//! default is per joint: on the valve machine neither coupling measures better (`docs/design.md`). The stick's z
+//! authority comes with twice as much x, which only the bucket's small x authority can take back, so taking up the
+//! boom's error asks stick and bucket for motions several times larger; these load the boom through the arm and the
+//! soil, whose own error then grows.
 
 use std::collections::VecDeque;
 
