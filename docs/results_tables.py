@@ -318,9 +318,7 @@ def realistic_targets_table() -> str:
         ),
         (
             "lqi-discrete with a disturbance estimate (1e-4 rad^2/s, joint)",
-            base.replace(
-                {"lqi": {"input_disturbance_psd": [1e-4] * 3, "coordination": "joint"}}
-            ),
+            base.replace({"lqi": {"input_disturbance_psd": [1e-4] * 3, "coordination": "joint"}}),
         ),
     ]
     cases = [

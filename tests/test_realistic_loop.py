@@ -55,12 +55,33 @@ def test_every_joint_has_twice_the_nominal_delay_as_delay_margin(realistic):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured over seeds 0-9: max |e_z| 1.82 cm, max |e_x| "
-    "2.25 cm, z RMSE 0.69 cm (targets 1.0 / 2.0 / 0.4 cm)",
+    reason="measured over seeds 0-9: max |e_z| 1.40 cm, max |e_x| "
+    "2.64 cm, z RMSE 0.55 cm (targets 1.0 / 2.0 / 0.4 cm)",
 )
 def test_lqi_discrete_meets_the_levelling_targets_for_seeds_0_to_9(realistic):
     cfg, models, tau = realistic
     e = _worst(cfg, _spec(models, tau))
+    assert e["z_max_abs"] <= 0.010 and e["x_max_abs"] <= 0.020 and e["z_rmse"] <= 0.004, e
+
+
+def test_the_task_design_keeps_twice_the_nominal_delay_loop_at_a_time(realistic):
+    # The coupled regulator: each joint's loop broken at its input with the other two closed, at
+    # the instant of the pass with the smallest delay margin.
+    cfg, models, tau = realistic
+    task = cfg.replace({"lqi": {"coordination": "task"}})
+    m = loops.public(loops.lqi_loops(sim_at_period(task, PERIOD), models, tau, PERIOD))
+    assert min(v["delay_margin_s"] for v in m.values()) >= 0.060, m
+
+
+@pytest.mark.parametrize("mode", ["task", "redistribute"])
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured over seeds 0-9 with the preset's weights: task max |e_z| 1.41 cm, max |e_x| "
+    "2.63 cm, z RMSE 0.59 cm; redistribute 3.29 / 6.00 / 1.13 cm (targets 1.0 / 2.0 / 0.4 cm)",
+)
+def test_a_coordinated_design_meets_the_levelling_targets(realistic, mode):
+    cfg, models, tau = realistic
+    e = _worst(cfg.replace({"lqi": {"coordination": mode}}), _spec(models, tau))
     assert e["z_max_abs"] <= 0.010 and e["x_max_abs"] <= 0.020 and e["z_rmse"] <= 0.004, e
 
 
@@ -71,10 +92,6 @@ def test_twice_the_nominal_delays_stay_stable(realistic):
     assert e["z_max_abs"] < 0.05, e  # bounded: no divergence, no growing oscillation
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured over seeds 0-9 with twice the delays: max |e_z| 2.13 cm (target 2.0 cm)",
-)
 def test_twice_the_nominal_delays_keep_the_z_error_within_2_cm(realistic):
     cfg, models, tau = realistic
     doubled = cfg.replace({"timing": {"sensor_delay": 0.02, "actuator_delay": 0.04}})
@@ -142,3 +159,24 @@ def test_a_delay_between_physics_steps_is_refused_naming_the_key():
     ref = trajectory.levelling(cfg, dt=PERIOD)
     with pytest.raises(Exception, match="timing.actuator_delay"):
         sim.run(sim_at_period(cfg, PERIOD), ref, sim.feedforward(period=PERIOD), seeds=[0])
+
+
+def test_the_search_takes_the_task_designs_tip_knobs_first_and_writes_the_mode():
+    task = tune_lqg.coordinates({"coordination": "task"})
+    assert task[:4] == [
+        ("x", "max_tip_error", 0),
+        ("z", "max_tip_error", 1),
+        ("x", "max_tip_integral", 0),
+        ("z", "max_tip_integral", 1),
+    ]
+    assert task[4:] == tune_lqg.coordinates({"coordination": "joint"})
+    assert len(task[4:]) == 3 * len(tune_lqg.KNOBS)
+    t = tune_lqg.Tuning({"coordination": "task", "max_tip_error": [0.01, 0.04]}, 1.0, 1, {}, {}, [])
+    text = tune_lqg.overlay(t, "realistic", "excavator tune-lqg")
+    assert 'coordination = "task"' in text and "max_tip_error = [0.01, 0.04]" in text
+    assert (
+        config.load("realistic").replace(
+            {"lqi": {"coordination": "task", "max_tip_error": [0.01, 0.04]}}
+        )["lqi"]["coordination"]
+        == "task"
+    )

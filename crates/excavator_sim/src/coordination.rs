@@ -5,16 +5,16 @@
 //! bucket. Two ways of doing so, beside the per-joint design:
 //!
 //! * `task`: one LQI on the three joints' delay-augmented models side by side (each joint's own filter, as in the
-//!   per-joint design; only the regulator is coupled). With `T = [J; 1 1 1]` (J the tip's 2 x 3 Jacobian at the
-//!   reference), the joint-angle weight is `T' diag(1/e_x^2, 1/e_z^2, 1/e_phi^2) T` and the per-joint integrators'
-//!   weight `T' diag(1/i_x^2, 1/i_z^2, 1/i_phi^2) T`: the tip's error is weighted, the attitude lightly, and the
-//!   optimiser chooses which joint removes it. The rates and the efforts keep their per-joint weights. J changes
-//!   along the pass (the boom's z authority from 4.0 to 2.2 m/rad, the stick's from 1.4 to -0.1), so the gains are
-//!   designed at [`KNOTS`] instants of the pass and interpolated linearly in time between them. The integrators
-//!   stay per joint (in joint angles), so that the clamping anti-windup of a limited joint and the bumpless start
-//!   are the per-joint design's; their coupled gain acts in task space through `T`.
-//! * `redistribute`: the per-joint design, and each sample the boom's estimated angle error (the filter's present
-//!   estimate against the reference) is cancelled at the tip by reference corrections of the stick and the bucket,
+//!   per-joint design; only the regulator is coupled). The joint-angle weight is the per-joint one plus
+//!   `J' diag(1/e_x^2, 1/e_z^2) J` and the integrators' weight the per-joint one plus `J' diag(1/i_x^2, 1/i_z^2) J`
+//!   (J the tip's 2 x 3 Jacobian at the reference): the tip's error is weighted, and the optimiser chooses which
+//!   joint removes it; the per-joint terms keep the redundant direction bounded and the Riccati equation regular.
+//!   The rates and the efforts keep their per-joint weights. J changes along the pass (the boom's z authority from
+//!   4.0 to 2.2 m/rad, the stick's from 1.4 to -0.1), so the gains are designed at [`KNOTS`] instants of the pass
+//!   and interpolated linearly in time between them. The integrators stay per joint (in joint angles), so that the
+//!   clamping anti-windup of a limited joint and the bumpless start are the per-joint design's.
+//! * `redistribute`: the per-joint design, and each sample the boom's measured angle error (against the reference
+//!   it measured, low-passed) is cancelled at the tip by reference corrections of the stick and the bucket,
 //!   `J_{23} dq_{23} = -J_1 e_1` (both tip coordinates), each bounded by `redistribution_limit`. The boom's loop
 //!   is untouched and nothing feeds back from the stick and bucket to the boom, so every loop keeps its margins.
 //!

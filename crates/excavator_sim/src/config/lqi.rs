@@ -15,11 +15,11 @@ pub enum Coordination {
     /// Each joint its own LQI on its own angle error.
     #[default]
     Joint,
-    /// Per joint, and each sample the boom's estimated error is taken up by reference corrections of the stick
+    /// Per joint, and each sample the boom's measured error is taken up by reference corrections of the stick
     /// and the bucket through the tip's Jacobian.
     Redistribute,
-    /// One LQI on the three joints weighting the tip's (x, z) error and the bucket's attitude through the tip's
-    /// Jacobian at the reference, scheduled along the pass.
+    /// One LQI on the three joints that also weights the tip's (x, z) error through the tip's Jacobian at the
+    /// reference, scheduled along the pass.
     Task,
 }
 
@@ -102,8 +102,9 @@ pub const LQI: Key = table(
         flag("compensate_delay", "design on the model augmented with the loop's delays (false: the delays are \
             ignored by the design, for comparison)"),
         text("coordination", &Coordination::NAMES, "joint: one LQI per joint on its angle error; redistribute: \
-            the boom's estimated error taken up by stick and bucket reference corrections through the tip's \
-            Jacobian; task: one LQI on the tip's (x, z) error and the bucket's attitude, scheduled along the pass"),
+            the boom's measured error taken up by stick and bucket reference corrections through the tip's \
+            Jacobian; task: one LQI on the three joints that also weights the tip's (x, z) error through the \
+            Jacobian at the reference, scheduled along the pass"),
         number("max_tip_error", "m", ALLOWED, "task: largest tolerable tip error [x, z] (the joint angles' weight \
             through the tip's Jacobian)"),
         number("max_tip_integral", "m s", ALLOWED, "task: largest tolerable integral of the measured tip error \
