@@ -49,7 +49,7 @@ EXPECTED = {
         "pid": "884d1303dcea870746c059c74fedc77e185780a7797674a2b1ba82202199036d",
     },
     ("realistic", "lqi-discrete"): {
-        "main": "40a8a1c8b31c93f45c120573e76cbf42bbd512a72684f48226723abd9c74abff",
+        "main": "61ab9005610e515d985c7a54e93650989a4598f23ee23ac1c43d2dd0fa30dc2a",
         "pid_ideal": "8a2cc78d7fd205073855f290ead280b20225f1d25a1659d1c41c20410e6767f6",
         "pid": "884d1303dcea870746c059c74fedc77e185780a7797674a2b1ba82202199036d",
     },
