@@ -180,13 +180,7 @@ def realistic_loop_table() -> str:
     for label, cfg, controller in cases:
         m = study.levelling_study(cfg, controller=controller).metrics
         e, t = m["levelling_error_m"], m["timing"]
-        margins = [v["delay_margin_s"] for v in m["margins"].values()]
-        if None in margins:
-            dm = "none: abs L > 1 to Nyquist"
-        elif np.isinf(min(margins)):
-            dm = "unbounded: abs L < 1 at every frequency"
-        else:
-            dm = f"{1000 * min(margins):.0f} ms"
+        dm = _margin_text([v["delay_margin_s"] for v in m["margins"].values()])
         rows.append(
             f"| {label} | {1000 * t['sensor_delay']:.0f} / {1000 * t['actuator_delay']:.0f} ms | "
             f"{_cm(e['x_max_abs'])} | {_cm(e['z_max_abs'])} | {_cm(e['z_rmse'])} | "
@@ -269,9 +263,17 @@ def _doubled(cfg):
     )
 
 
+def _margin_text(margins) -> str:
+    """The smallest of the joints' delay margins (s) as the tables print it."""
+    if None in margins:
+        return "none: abs L > 1 to Nyquist"
+    if np.isinf(min(margins)):
+        return "unbounded: abs L < 1 at every frequency"
+    return f"{1000 * min(margins):.0f} ms"
+
+
 def _smallest_margin(loop_set) -> str:
-    margins = [v["delay_margin_s"] for v in loops.public(loop_set).values()]
-    return "none: abs L > 1 to Nyquist" if None in margins else f"{1000 * min(margins):.0f} ms"
+    return _margin_text([v["delay_margin_s"] for v in loops.public(loop_set).values()])
 
 
 def realistic_targets_table() -> str:
