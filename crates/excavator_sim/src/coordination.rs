@@ -240,7 +240,7 @@ pub fn scheduled_loops(
                     m.delay_margin
                 }
             };
-            if worst[i].as_ref().is_none_or(|(_, w)| key(&m) < key(w)) {
+            if worst[i].as_ref().map_or(true, |(_, w)| key(&m) < key(w)) {
                 worst[i] = Some((l, m));
             }
         }
@@ -253,7 +253,7 @@ pub fn scheduled_loops(
 pub fn redistribute(kin: &Kinematics, q: &[f64; 3], boom_error: f64, limit: f64) -> [f64; 3] {
     let j = kin.tip_jacobian(q);
     let det = j[0][1] * j[1][2] - j[0][2] * j[1][1];
-    if !(det.abs() > 1e-9) || !boom_error.is_finite() {
+    if det.abs() <= 1e-9 || det.is_nan() || !boom_error.is_finite() {
         return [0.0; 3];
     }
     let (rx, rz) = (-j[0][0] * boom_error, -j[1][0] * boom_error);
