@@ -44,14 +44,14 @@ EXPECTED = {
         "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
     },
     ("realistic", "lqg-discrete"): {
-        "main": "492ad6a20f70c086a1750a5ff4d9541360a4db4ec6876c099f2a88b26a360d5e",
-        "pid_ideal": "8a2cc78d7fd205073855f290ead280b20225f1d25a1659d1c41c20410e6767f6",
-        "pid": "884d1303dcea870746c059c74fedc77e185780a7797674a2b1ba82202199036d",
+        "main": "79b76cece4e17b7c3cfb173e616c15dccf6106895f96343f22dfadc93f360a9d",
+        "pid_ideal": "7b96597597da9cedda46bdd8cb8b1275e1d0e675b0619ad89a0d52f154bd8fc2",
+        "pid": "2784f69ccf477aa9827463da449e49b6605a6ecfe9b1d2cda9289c47eda7fc71",
     },
     ("realistic", "lqi-discrete"): {
-        "main": "40a8a1c8b31c93f45c120573e76cbf42bbd512a72684f48226723abd9c74abff",
-        "pid_ideal": "8a2cc78d7fd205073855f290ead280b20225f1d25a1659d1c41c20410e6767f6",
-        "pid": "884d1303dcea870746c059c74fedc77e185780a7797674a2b1ba82202199036d",
+        "main": "0270a91d75397c1783bc41bc41a399b35c31848d9de9a2e7d6443cfa5b26e18d",
+        "pid_ideal": "7b96597597da9cedda46bdd8cb8b1275e1d0e675b0619ad89a0d52f154bd8fc2",
+        "pid": "2784f69ccf477aa9827463da449e49b6605a6ecfe9b1d2cda9289c47eda7fc71",
     },
 }
 

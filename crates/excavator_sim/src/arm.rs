@@ -13,7 +13,7 @@
 use rapier2d_f64::prelude::*;
 
 use crate::config::{ArmBackend, Config};
-use crate::dynamics::{accelerations, ArmModel, Cholesky3, Terms};
+use crate::dynamics::{accelerations_with, ArmModel, StateTerms};
 use crate::error::{Result, SimError};
 
 /// Index of a 2-D revolute joint's angle among rapier's joint axes (x, y, angle).
@@ -340,16 +340,23 @@ impl Arm {
     }
 
     /// `step`, given the equations of motion at the present state if the caller already has them (the analytic
-    /// backend then does not compute them again; rapier has its own).
-    pub fn step_with_terms(&mut self, dt: f64, tau: &[f64; 3], terms: Option<&Terms>) {
+    /// backend then does not compute them again, nor their factor if it is there; rapier has its own).
+    pub fn step_with_terms(&mut self, dt: f64, tau: &[f64; 3], terms: Option<&mut StateTerms>) {
         match &mut self.backend {
             Backend::Rapier(r) => r.step(dt, tau),
             Backend::Analytic(a) => {
-                let terms = terms
-                    .copied()
-                    .unwrap_or_else(|| self.model.terms(&a.q, &a.qd));
+                let mut own;
+                let state = match terms {
+                    Some(t) => t,
+                    None => {
+                        own = StateTerms::new(self.model.terms(&a.q, &a.qd));
+                        &mut own
+                    }
+                };
+                let factor = state.factor();
+                let terms = state.terms;
                 let t = [0, 1, 2].map(|i| tau[i] - self.damping[i] * a.qd[i]);
-                let qdd = accelerations(&terms, &t);
+                let qdd = accelerations_with(&factor, &terms, &t);
                 for i in 0..3 {
                     a.qd[i] += dt * qdd[i];
                 }
@@ -363,7 +370,6 @@ impl Arm {
                 });
                 if crossing {
                     // The mass matrix depends on q only, which has not moved yet.
-                    let factor = Cholesky3::new(&terms.0);
                     let inverse_columns = [0, 1, 2].map(|i| {
                         let mut e = [0.0; 3];
                         e[i] = 1.0;

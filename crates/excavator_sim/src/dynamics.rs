@@ -138,13 +138,44 @@ pub type Terms = ([[f64; 3]; 3], [f64; 3], [f64; 3]);
 
 /// Joint accelerations M^-1 (tau - c - g) from the terms at a state.
 pub fn accelerations(terms: &Terms, tau: &[f64; 3]) -> [f64; 3] {
-    let (m, c, g) = terms;
+    accelerations_with(&Cholesky3::new(&terms.0), terms, tau)
+}
+
+/// `accelerations`, given the Cholesky factor of the terms' mass matrix.
+pub fn accelerations_with(factor: &Cholesky3, terms: &Terms, tau: &[f64; 3]) -> [f64; 3] {
+    let (_, c, g) = terms;
     let rhs = [0, 1, 2].map(|i| tau[i] - c[i] - g[i]);
-    solve3(m, &rhs)
+    factor.solve(&rhs)
+}
+
+/// The equations of motion at one state and, once someone asks for it, the Cholesky factor of its mass matrix:
+/// within a physics step the implicit soil force and the arm's update solve with the same matrix, and a
+/// factorisation (three square roots) is a few percent of a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateTerms {
+    pub terms: Terms,
+    factor: Option<Cholesky3>,
+}
+
+impl StateTerms {
+    pub fn new(terms: Terms) -> Self {
+        StateTerms {
+            terms,
+            factor: None,
+        }
+    }
+
+    /// The Cholesky factor of the mass matrix.
+    pub fn factor(&mut self) -> Cholesky3 {
+        *self
+            .factor
+            .get_or_insert_with(|| Cholesky3::new(&self.terms.0))
+    }
 }
 
 /// Cholesky factor of a symmetric positive definite 3x3 matrix (the mass matrix always is one),
 /// for several solves with one factorisation.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cholesky3 {
     l: [[f64; 3]; 3],
 }

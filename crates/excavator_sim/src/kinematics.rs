@@ -7,7 +7,7 @@
 use crate::config::Config;
 use crate::error::{Result, SimError};
 use crate::linkage::{
-    absolute_angles, add, dot, norm, perp, rot, sub, BucketLinkage, LinkageState, V2,
+    absolute_angles, add, dot, norm, perp, rot, rot_sin_cos, sub, BucketLinkage, LinkageState, V2,
 };
 
 /// The geometry of the arm (everything kinematics needs, extracted from the configuration).
@@ -96,7 +96,12 @@ impl Kinematics {
 
     /// Boom cylinder length and its moment arm at theta1.
     pub fn boom_cylinder(&self, q1: f64) -> (f64, f64) {
-        let p = rot(self.boom_rod, q1);
+        self.boom_cylinder_at(q1.sin_cos())
+    }
+
+    /// `boom_cylinder` from the (sin, cos) of theta1 (the boom's absolute angle: `TipFrame::sin_cos[0]`).
+    fn boom_cylinder_at(&self, sin_cos: (f64, f64)) -> (f64, f64) {
+        let p = rot_sin_cos(self.boom_rod, sin_cos);
         let d = sub(p, self.boom_base);
         let len = norm(d);
         (len, dot(d, perp(p)) / len)
@@ -189,7 +194,16 @@ impl Kinematics {
 
     /// Cylinder lengths and moment arms dL_i/dtheta_i at q.
     pub fn cylinders(&self, q: &[f64; 3]) -> Result<([f64; 3], [f64; 3])> {
-        let (l1, m1) = self.boom_cylinder(q[0]);
+        self.cylinders_at(q, q[0].sin_cos())
+    }
+
+    /// `cylinders`, given the (sin, cos) of theta1 (`TipFrame::sin_cos[0]` at the same q).
+    pub fn cylinders_at(
+        &self,
+        q: &[f64; 3],
+        sin_cos_1: (f64, f64),
+    ) -> Result<([f64; 3], [f64; 3])> {
+        let (l1, m1) = self.boom_cylinder_at(sin_cos_1);
         let (l2, m2) = self.stick_cylinder(q[1]);
         let b = self.bucket.solve(q[2])?;
         Ok(([l1, l2, b.length], [m1, m2, b.dlength]))

@@ -1,11 +1,12 @@
 //! Owns the assembled plant (what Python calls `Simulator`): the arm, the cylinders, the soil and the noise stepped
-//! together at the physics step. Input: desired cylinder rod lengths (m), held between calls, as in the paper.
-//! Output: true joint state, noisy measurements, tip, cylinder lengths, pressures, soil force. A non-finite or
-//! unphysical state stops the plant with `SimError::Diverged`, naming the time and the state.
+//! together at the physics step (the valve model's cylinders every `VALVE_STEPS` steps, see there). Input: desired
+//! cylinder rod lengths (m), held between calls, as in the paper. Output: true joint state, noisy measurements,
+//! tip, cylinder lengths, pressures, soil force. A non-finite or unphysical state stops the plant with
+//! `SimError::Diverged`, naming the time and the state.
 
 use crate::arm::Arm;
-use crate::config::{Config, HydraulicsModel};
-use crate::dynamics::{ArmModel, Cholesky3};
+use crate::config::{ArmBackend, Config, HydraulicsModel};
+use crate::dynamics::{ArmModel, Cholesky3, StateTerms};
 use crate::error::{Result, SimError};
 use crate::hydraulics::{ActuatorContext, Hydraulics};
 use crate::kinematics::Kinematics;
@@ -54,7 +55,26 @@ pub struct Plant {
     soil_torque: [f64; 3],
     /// The soil force applied at the last step (the linearly implicit one), N.
     soil_force: [f64; 2],
+    /// Physics steps per update of the valve plant (`VALVE_STEPS`; 1 for the servo).
+    valve_steps: usize,
+    /// Physics steps since the last reset.
+    steps: usize,
+    /// Joint torques of the rod forces from the last update of the actuators, N m.
+    rod_torque: [f64; 3],
 }
+
+/// Physics steps per update of the valve plant (the servo is updated every step). Why: updated every step, the
+/// valve plant (orifice roots, implicit chamber pressures, the four-bar's moment arms it needs) is half of a
+/// step's cost, and its step is set by accuracy alone: the pressures are backward Euler and the spool an exact
+/// first-order update, both stable at any step, and the loops they close are slower than 30 rad/s. What needs
+/// the short step is the arm in the soil: the soil force's smoothed sign is a damper of about 1e6 N s/m at the
+/// tooth, and where the bucket starts from rest in the soil the closed loop's path depends on how finely that
+/// contact is resolved. Measured against a 1e-5 s run (docs/benchmarks.md, "Design studies"): everything at
+/// 2e-4 s puts the tooth tip 3.5 mm off, the valves at 2e-4 s and the arm at 1e-4 s 0.8 mm, the valves at
+/// 5e-4 s and the arm at 1e-4 s 0.65 mm. So the valves advance by `VALVE_STEPS` physics steps at once, at the
+/// start of the interval (from the rod speeds there), their rod forces' joint torques are held over it, and a
+/// new command reaches them at their next update.
+const VALVE_STEPS: usize = 5;
 
 impl Plant {
     /// A plant at the start pose of the levelling pass, at rest, cylinders holding it. `passive`: the cylinders
@@ -94,7 +114,13 @@ impl Plant {
             reach,
             soil_torque: [0.0; 3],
             soil_force: [0.0; 2],
+            valve_steps: VALVE_STEPS,
+            steps: 0,
+            rod_torque: [0.0; 3],
         };
+        if plant.hyd.model() == HydraulicsModel::Servo {
+            plant.valve_steps = 1;
+        }
         let lv = &cfg.levelling;
         let q0 = plant
             .kin
@@ -229,6 +255,8 @@ impl Plant {
         self.soil.reset();
         self.soil_torque = [0.0; 3];
         self.soil_force = [0.0; 2];
+        self.steps = 0;
+        self.rod_torque = [0.0; 3];
         self.t = 0.0;
         Ok(())
     }
@@ -283,34 +311,41 @@ impl Plant {
         let qd = self.arm.qd();
         let mut tau = [0.0; 3];
         // The equations of motion at this state, once they are computed (servo, soil); the analytic arm reuses them.
-        let mut terms = None;
+        let mut terms: Option<StateTerms> = None;
+        let update = self.steps % self.valve_steps == 0;
+        self.steps += 1;
         if !self.passive {
-            let (y, arms) = match self.kin.cylinders(&q) {
-                Ok(v) => v,
-                Err(e) => return Err(self.diverged(format!("{e}"))),
-            };
-            let y_dot = [0, 1, 2].map(|i| arms[i] * qd[i]);
             let frame = self.kin.tip_frame(&q);
-            let servo = self.hyd.model() == HydraulicsModel::Servo;
-            terms = servo.then(|| self.model.terms_at(&frame.sin_cos, &qd));
-            let (mass, coriolis, gravity) = terms.unwrap_or(([[0.0; 3]; 3], [0.0; 3], [0.0; 3]));
-            let ctx = ActuatorContext {
-                q: &q,
-                qd: &qd,
-                q_des: &self.q_des,
-                mass: &mass,
-                coriolis: &coriolis,
-                gravity: &gravity,
-                moment_arms: &arms,
-                y: &y,
-                y_des: &self.command,
-                y_dot: &y_dot,
-                external: &self.soil_torque,
-            };
-            let f = self.hyd.step(dt, &ctx);
-            for i in 0..3 {
-                tau[i] = f[i] * arms[i];
+            if update {
+                // One sine and cosine of theta1 serves the tip frame and the boom cylinder.
+                let (y, arms) = match self.kin.cylinders_at(&q, frame.sin_cos[0]) {
+                    Ok(v) => v,
+                    Err(e) => return Err(self.diverged(format!("{e}"))),
+                };
+                let y_dot = [0, 1, 2].map(|i| arms[i] * qd[i]);
+                let servo = self.hyd.model() == HydraulicsModel::Servo;
+                terms = servo.then(|| StateTerms::new(self.model.terms_at(&frame.sin_cos, &qd)));
+                let (mass, coriolis, gravity) =
+                    terms.map_or(([[0.0; 3]; 3], [0.0; 3], [0.0; 3]), |t| t.terms);
+                let ctx = ActuatorContext {
+                    q: &q,
+                    qd: &qd,
+                    q_des: &self.q_des,
+                    mass: &mass,
+                    coriolis: &coriolis,
+                    gravity: &gravity,
+                    moment_arms: &arms,
+                    y: &y,
+                    y_des: &self.command,
+                    y_dot: &y_dot,
+                    external: &self.soil_torque,
+                };
+                let f = self.hyd.step(dt * self.valve_steps as f64, &ctx);
+                for i in 0..3 {
+                    self.rod_torque[i] = f[i] * arms[i];
+                }
             }
+            tau = self.rod_torque;
             // Soil at the tooth tip.
             let jac = frame.jacobian;
             let vel = [
@@ -320,11 +355,13 @@ impl Plant {
             let mut fs = self.soil.step(frame.tip, vel, frame.bucket_pin);
             let d = self.soil.velocity_jacobian();
             if d.iter().flatten().any(|x| *x != 0.0) {
-                let (m, c, g) =
-                    *terms.get_or_insert_with(|| self.model.terms_at(&frame.sin_cos, &qd));
+                let state = terms.get_or_insert_with(|| {
+                    StateTerms::new(self.model.terms_at(&frame.sin_cos, &qd))
+                });
+                let (_, c, g) = state.terms;
                 let damping = &self.cfg.simulation.joint_damping;
                 let free = [0, 1, 2].map(|i| tau[i] - c[i] - g[i] - damping[i] * qd[i]);
-                fs = linearly_implicit_force(dt, fs, &d, &jac, &m, &free);
+                fs = linearly_implicit_force(dt, fs, &d, &jac, &state.factor(), &free);
                 // The linearisation can step past the smoothing's saturation; the model never gives more.
                 let magnitude = fs[0].hypot(fs[1]);
                 let bound = self.soil.force_bound();
@@ -337,8 +374,12 @@ impl Plant {
                 self.soil_torque[j] = jac[0][j] * fs[0] + jac[1][j] * fs[1];
                 tau[j] += self.soil_torque[j];
             }
+            // The analytic arm needs the terms at this state anyway: from the frame's sines and cosines.
+            if terms.is_none() && self.arm.backend() == ArmBackend::Analytic {
+                terms = Some(StateTerms::new(self.model.terms_at(&frame.sin_cos, &qd)));
+            }
         }
-        self.arm.step_with_terms(dt, &tau, terms.as_ref());
+        self.arm.step_with_terms(dt, &tau, terms.as_mut());
         // One divergence check per step, at its end: a non-finite or runaway state after the arm's
         // step stays one after the (finite) process disturbance.
         // The passive arm is the validation case (free arm under gravity): no process disturbance either.
@@ -403,10 +444,9 @@ fn linearly_implicit_force(
     f: [f64; 2],
     d: &[[f64; 2]; 2],
     jac: &[[f64; 3]; 2],
-    mass: &[[f64; 3]; 3],
+    factor: &Cholesky3,
     free: &[f64; 3],
 ) -> [f64; 2] {
-    let factor = Cholesky3::new(mass);
     let minv_jt = [0, 1].map(|k| factor.solve(&jac[k]));
     let minv_free = factor.solve(free);
     let dot = |a: &[f64; 3], b: &[f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];

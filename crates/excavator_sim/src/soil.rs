@@ -107,6 +107,9 @@ pub struct Soil {
     psi: f64,
     k_s: f64,
     swept_psi: f64,
+    /// |(1, psi)| of the paper and the swept model: the force bound per unit F_t (constants of a run).
+    psi_norm: f64,
+    swept_psi_norm: f64,
     capacity: f64,
     fee: Option<(FeeSoil, f64, f64)>,
     swept_area: f64,
@@ -142,6 +145,8 @@ impl Soil {
             psi: s.paper.psi,
             k_s: s.swept.as_ref().map_or(0.0, |w| w.k_s),
             swept_psi: s.swept.as_ref().map_or(0.0, |w| w.psi),
+            psi_norm: s.paper.psi.hypot(1.0),
+            swept_psi_norm: s.swept.as_ref().map_or(0.0, |w| w.psi).hypot(1.0),
             capacity: cfg.machine.bucket_capacity,
             fee,
             swept_area: 0.0,
@@ -231,8 +236,8 @@ impl Soil {
             match self.model {
                 SoilModel::Paper => {
                     let ft = self.k_c * self.width * h;
-                    (f, d) = tangential_normal(ft, self.psi, vel, self.smoothing);
-                    bound = ft * self.psi.hypot(1.0);
+                    (f, d) = tangential_normal_at(ft, self.psi, vel, speed, self.smoothing);
+                    bound = ft * self.psi_norm;
                 }
                 SoilModel::Swept => {
                     if let Some(p) = prev {
@@ -241,8 +246,8 @@ impl Soil {
                     let cap = self.capacity / self.width;
                     self.swept_area = self.swept_area.min(cap);
                     let ft = self.k_s * self.width * self.swept_area;
-                    (f, d) = tangential_normal(ft, self.swept_psi, vel, self.smoothing);
-                    bound = ft * self.swept_psi.hypot(1.0);
+                    (f, d) = tangential_normal_at(ft, self.swept_psi, vel, speed, self.smoothing);
+                    bound = ft * self.swept_psi_norm;
                 }
                 SoilModel::Fee => {
                     if let Some((soil, q, offset)) = self.fee {
@@ -301,7 +306,17 @@ pub fn tangential_normal(
     vel: [f64; 2],
     smoothing: f64,
 ) -> ([f64; 2], [[f64; 2]; 2]) {
-    let speed = vel[0].hypot(vel[1]);
+    tangential_normal_at(ft, psi, vel, vel[0].hypot(vel[1]), smoothing)
+}
+
+/// `tangential_normal`, given the speed |vel| (the soil's step has it already).
+fn tangential_normal_at(
+    ft: f64,
+    psi: f64,
+    vel: [f64; 2],
+    speed: f64,
+    smoothing: f64,
+) -> ([f64; 2], [[f64; 2]; 2]) {
     if speed < 1e-12 {
         // The limit of the tangential part at rest; the normal part's direction is undefined there and its
         // magnitude vanishes with the speed.

@@ -28,6 +28,19 @@ pub(super) struct ValveActuators {
     /// full spool stroke (constants of the configuration).
     edge_gains: [[f64; 2]; 3],
     chambers: [Chambers; 3],
+    /// The step's constants (`StepFactors`) for the last `dt`: two exponentials per step were 5 % of a plant
+    /// step, and the physics step changes only between runs.
+    factors: Option<StepFactors>,
+}
+
+/// The per-step factors of the spool and the pressure feedback's low-pass at one physics step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct StepFactors {
+    dt: f64,
+    /// 1 - exp(-dt / pressure_feedback_tau).
+    lowpass: f64,
+    /// exp(-dt / spool_time_constant), 0 for an ideal spool.
+    spool_decay: f64,
 }
 
 impl ValveActuators {
@@ -53,6 +66,7 @@ impl ValveActuators {
                 spool: 0.0,
                 p_load_lp: 0.0,
             }; 3],
+            factors: None,
         }
     }
 
@@ -90,12 +104,23 @@ impl ValveActuators {
         let pt = cyl.tank;
         // Spool positions from the inner rod-position loop.
         let mut x = [0.0; 3];
-        let lp = 1.0 - (-dt / v.pressure_feedback_tau).exp();
-        let spool_decay = if v.spool_time_constant > 0.0 {
-            (-dt / v.spool_time_constant).exp()
-        } else {
-            0.0
+        let factors = match self.factors {
+            Some(f) if f.dt == dt => f,
+            _ => {
+                let f = StepFactors {
+                    dt,
+                    lowpass: 1.0 - (-dt / v.pressure_feedback_tau).exp(),
+                    spool_decay: if v.spool_time_constant > 0.0 {
+                        (-dt / v.spool_time_constant).exp()
+                    } else {
+                        0.0
+                    },
+                };
+                self.factors = Some(f);
+                f
+            }
         };
+        let (lp, spool_decay) = (factors.lowpass, factors.spool_decay);
         for i in 0..3 {
             let g = cyl.geom[i];
             let ch = &mut self.chambers[i];
@@ -148,12 +173,22 @@ impl ValveActuators {
             let leak = v.leakage;
             let (pa_old, pb_old) = (ch.p_a, ch.p_b);
             // Chamber A: dp/dt = beta/V (Q_in(p) - A ydot - leak (p - p_B)); backward Euler in p_A.
-            let qa = |p: f64| ka * orifice(port_a - p, lam) - g.area_a * yd - leak * (p - pb_old);
-            let dqa = |p: f64| -ka * orifice_slope(port_a - p, lam) - leak;
-            let p_a = implicit_pressure(pa_old, dt * self.beta / v_a, qa, dqa, cyl.relief);
-            let qb = |p: f64| kb * orifice(port_b - p, lam) + g.area_b * yd - leak * (p - pa_old);
-            let dqb = |p: f64| -kb * orifice_slope(port_b - p, lam) - leak;
-            let p_b = implicit_pressure(pb_old, dt * self.beta / v_b, qb, dqb, cyl.relief);
+            let qa = |p: f64| {
+                let (o, slope) = orifice_and_slope(port_a - p, lam);
+                (
+                    ka * o - g.area_a * yd - leak * (p - pb_old),
+                    -ka * slope - leak,
+                )
+            };
+            let p_a = implicit_pressure(pa_old, dt * self.beta / v_a, qa, cyl.relief);
+            let qb = |p: f64| {
+                let (o, slope) = orifice_and_slope(port_b - p, lam);
+                (
+                    kb * o + g.area_b * yd - leak * (p - pa_old),
+                    -kb * slope - leak,
+                )
+            };
+            let p_b = implicit_pressure(pb_old, dt * self.beta / v_b, qb, cyl.relief);
             let ch = &mut self.chambers[i];
             ch.p_a = p_a;
             ch.p_b = p_b;
@@ -164,39 +199,41 @@ impl ValveActuators {
     }
 }
 
-/// Orifice flow per unit K x: sign(dp) sqrt(|dp|), made laminar (linear) for |dp| below `lam` so that it is smooth
-/// and strictly increasing through dp = 0.
+/// Orifice flow per unit K x, sign(dp) sqrt(|dp|) made laminar (linear) for |dp| below `lam` so that it is
+/// smooth and strictly increasing through dp = 0, and its derivative in dp; one square root serves both.
+#[inline]
+fn orifice_and_slope(dp: f64, lam: f64) -> (f64, f64) {
+    let s = dp.abs() + lam;
+    let root = s.sqrt();
+    (dp / root, (s - 0.5 * dp.abs()) / (s * root))
+}
+
+/// The orifice flow alone (`orifice_and_slope`).
 #[inline]
 fn orifice(dp: f64, lam: f64) -> f64 {
     dp / (dp.abs() + lam).sqrt()
 }
 
-#[inline]
-fn orifice_slope(dp: f64, lam: f64) -> f64 {
-    let s = dp.abs() + lam;
-    (s - 0.5 * dp.abs()) / (s * s.sqrt())
-}
-
-/// Backward-Euler chamber update: find p with p - p_old - c q(p) = 0, where q is decreasing in p (so the residual
-/// is increasing and the root unique). The port relief valve caps p at `relief`; cavitation floors it at 0.
-fn implicit_pressure(
-    p_old: f64,
-    c: f64,
-    q: impl Fn(f64) -> f64,
-    dq: impl Fn(f64) -> f64,
-    relief: f64,
-) -> f64 {
-    let r = |p: f64| p - p_old - c * q(p);
+/// Backward-Euler chamber update: find p with p - p_old - c q(p) = 0, where `q` gives the flow q(p) and its
+/// derivative, q is decreasing in p (so the residual is increasing, with slope at least 1, and the root unique).
+/// The port relief valve caps p at `relief`; cavitation floors it at 0. Newton starts at p_old, whose residual's
+/// sign says which end of [0, relief] could hold the root, so only that end is tested (the other's residual has
+/// the same sign as p_old's), and p_old's evaluation is the first iterate's.
+fn implicit_pressure(p_old: f64, c: f64, q: impl Fn(f64) -> (f64, f64), relief: f64) -> f64 {
+    let r = |p: f64| {
+        let (flow, slope) = q(p);
+        (p - p_old - c * flow, 1.0 - c * slope)
+    };
     let (mut lo, mut hi) = (0.0, relief);
-    if r(hi) <= 0.0 {
+    let mut p = p_old.clamp(lo, hi);
+    let (mut res, mut slope) = r(p);
+    if res <= 0.0 && r(hi).0 <= 0.0 {
         return hi; // the relief valve opens and takes the excess flow
     }
-    if r(lo) >= 0.0 {
+    if res >= 0.0 && r(lo).0 >= 0.0 {
         return lo;
     }
-    let mut p = p_old.clamp(lo, hi);
     for _ in 0..60 {
-        let res = r(p);
         if res.abs() <= 1e-9 * relief {
             return p;
         }
@@ -205,7 +242,6 @@ fn implicit_pressure(
         } else {
             lo = p;
         }
-        let slope = 1.0 - c * dq(p);
         let next = p - res / slope;
         p = if next > lo && next < hi {
             next
@@ -215,6 +251,7 @@ fn implicit_pressure(
         if hi - lo < 1e-6 {
             break;
         }
+        (res, slope) = r(p);
     }
     p
 }
