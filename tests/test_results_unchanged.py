@@ -44,14 +44,14 @@ EXPECTED = {
         "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
     },
     ("realistic", "lqg-discrete"): {
-        "main": "79b76cece4e17b7c3cfb173e616c15dccf6106895f96343f22dfadc93f360a9d",
-        "pid_ideal": "7b96597597da9cedda46bdd8cb8b1275e1d0e675b0619ad89a0d52f154bd8fc2",
-        "pid": "2784f69ccf477aa9827463da449e49b6605a6ecfe9b1d2cda9289c47eda7fc71",
+        "main": "a45904048579a1ea55527761072967b897595738adcd8341c1a1b5da0b108f82",
+        "pid_ideal": "7912e15fb37c6ebf428e088503cdf9fa540417b772b8cabf5027b92366d208c1",
+        "pid": "6ae9c374d22d23ae29ed7b04af76d401defe8de6590eac7306f527fc0df8c536",
     },
     ("realistic", "lqi-discrete"): {
-        "main": "0270a91d75397c1783bc41bc41a399b35c31848d9de9a2e7d6443cfa5b26e18d",
-        "pid_ideal": "7b96597597da9cedda46bdd8cb8b1275e1d0e675b0619ad89a0d52f154bd8fc2",
-        "pid": "2784f69ccf477aa9827463da449e49b6605a6ecfe9b1d2cda9289c47eda7fc71",
+        "main": "8bb47fce2468bd0dd8a7b4ab9b7096b2642bb45fcc0981480b54d3d637c8e1cf",
+        "pid_ideal": "7912e15fb37c6ebf428e088503cdf9fa540417b772b8cabf5027b92366d208c1",
+        "pid": "6ae9c374d22d23ae29ed7b04af76d401defe8de6590eac7306f527fc0df8c536",
     },
 }
 

@@ -1,5 +1,5 @@
 //! Owns the assembled plant (what Python calls `Simulator`): the arm, the cylinders, the soil and the noise stepped
-//! together at the physics step (the valve model's cylinders every `VALVE_STEPS` steps, see there). Input: desired
+//! together at the physics step (the valve model's cylinders every few steps, see `VALVE_STEPS`). Input: desired
 //! cylinder rod lengths (m), held between calls, as in the paper. Output: true joint state, noisy measurements,
 //! tip, cylinder lengths, pressures, soil force. A non-finite or unphysical state stops the plant with
 //! `SimError::Diverged`, naming the time and the state.
@@ -55,7 +55,7 @@ pub struct Plant {
     soil_torque: [f64; 3],
     /// The soil force applied at the last step (the linearly implicit one), N.
     soil_force: [f64; 2],
-    /// Physics steps per update of the valve plant (`VALVE_STEPS`; 1 for the servo).
+    /// Physics steps per update of the valve plant (`valve_steps`; 1 for the servo).
     valve_steps: usize,
     /// Physics steps since the last reset.
     steps: usize,
@@ -63,18 +63,30 @@ pub struct Plant {
     rod_torque: [f64; 3],
 }
 
-/// Physics steps per update of the valve plant (the servo is updated every step). Why: updated every step, the
-/// valve plant (orifice roots, implicit chamber pressures, the four-bar's moment arms it needs) is half of a
-/// step's cost, and its step is set by accuracy alone: the pressures are backward Euler and the spool an exact
-/// first-order update, both stable at any step, and the loops they close are slower than 30 rad/s. What needs
-/// the short step is the arm in the soil: the soil force's smoothed sign is a damper of about 1e6 N s/m at the
-/// tooth, and where the bucket starts from rest in the soil the closed loop's path depends on how finely that
-/// contact is resolved. Measured against a 1e-5 s run (docs/benchmarks.md, "Design studies"): everything at
-/// 2e-4 s puts the tooth tip 3.5 mm off, the valves at 2e-4 s and the arm at 1e-4 s 0.8 mm, the valves at
-/// 5e-4 s and the arm at 1e-4 s 0.65 mm. So the valves advance by `VALVE_STEPS` physics steps at once, at the
-/// start of the interval (from the rod speeds there), their rod forces' joint torques are held over it, and a
-/// new command reaches them at their next update.
-const VALVE_STEPS: usize = 5;
+/// Physics steps per update of the valve plant: as many as fit in `VALVE_INTERVAL`, at most `VALVE_STEPS` (the
+/// servo is updated every step). Why: updated every step, the valve plant (orifice roots, implicit chamber
+/// pressures, the four-bar's moment arms it needs) is half of a step's cost, and its step is set by accuracy
+/// alone: the pressures are backward Euler and the spool an exact first-order update, both stable at any step,
+/// and the loops they close are slower than 30 rad/s. What needs the short step is the arm in the soil: the soil
+/// force's smoothed sign is a damper of about 1e6 N s/m at the tooth, and where the bucket starts from rest in
+/// the soil the closed loop's path depends on how finely that contact is resolved. Measured on the `realistic`
+/// levelling pass (docs/benchmarks.md, "Design studies"): everything at 2e-4 s puts the tooth tip 3.5 mm off a
+/// 1e-5 s run, the valves at 2e-4 s and the arm at 1e-4 s 0.8 mm; with the arm at 1e-4 s, updating the valves
+/// every 1 to 10 steps moves the tip's path by at most 0.18 mm (every 20: 0.3 mm). So the valves advance by
+/// their interval at once, at its start (from the rod speeds there), their rod forces' joint torques are held
+/// over it, and a new command reaches them at their next update. The cap in steps keeps a fine reference run
+/// (1e-5 s) fine in the valves too.
+const VALVE_STEPS: usize = 10;
+/// The longest interval between updates of the valve plant, s.
+const VALVE_INTERVAL: f64 = 1e-3;
+
+/// Physics steps of `dt` per update of the valve plant.
+fn valve_steps(dt: f64) -> usize {
+    // The tolerance counts 1e-3 / 1e-4 = 9.999... as 10.
+    ((VALVE_INTERVAL / dt) * (1.0 + 1e-9))
+        .floor()
+        .clamp(1.0, VALVE_STEPS as f64) as usize
+}
 
 impl Plant {
     /// A plant at the start pose of the levelling pass, at rest, cylinders holding it. `passive`: the cylinders
@@ -114,7 +126,7 @@ impl Plant {
             reach,
             soil_torque: [0.0; 3],
             soil_force: [0.0; 2],
-            valve_steps: VALVE_STEPS,
+            valve_steps: valve_steps(cfg.simulation.dt),
             steps: 0,
             rod_torque: [0.0; 3],
         };
@@ -464,4 +476,44 @@ fn linearly_implicit_force(
         (m[0][0] * rhs[1] - m[1][0] * rhs[0]) / det,
     ];
     [0, 1].map(|i| f[i] + d[i][0] * dv[0] + d[i][1] * dv[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_valves_are_updated_at_most_every_millisecond_and_every_ten_steps() {
+        assert_eq!(valve_steps(1e-4), 10);
+        assert_eq!(valve_steps(1e-5), 10);
+        assert_eq!(valve_steps(2e-4), 5);
+        assert_eq!(valve_steps(5e-4), 2);
+        assert_eq!(valve_steps(1e-3), 1);
+        assert_eq!(valve_steps(5e-3), 1);
+    }
+
+    /// The valves hold their rod forces between updates, the servo's change every step.
+    #[test]
+    fn the_valve_plant_updates_every_tenth_step_and_the_servo_every_step() {
+        for (preset, every) in [("realistic", 10), ("paper", 1)] {
+            let mut cfg = Config::preset(preset).unwrap();
+            cfg.simulation.dt = 1e-4;
+            let mut plant = Plant::new(&cfg, 0, false).unwrap();
+            let mut u = plant.command();
+            u[1] += 0.01;
+            plant.set_command(&u).unwrap();
+            let mut changes = Vec::new();
+            let mut last = plant.rod_forces();
+            for k in 0..40 {
+                plant.step(None, 1).unwrap();
+                let f = plant.rod_forces();
+                if f != last {
+                    changes.push(k);
+                }
+                last = f;
+            }
+            let expected: Vec<usize> = (0..40).step_by(every).collect();
+            assert_eq!(changes, expected, "{preset}");
+        }
+    }
 }

@@ -142,10 +142,10 @@ const EXPECTED: &[(&str, u64)] = &[
     ("paper levelling, rapier", 0x705110a8d7905c2b),
     ("paper hold", 0x411d47e2b527ca5d),
     ("paper passive fall", 0xfa72ab2fcef5ef07),
-    ("realistic levelling", 0x2fe4e6d385bc8db4),
-    ("realistic levelling, variant", 0xd7fafbc1372114b3),
-    ("realistic levelling, small pump", 0xf612a96e66af6152),
-    ("realistic hold", 0xa86770cb563172a0),
+    ("realistic levelling", 0x9a92162a93fb0a4b),
+    ("realistic levelling, variant", 0x51b06afddf30a2a3),
+    ("realistic levelling, small pump", 0x5f024c731c21a6f6),
+    ("realistic hold", 0x42a068840aff250d),
     ("realistic passive fall", 0x69e7f0aeaa7fed0e),
 ];
 
