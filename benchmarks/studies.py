@@ -9,7 +9,8 @@ two-worker Dask LocalCluster against a one-worker one on the same study.
    thread. The preset as shipped and its variants (arm backend, physics step) are timed in one
    round-robin, the order rotated each round (medians over rounds). Accuracy: the largest
    distance, over every controller sample, between the run's tooth tip and that of a run at
-   ``simulation.dt = 1e-5`` s on the rapier backend (the project's plant); a run at 1e-5 s on the
+   ``simulation.dt = 1e-5`` s on the rapier backend (the project's plant; its valve plant is then
+   updated every 1e-4 s, see ``VALVE_STEPS`` in ``plant.rs``); a run at 1e-5 s on the
    analytic backend is the second reference, which says how well the two agree. The process's
    CPU time of each run is recorded beside its wall time (one Rust thread runs it): on a shared
    machine it says what a core of one's own would give.
