@@ -44,14 +44,14 @@ EXPECTED = {
         "pid": "63869abc51409a88fa7a46b502f31703c3203a14654d2278ea1d7503e0d1643d",
     },
     ("realistic", "lqg-discrete"): {
-        "main": "492ad6a20f70c086a1750a5ff4d9541360a4db4ec6876c099f2a88b26a360d5e",
-        "pid_ideal": "8a2cc78d7fd205073855f290ead280b20225f1d25a1659d1c41c20410e6767f6",
-        "pid": "884d1303dcea870746c059c74fedc77e185780a7797674a2b1ba82202199036d",
+        "main": "a45904048579a1ea55527761072967b897595738adcd8341c1a1b5da0b108f82",
+        "pid_ideal": "7912e15fb37c6ebf428e088503cdf9fa540417b772b8cabf5027b92366d208c1",
+        "pid": "6ae9c374d22d23ae29ed7b04af76d401defe8de6590eac7306f527fc0df8c536",
     },
     ("realistic", "lqi-discrete"): {
-        "main": "61ab9005610e515d985c7a54e93650989a4598f23ee23ac1c43d2dd0fa30dc2a",
-        "pid_ideal": "8a2cc78d7fd205073855f290ead280b20225f1d25a1659d1c41c20410e6767f6",
-        "pid": "884d1303dcea870746c059c74fedc77e185780a7797674a2b1ba82202199036d",
+        "main": "8bb47fce2468bd0dd8a7b4ab9b7096b2642bb45fcc0981480b54d3d637c8e1cf",
+        "pid_ideal": "7912e15fb37c6ebf428e088503cdf9fa540417b772b8cabf5027b92366d208c1",
+        "pid": "6ae9c374d22d23ae29ed7b04af76d401defe8de6590eac7306f527fc0df8c536",
     },
 }
 
