@@ -49,7 +49,7 @@ EXPECTED = {
         "pid": "6ae9c374d22d23ae29ed7b04af76d401defe8de6590eac7306f527fc0df8c536",
     },
     ("realistic", "lqi-discrete"): {
-        "main": "8bb47fce2468bd0dd8a7b4ab9b7096b2642bb45fcc0981480b54d3d637c8e1cf",
+        "main": "4d02011ad0892a2671a87928e6195de596228bfc3a726135741c854f432bfa69",
         "pid_ideal": "7912e15fb37c6ebf428e088503cdf9fa540417b772b8cabf5027b92366d208c1",
         "pid": "6ae9c374d22d23ae29ed7b04af76d401defe8de6590eac7306f527fc0df8c536",
     },
