@@ -55,8 +55,8 @@ def test_every_joint_has_twice_the_nominal_delay_as_delay_margin(realistic):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured over seeds 0-9: max |e_z| 1.40 cm, max |e_x| "
-    "2.64 cm, z RMSE 0.55 cm (targets 1.0 / 2.0 / 0.4 cm)",
+    reason="measured over seeds 0-9: max |e_z| 1.38 cm, max |e_x| "
+    "2.64 cm, z RMSE 0.58 cm (targets 1.0 / 2.0 / 0.4 cm)",
 )
 def test_lqi_discrete_meets_the_levelling_targets_for_seeds_0_to_9(realistic):
     cfg, models, tau = realistic
@@ -76,8 +76,8 @@ def test_the_task_design_keeps_twice_the_nominal_delay_loop_at_a_time(realistic)
 @pytest.mark.parametrize("mode", ["task", "redistribute"])
 @pytest.mark.xfail(
     strict=True,
-    reason="measured over seeds 0-9 with the preset's weights: task max |e_z| 1.41 cm, max |e_x| "
-    "2.63 cm, z RMSE 0.59 cm; redistribute 3.29 / 6.00 / 1.13 cm (targets 1.0 / 2.0 / 0.4 cm)",
+    reason="measured over seeds 0-9 with the preset's weights: task max |e_z| 1.38 cm, max |e_x| "
+    "2.64 cm, z RMSE 0.60 cm; redistribute 2.92 / 5.72 / 1.13 cm (targets 1.0 / 2.0 / 0.4 cm)",
 )
 def test_a_coordinated_design_meets_the_levelling_targets(realistic, mode):
     cfg, models, tau = realistic

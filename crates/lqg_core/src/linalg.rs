@@ -274,6 +274,24 @@ where
             return Some(schur.complex_eigenvalues());
         }
     }
+    // nalgebra's QR iteration has no exceptional shifts (LAPACK's `dlahqr` takes one after 10
+    // stalled sweeps), so an exact structure it cannot break, such as the shift register of a
+    // delay line beside a fast plant, can stall it at every tolerance. The same eigenvalues come
+    // from the orthogonally similar H M H, H a fixed Householder reflector (deterministic, exact
+    // in its effect on the spectrum up to rounding of the order of the matrix's norm), in which
+    // that structure is gone.
+    let (rows, _) = balanced.shape_generic();
+    let v = |i: usize| (if i % 2 == 0 { 1.0 } else { -0.5 }) / (i as f64 + 1.0).sqrt();
+    let scale = 2.0 / (0..m.nrows()).map(|i| v(i) * v(i)).sum::<f64>();
+    let h = OMatrix::<f64, D, D>::from_fn_generic(rows, rows, |i, j| {
+        f64::from(u8::from(i == j)) - scale * v(i) * v(j)
+    });
+    let rotated = &h * &balanced * &h;
+    for tolerance in tol::SCHUR_DEFLATION {
+        if let Some(schur) = Schur::try_new(rotated.clone(), tolerance, budget) {
+            return Some(schur.complex_eigenvalues());
+        }
+    }
     None
 }
 
