@@ -81,13 +81,12 @@ def dare_relres(A, B, Q, R, X, S=None, E=None):
 # solve_care / solve_dare against SciPy (with cross term S and descriptor E)
 # --------------------------------------------------------------------------------------------------
 VARIANTS = ["plain", "S", "E", "S+E"]
+#: Every variant at the small sizes, one large case (with the cross term).
+CASES = [(n, v) for n in SIZES for v in VARIANTS] + [(200, "S")]
 
 
-@pytest.mark.parametrize("variant", VARIANTS)
-@pytest.mark.parametrize("n", SIZES + [200])
+@pytest.mark.parametrize(("n", "variant"), CASES)
 def test_solve_care_vs_scipy(n, variant):
-    if n == 200 and variant != "S":
-        pytest.skip("one large case is enough")
     A, B, _, Q, R, S, E = random_system(n, seed=100 + n)
     S = S if "S" in variant else None
     E = E if "E" in variant else None
@@ -101,11 +100,8 @@ def test_solve_care_vs_scipy(n, variant):
     assert np.max(scipy.linalg.eigvals(A - B @ K, Ee).real) < 0
 
 
-@pytest.mark.parametrize("variant", VARIANTS)
-@pytest.mark.parametrize("n", SIZES + [200])
+@pytest.mark.parametrize(("n", "variant"), CASES)
 def test_solve_dare_vs_scipy(n, variant):
-    if n == 200 and variant != "S":
-        pytest.skip("one large case is enough")
     A, B, _, Q, R, S, E = random_system(n, seed=200 + n, discrete=True)
     S = S if "S" in variant else None
     E = E if "E" in variant else None
