@@ -140,7 +140,7 @@ pub enum LqgError {
     /// The caller's cancellation check asked to stop.
     #[error("interrupted")]
     Interrupted,
-    #[error("no stabilising solution: {0}")]
+    #[error("no verified stabilising solution: {0}")]
     NoStabilizingSolution(#[from] NoSolution),
 }
 

@@ -9,7 +9,7 @@ use nalgebra::allocator::Allocator;
 use nalgebra::{Complex, DMatrix, DefaultAllocator, Dim, DimDiff, DimSub, Matrix, OMatrix, Schur};
 use nalgebra::{RawStorage, RawStorageMut, U1};
 
-use crate::error::Cancel;
+use crate::error::{Cancel, NEVER};
 use crate::lu::Factor;
 use crate::tolerances as tol;
 
@@ -250,11 +250,8 @@ pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
         .unwrap_or_default()
 }
 
-/// Eigenvalues of a square matrix of any dimension type, `None` when the Schur iteration fails.
-///
-/// nalgebra's Schur iteration can stall when asked to deflate at the rounding level itself, so
-/// the deflation tolerance is relaxed step by step (each attempt bounded as LAPACK bounds its
-/// QR sweeps: 30 per eigenvalue).
+/// Eigenvalues of a square matrix of any dimension type, `None` when the Schur iteration fails
+/// (see `real_schur`).
 pub fn eigenvalues_generic<D: DimSub<U1>>(
     m: &OMatrix<f64, D, D>,
 ) -> Option<OMatrix<Complex<f64>, D, U1>>
@@ -262,37 +259,58 @@ where
     DefaultAllocator:
         Allocator<D, D> + Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D>,
 {
-    let budget = 30 * m.nrows().max(10);
     let mut balanced = m.clone();
     // Matrices of order 1 and 2 are left as they are: their eigenvalues depend on the diagonal
     // and the product of the off-diagonal entries, which the scaling does not change.
     if m.nrows() > 2 {
         balance(&mut balanced);
     }
-    for tolerance in tol::SCHUR_DEFLATION {
-        if let Some(schur) = Schur::try_new(balanced.clone(), tolerance, budget) {
-            return Some(schur.complex_eigenvalues());
+    let (schur, _) = real_schur(&balanced, NEVER)?;
+    Some(schur.complex_eigenvalues())
+}
+
+/// The real Schur form of `m` and, when it is of a reflected `H m H`, the reflector `H` (so that
+/// `m = (H U) T (H U)'`); `None` when no attempt converges or `cancel` asks to stop between them.
+///
+/// nalgebra's Schur iteration can stall when asked to deflate at the rounding level itself, so
+/// the deflation tolerance is relaxed step by step (each attempt bounded as LAPACK bounds its
+/// QR sweeps: 30 per eigenvalue). It also has no exceptional shifts (LAPACK's `dlahqr` takes one
+/// after 10 stalled sweeps), so an exact structure it cannot break, such as the shift register
+/// of a delay line beside a fast plant, can stall it at every tolerance. Then the same ladder
+/// runs on the orthogonally similar `H m H`, `H` a fixed Householder reflector (deterministic;
+/// the spectrum is the same up to rounding of the order of the matrix's norm), in which that
+/// structure is gone.
+pub(crate) fn real_schur<D: DimSub<U1>>(
+    m: &OMatrix<f64, D, D>,
+    cancel: Cancel,
+) -> Option<(Schur<f64, D>, Option<OMatrix<f64, D, D>>)>
+where
+    DefaultAllocator:
+        Allocator<D, D> + Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D>,
+{
+    let budget = 30 * m.nrows().max(10);
+    // Ok(None): no tolerance converged; Err(()): `cancel` asked to stop.
+    let ladder = |matrix: &OMatrix<f64, D, D>| {
+        for tolerance in tol::SCHUR_DEFLATION {
+            if cancel() {
+                return Err(());
+            }
+            if let Some(schur) = Schur::try_new(matrix.clone(), tolerance, budget) {
+                return Ok(Some(schur));
+            }
         }
+        Ok(None)
+    };
+    if let Some(schur) = ladder(m).ok()? {
+        return Some((schur, None));
     }
-    // nalgebra's QR iteration has no exceptional shifts (LAPACK's `dlahqr` takes one after 10
-    // stalled sweeps), so an exact structure it cannot break, such as the shift register of a
-    // delay line beside a fast plant, can stall it at every tolerance. The same eigenvalues come
-    // from the orthogonally similar H M H, H a fixed Householder reflector (deterministic, exact
-    // in its effect on the spectrum up to rounding of the order of the matrix's norm), in which
-    // that structure is gone.
-    let (rows, _) = balanced.shape_generic();
+    let (rows, _) = m.shape_generic();
     let v = |i: usize| (if i % 2 == 0 { 1.0 } else { -0.5 }) / (i as f64 + 1.0).sqrt();
     let scale = 2.0 / (0..m.nrows()).map(|i| v(i) * v(i)).sum::<f64>();
     let h = OMatrix::<f64, D, D>::from_fn_generic(rows, rows, |i, j| {
         f64::from(u8::from(i == j)) - scale * v(i) * v(j)
     });
-    let rotated = &h * &balanced * &h;
-    for tolerance in tol::SCHUR_DEFLATION {
-        if let Some(schur) = Schur::try_new(rotated.clone(), tolerance, budget) {
-            return Some(schur.complex_eigenvalues());
-        }
-    }
-    None
+    ladder(&(&h * m * &h)).ok()?.map(|schur| (schur, Some(h)))
 }
 
 /// The diagonal similarity D^-1 M D by powers of two (exact) that balances the 2-norms of each

@@ -8,7 +8,7 @@
 //! block upper triangular to a small multiple of the rounding level is refused (the eigenvalues
 //! of the two blocks are then too close for the order to be meaningful).
 
-use nalgebra::{Complex, DMatrix, Schur};
+use nalgebra::{Complex, DMatrix};
 
 use crate::error::Cancel;
 
@@ -47,19 +47,17 @@ pub fn ordered_schur(
     select: impl Fn(Complex<f64>) -> bool,
     cancel: Cancel,
 ) -> Result<OrderedSchur, Refused> {
-    let n = m.nrows();
-    let budget = 30 * n.max(10);
-    let mut schur = None;
-    for tolerance in crate::tolerances::SCHUR_DEFLATION {
-        if cancel() {
-            return Err(Refused::Interrupted);
-        }
-        schur = Schur::try_new(m.clone(), tolerance, budget);
-        if schur.is_some() {
-            break;
-        }
+    let Some((schur, reflector)) = crate::linalg::real_schur(m, cancel) else {
+        return Err(if cancel() {
+            Refused::Interrupted
+        } else {
+            Refused::NotComputed
+        });
+    };
+    let (mut u, mut t) = schur.unpack();
+    if let Some(h) = reflector {
+        u = h * u;
     }
-    let (mut u, mut t) = schur.ok_or(Refused::NotComputed)?.unpack();
     let mut blocks = split_blocks(&mut t, &mut u).ok_or(Refused::NotComputed)?;
     let mut selected = 0;
     // Bubble every selected block up to the end of the selected prefix (as `dtrsen`).

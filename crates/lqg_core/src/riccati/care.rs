@@ -12,7 +12,7 @@ use nalgebra::{DMatrix, Dyn};
 use super::methods::{self, SubspaceFailure};
 use super::solve::{first_then_schur, Prepared};
 use super::{
-    marginal_case, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveOptions, Time,
+    or_maximal, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled, SolveOptions, Time,
 };
 use crate::error::{Cancel, LqgError, NoSolution, Result, NEVER};
 
@@ -37,14 +37,9 @@ pub fn solve_care_cancellable(
 ) -> Result<RiccatiSolution> {
     problem.validate(roles)?;
     let first = solve_validated(problem, roles, options, cancel);
-    if options.allow_marginal && marginal_case(&first) {
-        match maximal(problem, roles, options, cancel) {
-            Ok(solution) => return Ok(solution),
-            Err(LqgError::Interrupted) => return Err(LqgError::Interrupted),
-            Err(_) => {}
-        }
-    }
-    first
+    or_maximal(first, options.allow_marginal, || {
+        maximal(problem, roles, options, cancel)
+    })
 }
 
 /// `solve_care` for a problem whose data already passed `Problem::validate`.

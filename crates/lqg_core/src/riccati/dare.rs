@@ -12,8 +12,8 @@ use nalgebra::DMatrix;
 use super::methods::{self, DoublingFailure};
 use super::solve::{first_then_schur, Prepared};
 use super::{
-    marginal_case, relative_residual, verify, NewtonPolicy, Problem, RiccatiSolution, Roles,
-    Scaled, SolveOptions, Time,
+    or_maximal, relative_residual, verify, NewtonPolicy, Problem, RiccatiSolution, Roles, Scaled,
+    SolveOptions, Time,
 };
 use crate::error::{poll, Cancel, LqgError, NoSolution, Result, NEVER};
 use crate::linalg;
@@ -53,14 +53,9 @@ pub fn solve_dare_cancellable(
         return verify::verify(TIME, problem, roles, SHIFTED, shifted, cancel);
     }
     let first = solve_validated(problem, roles, options, cancel);
-    if options.allow_marginal && marginal_case(&first) {
-        match maximal(problem, roles, options, cancel) {
-            Ok(solution) => return Ok(solution),
-            Err(LqgError::Interrupted) => return Err(LqgError::Interrupted),
-            Err(_) => {}
-        }
-    }
-    first
+    or_maximal(first, options.allow_marginal, || {
+        maximal(problem, roles, options, cancel)
+    })
 }
 
 /// The maximal solution (see `SolveOptions::allow_marginal`): Newton's method from the

@@ -169,8 +169,26 @@ pub(crate) fn accept_maximal(
     }
 }
 
+/// `first`, or where it failed in a way for which the maximal solution is worth looking for and
+/// `allow_marginal` asks for it, the maximal solution from `maximal` if that one is found
+/// (otherwise still `first`, whose diagnosis is the one to report; an interruption stops).
+pub(crate) fn or_maximal(
+    first: Result<RiccatiSolution>,
+    allow_marginal: bool,
+    maximal: impl FnOnce() -> Result<RiccatiSolution>,
+) -> Result<RiccatiSolution> {
+    if allow_marginal && marginal_case(&first) {
+        match maximal() {
+            Ok(solution) => return Ok(solution),
+            Err(LqgError::Interrupted) => return Err(LqgError::Interrupted),
+            Err(_) => {}
+        }
+    }
+    first
+}
+
 /// The errors for which the maximal solution is worth looking for.
-pub(crate) fn marginal_case(result: &Result<RiccatiSolution>) -> bool {
+fn marginal_case(result: &Result<RiccatiSolution>) -> bool {
     matches!(
         result,
         Err(LqgError::NoStabilizingSolution(

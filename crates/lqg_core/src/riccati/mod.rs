@@ -39,7 +39,7 @@ use crate::error::{LqgError, Result};
 use crate::validate;
 
 pub(crate) use diagnose::{
-    accept_maximal, checked_closed_loop, condition_estimate, diagnose, marginal_case,
+    accept_maximal, checked_closed_loop, condition_estimate, diagnose, or_maximal,
     unstabilizable_mode,
 };
 pub(crate) use newton::NewtonPolicy;
