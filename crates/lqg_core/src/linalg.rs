@@ -269,6 +269,9 @@ where
     Some(schur.complex_eigenvalues())
 }
 
+/// A Householder reflector of the order of the matrix it acts on.
+pub(crate) type Reflector<D> = OMatrix<f64, D, D>;
+
 /// The real Schur form of `m` and, when it is of a reflected `H m H`, the reflector `H` (so that
 /// `m = (H U) T (H U)'`); `None` when no attempt converges or `cancel` asks to stop between them.
 ///
@@ -283,7 +286,7 @@ where
 pub(crate) fn real_schur<D: DimSub<U1>>(
     m: &OMatrix<f64, D, D>,
     cancel: Cancel,
-) -> Option<(Schur<f64, D>, Option<OMatrix<f64, D, D>>)>
+) -> Option<(Schur<f64, D>, Option<Reflector<D>>)>
 where
     DefaultAllocator:
         Allocator<D, D> + Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D>,
