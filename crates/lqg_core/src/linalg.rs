@@ -269,8 +269,8 @@ where
     Some(schur.complex_eigenvalues())
 }
 
-/// A Householder reflector of the order of the matrix it acts on.
-pub(crate) type Reflector<D> = OMatrix<f64, D, D>;
+/// A real Schur form and the Householder reflector `H` it was computed after, if any.
+pub(crate) type ReflectedSchur<D> = (Schur<f64, D>, Option<OMatrix<f64, D, D>>);
 
 /// The real Schur form of `m` and, when it is of a reflected `H m H`, the reflector `H` (so that
 /// `m = (H U) T (H U)'`); `None` when no attempt converges or `cancel` asks to stop between them.
@@ -286,7 +286,7 @@ pub(crate) type Reflector<D> = OMatrix<f64, D, D>;
 pub(crate) fn real_schur<D: DimSub<U1>>(
     m: &OMatrix<f64, D, D>,
     cancel: Cancel,
-) -> Option<(Schur<f64, D>, Option<Reflector<D>>)>
+) -> Option<ReflectedSchur<D>>
 where
     DefaultAllocator:
         Allocator<D, D> + Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D>,
